@@ -1,0 +1,190 @@
+//! Accuracy of the integrator and the fault model.
+
+use super::*;
+use nalgebra::Vector3;
+
+fn params() -> VehicleParams {
+    VehicleParams::default()
+}
+
+fn plant(initial: PlantState, faults: &[FaultSpec]) -> Plant {
+    Plant::new(params(), initial, faults, SensorNoise::default(), 7).unwrap()
+}
+
+#[test]
+fn free_fall_matches_the_closed_form() {
+    // Rotors stopped and commanded to stay stopped: pure ballistic flight from 100 m with an
+    // initial horizontal velocity. RK4 is exact for this quadratic, so the error is rounding.
+    let mut init = PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 100.0]);
+    init.rotor_speed_rad_s = [0.0; ROTOR_COUNT];
+    init.velocity_m_s = Vector3::new(1.5, -0.5, 2.0);
+    let mut p = plant(init, &[]);
+    for _ in 0..3000 {
+        p.step(&[0.0; ROTOR_COUNT]);
+    }
+    let t = 3.0;
+    let s = p.state();
+    let g = params().gravity_m_s2;
+    assert!((s.position_m.x - 1.5 * t).abs() < 1e-9);
+    assert!((s.position_m.y + 0.5 * t).abs() < 1e-9);
+    assert!((s.position_m.z - (100.0 + 2.0 * t - 0.5 * g * t * t)).abs() < 1e-9, "{}", s.position_m.z);
+    assert!((s.velocity_m_s.z - (2.0 - g * t)).abs() < 1e-9);
+}
+
+#[test]
+fn hover_is_an_equilibrium() {
+    let init = PlantState::at_rest_in_hover(&params(), [1.0, 2.0, 3.0]);
+    let hover = init.rotor_speed_rad_s;
+    let mut p = plant(init, &[]);
+    for _ in 0..10_000 {
+        p.step(&hover);
+    }
+    let s = p.state();
+    assert!((s.position_m - Vector3::new(1.0, 2.0, 3.0)).norm() < 1e-6, "{}", s.position_m);
+    assert!(s.velocity_m_s.norm() < 1e-6);
+    assert!(s.tilt_rad() < 1e-9);
+}
+
+#[test]
+fn torque_free_spin_conserves_angular_momentum_and_energy() {
+    // An asymmetric body tumbling near its intermediate axis exercises ω × Iω fully.
+    let p_asym = VehicleParams { inertia_kg_m2: [0.02, 0.035, 0.05], ..params() };
+    let mut init = PlantState::at_rest_in_hover(&p_asym, [0.0, 0.0, 1000.0]);
+    init.rotor_speed_rad_s = [0.0; ROTOR_COUNT];
+    init.body_rate_rad_s = Vector3::new(0.3, 4.0, -0.7);
+    let mut p = Plant::new(p_asym, init, &[], SensorNoise::default(), 0).unwrap();
+    let l0 = init.angular_momentum_world(&p_asym);
+    let energy = |s: &PlantState| {
+        let i = Vector3::from(p_asym.inertia_kg_m2);
+        0.5 * s.body_rate_rad_s.dot(&s.body_rate_rad_s.component_mul(&i))
+    };
+    let e0 = energy(&init);
+    let mut max_axis_change: f64 = 0.0;
+    for _ in 0..10_000 {
+        p.step(&[0.0; ROTOR_COUNT]);
+        let s = p.state();
+        let l = s.angular_momentum_world(&p_asym);
+        assert!((l - l0).norm() < 1e-9 * l0.norm(), "momentum drifted: {l} vs {l0}");
+        assert!((energy(&s) - e0).abs() < 1e-9 * e0);
+        max_axis_change = max_axis_change.max((s.body_rate_rad_s - init.body_rate_rad_s).norm());
+    }
+    // The test is only meaningful if the body really tumbled.
+    assert!(max_axis_change > 1.0, "{max_axis_change}");
+}
+
+#[test]
+fn plant_wrench_equals_the_allocators_effectiveness_matrix() {
+    let b = octo_allocator::effectiveness_matrix(&params());
+    let speeds = [600.0, 610.0, 620.0, 630.0, 640.0, 650.0, 660.0, 670.0];
+    let (thrust, torque) = dynamics::wrench(&params(), &speeds, &ActuatorCondition::healthy());
+    let v = nalgebra::SVector::<f64, 8>::from_fn(|i, _| speeds[i] * speeds[i]);
+    let u = b * v;
+    assert!((u[0] - thrust).abs() < 1e-9);
+    for k in 0..3 {
+        assert!((u[k + 1] - torque[k]).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn motors_follow_a_first_order_lag_with_separate_up_and_down_constants() {
+    let mut init = PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 100.0]);
+    init.rotor_speed_rad_s = [500.0; ROTOR_COUNT];
+    let mut p = plant(init, &[]);
+    let mut cmd = [500.0; ROTOR_COUNT];
+    cmd[0] = 600.0;
+    cmd[1] = 400.0;
+    for _ in 0..25 {
+        p.step(&cmd);
+    }
+    let s = p.state();
+    // After 25 ms: up by 1 − e^(−25/12.5), down by 1 − e^(−25/25). RK4's truncation error at
+    // h/τ = 0.08 is about 1e-5 rad/s here.
+    let up = 500.0 + 100.0 * (1.0 - (-2.0f64).exp());
+    let down = 500.0 - 100.0 * (1.0 - (-1.0f64).exp());
+    assert!((s.rotor_speed_rad_s[0] - up).abs() < 1e-4, "{}", s.rotor_speed_rad_s[0]);
+    assert!((s.rotor_speed_rad_s[1] - down).abs() < 1e-4, "{}", s.rotor_speed_rad_s[1]);
+}
+
+#[test]
+fn commands_beyond_the_speed_limit_are_clamped() {
+    let mut p = plant(PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 100.0]), &[]);
+    for _ in 0..1000 {
+        p.step(&[5000.0; ROTOR_COUNT]);
+    }
+    let max = params().rotor_speed_max_rad_s;
+    assert!(p.state().rotor_speed_rad_s.iter().all(|&w| w <= max + 1e-9 && w > max - 1e-3));
+}
+
+#[test]
+fn total_loss_removes_the_rotors_contribution_from_its_start_frame() {
+    let fault = FaultSpec { t_s: 0.5, motor: 3, loss: Some(1.0), noise_sigma_rad_s: None };
+    let init = PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 10.0]);
+    let hover = init.rotor_speed_rad_s;
+    let mut p = plant(init, &[fault]);
+    for _ in 0..500 {
+        p.step(&hover);
+    }
+    assert!(p.state().body_rate_rad_s.norm() < 1e-9, "no fault before 0.5 s");
+    p.step(&hover);
+    assert_eq!(p.condition().effectiveness[2], 0.0);
+    let w = p.state().body_rate_rad_s;
+    // Motor 3 (rear right, clockwise) lost: roll rate goes positive (its B column has roll −),
+    // pitch negative (pitch +), yaw negative (yaw +) — Table II's row (+, −, −).
+    assert!(w.x > 0.0 && w.y < 0.0 && w.z < 0.0, "{w}");
+}
+
+#[test]
+fn rotor_noise_is_seeded_and_starts_at_its_time() {
+    let fault = FaultSpec { t_s: 0.1, motor: 1, loss: None, noise_sigma_rad_s: Some(40.0) };
+    let init = PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 10.0]);
+    let hover = init.rotor_speed_rad_s;
+    let run = |seed| {
+        let mut p = Plant::new(params(), init, &[fault], SensorNoise::default(), seed).unwrap();
+        let mut noise = Vec::new();
+        for _ in 0..1000 {
+            p.step(&hover);
+            noise.push(p.condition().speed_noise_rad_s[0]);
+        }
+        noise
+    };
+    let a = run(1);
+    assert!(a[..100].iter().all(|&n| n == 0.0));
+    let tail = &a[100..];
+    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    let sd = (tail.iter().map(|n| (n - mean).powi(2)).sum::<f64>() / tail.len() as f64).sqrt();
+    assert!((sd - 40.0).abs() < 4.0, "sample sd {sd}");
+    assert_eq!(a, run(1));
+    assert_ne!(a, run(2));
+}
+
+#[test]
+fn sensor_noise_leaves_the_true_state_and_motor_noise_alone() {
+    let init = PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 10.0]);
+    let noisy = SensorNoise { position_sigma_m: 0.01, ..Default::default() };
+    let mut a = Plant::new(params(), init, &[], noisy, 3).unwrap();
+    let mut b = Plant::new(params(), init, &[], SensorNoise::default(), 3).unwrap();
+    let ma = a.measure();
+    let mb = b.measure();
+    assert_ne!(ma.position_m, mb.position_m);
+    assert_eq!(mb.position_m, [0.0, 0.0, 10.0]);
+    a.step(&init.rotor_speed_rad_s);
+    b.step(&init.rotor_speed_rad_s);
+    assert_eq!(a.state_array(), b.state_array());
+}
+
+#[test]
+fn euler_rates_match_a_numerical_derivative() {
+    let mut init = PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 100.0]);
+    init.attitude = UnitQuaternion::from_euler_angles(0.2, -0.3, 0.5);
+    init.body_rate_rad_s = Vector3::new(0.4, -0.2, 0.3);
+    init.rotor_speed_rad_s = [0.0; ROTOR_COUNT];
+    let mut p = plant(init, &[]);
+    let e0 = init.euler_rad();
+    let rates = init.euler_rate_rad_s();
+    p.step(&[0.0; ROTOR_COUNT]);
+    let e1 = p.state().euler_rad();
+    for k in 0..3 {
+        let numeric = (e1[k] - e0[k]) / FRAME_PERIOD_S;
+        assert!((numeric - rates[k]).abs() < 2e-3, "axis {k}: {numeric} vs {}", rates[k]);
+    }
+}

@@ -1,0 +1,209 @@
+//! Zero-copy samples exchanged between the services, one per frame.
+//!
+//! Every message is `#[repr(C)]`, fixed-size, carries an explicit, versioned iceoryx2
+//! `type_name` (two builds with different layouts refuse to connect instead of misreading each
+//! other), and starts with a [`Header`] that names the frame it belongs to.
+//!
+//! Frame semantics (design.md §6): the plant publishes [`StateSample`] for frame k; the
+//! controller answers with [`VirtualInput`] for frame k, the FDD observer with [`FaultEstimate`]
+//! for frame k; the allocator turns them into [`MotorCommand`] for frame k, which the plant
+//! applies over the step from k to k+1.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+use crate::ROTOR_COUNT;
+
+/// Names of the iceoryx2 services of one run. The supervisor scopes them to a per-run
+/// namespace (its own iceoryx2 root path and prefix), so the names themselves are fixed.
+pub mod service_names {
+    /// Plant → controller, FDD: the measured vehicle state.
+    pub const STATE: &str = "octoftc/state";
+    /// Controller → allocator: the virtual input U = (thrust, roll, pitch, yaw torques).
+    pub const VIRTUAL_INPUT: &str = "octoftc/virtual_input";
+    /// FDD → allocator: the fault estimate.
+    pub const FAULT_ESTIMATE: &str = "octoftc/fault_estimate";
+    /// Allocator → plant: the rotor speed commands.
+    pub const MOTOR_COMMAND: &str = "octoftc/motor_command";
+}
+
+/// Common header of every sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("octoftc::Header/v1")]
+#[repr(C)]
+pub struct Header {
+    /// Frame number k this sample belongs to (frame k spans simulation time k·1 ms).
+    pub frame: u64,
+    /// Simulation time of the frame, s.
+    pub sim_time_s: f64,
+    /// Monotonic clock reading when the plant published the state of this frame, ns. Carried
+    /// through every stage so the end-to-end state→motor-command latency can be measured.
+    /// 0 in the in-process simulator, which reads no clock.
+    pub origin_stamp_ns: u64,
+    /// Monotonic clock reading when this sample was published, ns (0 in-process).
+    pub publish_stamp_ns: u64,
+}
+
+/// The measured vehicle state, published by the plant every frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("octoftc::StateSample/v1")]
+#[repr(C)]
+pub struct StateSample {
+    pub header: Header,
+    /// Position in the world frame (x, y, z up), m.
+    pub position_m: [f64; 3],
+    /// Velocity in the world frame, m/s.
+    pub velocity_m_s: [f64; 3],
+    /// Euler angles roll φ, pitch θ, yaw ψ (Z-Y-X convention), rad.
+    pub attitude_rad: [f64; 3],
+    /// Euler angle rates φ̇, θ̇, ψ̇, rad/s.
+    pub euler_rate_rad_s: [f64; 3],
+    /// Body angular rates p, q, r, rad/s.
+    pub body_rate_rad_s: [f64; 3],
+    /// Measured rotor speeds, rad/s, motor 1 first.
+    pub rotor_speed_rad_s: [f64; ROTOR_COUNT],
+}
+
+/// The controller's virtual input U = (u_f, τφ, τθ, τψ) and the reference it tracked.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("octoftc::VirtualInput/v1")]
+#[repr(C)]
+pub struct VirtualInput {
+    pub header: Header,
+    /// Total thrust along body z, N.
+    pub thrust_n: f64,
+    /// Torques about body x (roll), y (pitch), z (yaw), N·m.
+    pub torque_n_m: [f64; 3],
+    /// Position reference of this frame, m.
+    pub position_ref_m: [f64; 3],
+    /// Attitude reference (roll and pitch from the position loop, yaw reference), rad.
+    pub attitude_ref_rad: [f64; 3],
+}
+
+/// Rotor speed commands for the step from frame k to k+1.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("octoftc::MotorCommand/v1")]
+#[repr(C)]
+pub struct MotorCommand {
+    pub header: Header,
+    /// Commanded rotor speeds, rad/s, motor 1 first, within the motor limits.
+    pub rotor_speed_cmd_rad_s: [f64; ROTOR_COUNT],
+}
+
+/// Value of [`FaultEstimate::detected_frame`] while nothing has been detected.
+pub const NOT_DETECTED: u64 = u64::MAX;
+
+/// The FDD observer's estimate of the actuator faults.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("octoftc::FaultEstimate/v1")]
+#[repr(C)]
+pub struct FaultEstimate {
+    pub header: Header,
+    /// Observer residuals r = y − ŷ on roll, pitch, yaw, rad.
+    pub residual_rad: [f64; 3],
+    /// Detection thresholds on the residuals, rad.
+    pub threshold_rad: [f64; 3],
+    /// Estimated effectiveness per motor, 1 = healthy, 0 = failed.
+    pub health: [f64; ROTOR_COUNT],
+    /// Motors declared failed: bit i-1 set for motor i.
+    pub failed_mask: u8,
+    /// Frame of the most recent detection, or [`NOT_DETECTED`].
+    pub detected_frame: u64,
+}
+
+impl Default for FaultEstimate {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            residual_rad: [0.0; 3],
+            threshold_rad: [0.0; 3],
+            health: [1.0; ROTOR_COUNT],
+            failed_mask: 0,
+            detected_frame: NOT_DETECTED,
+        }
+    }
+}
+
+/// Why a sample was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum SampleError {
+    /// A field holds NaN or an infinity.
+    #[error("field `{0}` is not finite")]
+    NotFinite(&'static str),
+}
+
+/// Checks that every floating-point field of a sample is finite, naming the first that is not.
+/// Every stage calls this on what it receives; a refused sample is counted, never used.
+pub trait Validate {
+    /// `Ok` when every field is finite.
+    fn validate(&self) -> Result<(), SampleError>;
+}
+
+fn finite(name: &'static str, values: &[f64]) -> Result<(), SampleError> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(SampleError::NotFinite(name))
+    }
+}
+
+impl Validate for StateSample {
+    fn validate(&self) -> Result<(), SampleError> {
+        finite("sim_time_s", &[self.header.sim_time_s])?;
+        finite("position_m", &self.position_m)?;
+        finite("velocity_m_s", &self.velocity_m_s)?;
+        finite("attitude_rad", &self.attitude_rad)?;
+        finite("euler_rate_rad_s", &self.euler_rate_rad_s)?;
+        finite("body_rate_rad_s", &self.body_rate_rad_s)?;
+        finite("rotor_speed_rad_s", &self.rotor_speed_rad_s)
+    }
+}
+
+impl Validate for VirtualInput {
+    fn validate(&self) -> Result<(), SampleError> {
+        finite("thrust_n", &[self.thrust_n])?;
+        finite("torque_n_m", &self.torque_n_m)?;
+        finite("position_ref_m", &self.position_ref_m)?;
+        finite("attitude_ref_rad", &self.attitude_ref_rad)
+    }
+}
+
+impl Validate for MotorCommand {
+    fn validate(&self) -> Result<(), SampleError> {
+        finite("rotor_speed_cmd_rad_s", &self.rotor_speed_cmd_rad_s)
+    }
+}
+
+impl Validate for FaultEstimate {
+    fn validate(&self) -> Result<(), SampleError> {
+        finite("residual_rad", &self.residual_rad)?;
+        finite("threshold_rad", &self.threshold_rad)?;
+        finite("health", &self.health)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_anywhere_is_refused_and_named() {
+        let mut s = StateSample::default();
+        assert_eq!(s.validate(), Ok(()));
+        s.attitude_rad[1] = f64::NAN;
+        assert_eq!(s.validate(), Err(SampleError::NotFinite("attitude_rad")));
+        let mut u = VirtualInput::default();
+        u.thrust_n = f64::INFINITY;
+        assert_eq!(u.validate(), Err(SampleError::NotFinite("thrust_n")));
+        let mut m = MotorCommand::default();
+        m.rotor_speed_cmd_rad_s[7] = f64::NEG_INFINITY;
+        assert!(m.validate().is_err());
+    }
+
+    #[test]
+    fn messages_have_fixed_sizes() {
+        // Layout changes must bump the `type_name` version; this pins the current sizes.
+        assert_eq!(core::mem::size_of::<Header>(), 32);
+        assert_eq!(core::mem::size_of::<StateSample>(), 32 + 8 * 23);
+        assert_eq!(core::mem::size_of::<MotorCommand>(), 32 + 8 * 8);
+    }
+}
