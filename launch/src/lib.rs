@@ -1,0 +1,23 @@
+//! `octo`, the octoftc command line, as a library so tests drive it directly.
+//!
+//! # Layout
+//! - [`cli`]: the command-line interface (clap) and the dispatch of each subcommand.
+//! - [`sim`]: the in-process simulator — plant, controller and allocator libraries composed in
+//!   the frame order of design.md §6.
+//! - [`timeseries`]: the per-run time series and its CSV.
+//! - [`compare`]: every method over the paper's scenarios and the comparison table.
+//! - [`output`]: run folders (`summary.json`, `timeseries.csv`) and the readable summary.
+//!
+//! The algorithms live in `services/*` (pure libraries); the definitions shared by every run
+//! (scenario, parameters, metrics, summary) in `shared-types`.
+
+pub mod cli;
+pub mod compare;
+pub mod output;
+pub mod sim;
+pub mod timeseries;
+
+/// Exit code for bad input (a malformed scenario, a bad argument): nothing was started.
+pub const EXIT_BAD_INPUT: i32 = 2;
+/// Exit code for a failure while running.
+pub const EXIT_FAILURE: i32 = 1;

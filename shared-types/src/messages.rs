@@ -191,8 +191,10 @@ mod tests {
         assert_eq!(s.validate(), Ok(()));
         s.attitude_rad[1] = f64::NAN;
         assert_eq!(s.validate(), Err(SampleError::NotFinite("attitude_rad")));
-        let mut u = VirtualInput::default();
-        u.thrust_n = f64::INFINITY;
+        let u = VirtualInput {
+            thrust_n: f64::INFINITY,
+            ..Default::default()
+        };
         assert_eq!(u.validate(), Err(SampleError::NotFinite("thrust_n")));
         let mut m = MotorCommand::default();
         m.rotor_speed_cmd_rad_s[7] = f64::NEG_INFINITY;

@@ -104,8 +104,18 @@ pub struct ComputeCost {
 
 /// Names of the entries of [`Summary::final_state`], in order.
 pub const FINAL_STATE_FIELDS: [&str; 12] = [
-    "x_m", "y_m", "z_m", "vx_m_s", "vy_m_s", "vz_m_s", "roll_rad", "pitch_rad", "yaw_rad", "p_rad_s",
-    "q_rad_s", "r_rad_s",
+    "x_m",
+    "y_m",
+    "z_m",
+    "vx_m_s",
+    "vy_m_s",
+    "vz_m_s",
+    "roll_rad",
+    "pitch_rad",
+    "yaw_rad",
+    "p_rad_s",
+    "q_rad_s",
+    "r_rad_s",
 ];
 
 /// The summary of one run: `summary.json`, and what `--json` prints. Field names are a stable
@@ -237,7 +247,10 @@ impl MetricsRecorder {
                 let window = &self.errors_m[start as usize..end as usize];
                 let pre = &self.errors_m[start.saturating_sub(pre_frames) as usize..start as usize];
                 let pre_max = pre.iter().copied().fold(0.0, f64::max);
-                let band = self.config.recovery_band_m.max(self.config.recovery_band_factor * pre_max);
+                let band = self
+                    .config
+                    .recovery_band_m
+                    .max(self.config.recovery_band_factor * pre_max);
                 let max_deviation_m = window.iter().copied().fold(0.0, f64::max);
                 let recovery_s = match window.iter().rposition(|&e| e > band) {
                     None => Some(0.0),
@@ -266,7 +279,11 @@ impl MetricsRecorder {
         } else {
             0.0
         };
-        Tracking { settle_s: self.config.settle_s, rms_error_m: rms, max_error_m: self.max_error_m }
+        Tracking {
+            settle_s: self.config.settle_s,
+            rms_error_m: rms,
+            max_error_m: self.max_error_m,
+        }
     }
 
     /// Effort integrals so far.
@@ -289,7 +306,11 @@ impl MetricsRecorder {
 }
 
 fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>().sqrt()
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 fn total_variation(a: &[f64; ROTOR_COUNT], b: &[f64; ROTOR_COUNT]) -> f64 {
@@ -347,7 +368,9 @@ mod tests {
 
     #[test]
     fn recovery_is_the_last_exit_from_the_band() {
-        let s = scenario("[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 1.0\n[[faults]]\nt_s = 20.0\nmotor = 5\nloss = 1.0\n");
+        let s = scenario(
+            "[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 1.0\n[[faults]]\nt_s = 20.0\nmotor = 5\nloss = 1.0\n[metrics]\nrecovery_band_m = 0.05\nrecovery_band_factor = 1.5\n",
+        );
         // Fault 1: deviation 0.3 m for 2 s, back to 0.01; fault 2: never recovers.
         let m = run(&s, |t| match t {
             t if (10.0..12.0).contains(&t) => 0.3,
@@ -357,7 +380,11 @@ mod tests {
         let r = m.fault_reports(&s.faults);
         assert_eq!(r.len(), 2);
         assert!((r[0].max_deviation_m - 0.3).abs() < 1e-12);
-        assert!((r[0].recovery_s.unwrap() - 2.0).abs() < 1e-9, "{:?}", r[0].recovery_s);
+        assert!(
+            (r[0].recovery_s.unwrap() - 2.0).abs() < 1e-9,
+            "{:?}",
+            r[0].recovery_s
+        );
         assert_eq!(r[0].recovery_band_m, 0.05);
         assert_eq!(r[1].recovery_s, None);
     }
@@ -365,7 +392,13 @@ mod tests {
     #[test]
     fn recovery_band_scales_with_the_pre_fault_error() {
         let s = scenario("[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 1.0\n");
-        let m = run(&s, |t| if (10.0..11.0).contains(&t) { 0.5 } else { 0.1 });
+        let m = run(&s, |t| {
+            if (10.0..11.0).contains(&t) {
+                0.5
+            } else {
+                0.075
+            }
+        });
         let r = m.fault_reports(&s.faults);
         assert!((r[0].recovery_band_m - 0.15).abs() < 1e-12);
         assert!((r[0].recovery_s.unwrap() - 1.0).abs() < 1e-9);

@@ -84,17 +84,49 @@ pub struct Rotor {
 
 /// The eight rotors in motor-number order. Pairs on one arm spin opposite ways.
 pub const ROTORS: [Rotor; ROTOR_COUNT] = {
-    use core::f64::consts::FRAC_PI_4;
     use Spin::{Clockwise as Cw, CounterClockwise as Ccw};
+    use core::f64::consts::FRAC_PI_4;
     [
-        Rotor { number: 1, arm_angle_rad: -FRAC_PI_4, spin: Ccw },
-        Rotor { number: 2, arm_angle_rad: -FRAC_PI_4, spin: Cw },
-        Rotor { number: 3, arm_angle_rad: -3.0 * FRAC_PI_4, spin: Cw },
-        Rotor { number: 4, arm_angle_rad: -3.0 * FRAC_PI_4, spin: Ccw },
-        Rotor { number: 5, arm_angle_rad: 3.0 * FRAC_PI_4, spin: Ccw },
-        Rotor { number: 6, arm_angle_rad: 3.0 * FRAC_PI_4, spin: Cw },
-        Rotor { number: 7, arm_angle_rad: FRAC_PI_4, spin: Cw },
-        Rotor { number: 8, arm_angle_rad: FRAC_PI_4, spin: Ccw },
+        Rotor {
+            number: 1,
+            arm_angle_rad: -FRAC_PI_4,
+            spin: Ccw,
+        },
+        Rotor {
+            number: 2,
+            arm_angle_rad: -FRAC_PI_4,
+            spin: Cw,
+        },
+        Rotor {
+            number: 3,
+            arm_angle_rad: -3.0 * FRAC_PI_4,
+            spin: Cw,
+        },
+        Rotor {
+            number: 4,
+            arm_angle_rad: -3.0 * FRAC_PI_4,
+            spin: Ccw,
+        },
+        Rotor {
+            number: 5,
+            arm_angle_rad: 3.0 * FRAC_PI_4,
+            spin: Ccw,
+        },
+        Rotor {
+            number: 6,
+            arm_angle_rad: 3.0 * FRAC_PI_4,
+            spin: Cw,
+        },
+        Rotor {
+            number: 7,
+            arm_angle_rad: FRAC_PI_4,
+            spin: Cw,
+        },
+        Rotor {
+            number: 8,
+            arm_angle_rad: FRAC_PI_4,
+            spin: Ccw,
+        },
     ]
 };
 
@@ -132,7 +164,10 @@ impl VehicleParams {
             ),
             ("rotor_speed_max_rad_s", self.rotor_speed_max_rad_s),
             ("motor_time_constant_up_s", self.motor_time_constant_up_s),
-            ("motor_time_constant_down_s", self.motor_time_constant_down_s),
+            (
+                "motor_time_constant_down_s",
+                self.motor_time_constant_down_s,
+            ),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {
@@ -151,7 +186,8 @@ impl VehicleParams {
                 ),
             ));
         }
-        let max_thrust = 8.0 * self.thrust_coefficient_n_s2_rad2 * self.rotor_speed_max_rad_s.powi(2);
+        let max_thrust =
+            8.0 * self.thrust_coefficient_n_s2_rad2 * self.rotor_speed_max_rad_s.powi(2);
         if max_thrust <= self.mass_kg * self.gravity_m_s2 {
             return Err((
                 "rotor_speed_max_rad_s",
@@ -188,9 +224,18 @@ mod tests {
     #[test]
     fn default_parameters_are_valid_and_bad_ones_are_named() {
         assert_eq!(VehicleParams::default().validate(), Ok(()));
-        let bad = VehicleParams { mass_kg: -1.0, ..Default::default() };
+        let bad = VehicleParams {
+            mass_kg: -1.0,
+            ..Default::default()
+        };
         assert_eq!(bad.validate().map_err(|e| e.0), Err("mass_kg"));
-        let weak = VehicleParams { rotor_speed_max_rad_s: 300.0, ..Default::default() };
-        assert_eq!(weak.validate().map_err(|e| e.0), Err("rotor_speed_max_rad_s"));
+        let weak = VehicleParams {
+            rotor_speed_max_rad_s: 300.0,
+            ..Default::default()
+        };
+        assert_eq!(
+            weak.validate().map_err(|e| e.0),
+            Err("rotor_speed_max_rad_s")
+        );
     }
 }

@@ -125,7 +125,11 @@ impl FaultSpec {
 pub fn frame_at_or_after(t_s: f64) -> u64 {
     let x = t_s / FRAME_PERIOD_S;
     let nearest = x.round();
-    if (x - nearest).abs() < 1e-6 { nearest as u64 } else { x.ceil() as u64 }
+    if (x - nearest).abs() < 1e-6 {
+        nearest as u64
+    } else {
+        x.ceil() as u64
+    }
 }
 
 /// Optional measurement noise on the state the plant publishes. All default to 0 (off).
@@ -162,10 +166,10 @@ pub struct MetricsConfig {
     /// Tracking metrics ignore the first `settle_s` seconds (the take-off transient), s.
     /// Default 5.
     pub settle_s: f64,
-    /// Smallest recovery band, m. Default 0.05. See [`crate::metrics`] for the rule.
+    /// Smallest recovery band, m. Default 0.005. See [`crate::metrics`] for the rule.
     pub recovery_band_m: f64,
     /// The band is also at least this factor times the largest error in the
-    /// `pre_fault_window_s` before the fault. Default 1.5.
+    /// `pre_fault_window_s` before the fault. Default 2.
     pub recovery_band_factor: f64,
     /// Length of the pre-fault window, s. Default 5.
     pub pre_fault_window_s: f64,
@@ -175,8 +179,8 @@ impl Default for MetricsConfig {
     fn default() -> Self {
         Self {
             settle_s: 5.0,
-            recovery_band_m: 0.05,
-            recovery_band_factor: 1.5,
+            recovery_band_m: 0.005,
+            recovery_band_factor: 2.0,
             pre_fault_window_s: 5.0,
         }
     }
@@ -192,7 +196,9 @@ pub struct OutputConfig {
 
 impl Default for OutputConfig {
     fn default() -> Self {
-        Self { timeseries_every_frames: 10 }
+        Self {
+            timeseries_every_frames: 10,
+        }
     }
 }
 
@@ -249,7 +255,10 @@ pub enum ScenarioError {
 }
 
 fn invalid(field: impl Into<String>, problem: impl Into<String>) -> ScenarioError {
-    ScenarioError::Invalid { field: field.into(), problem: problem.into() }
+    ScenarioError::Invalid {
+        field: field.into(),
+        problem: problem.into(),
+    }
 }
 
 impl Scenario {
@@ -288,20 +297,34 @@ impl Scenario {
         {
             return Err(invalid(
                 "name",
-                format!("may hold only letters, digits, '-', '_' and '.', got {:?}", self.name),
+                format!(
+                    "may hold only letters, digits, '-', '_' and '.', got {:?}",
+                    self.name
+                ),
             ));
         }
         if !(self.duration_s.is_finite() && self.duration_s >= FRAME_PERIOD_S) {
             return Err(invalid(
                 "duration_s",
-                format!("must be at least one frame (0.001 s), got {}", self.duration_s),
+                format!(
+                    "must be at least one frame (0.001 s), got {}",
+                    self.duration_s
+                ),
             ));
         }
         if self.duration_s > 86_400.0 {
-            return Err(invalid("duration_s", format!("must be at most 86400 s, got {}", self.duration_s)));
+            return Err(invalid(
+                "duration_s",
+                format!("must be at most 86400 s, got {}", self.duration_s),
+            ));
         }
         match self.trajectory {
-            TrajectorySpec::Helix { radius_m, center_m, angular_rate_rad_s, climb_rate_m_s } => {
+            TrajectorySpec::Helix {
+                radius_m,
+                center_m,
+                angular_rate_rad_s,
+                climb_rate_m_s,
+            } => {
                 let values = [
                     ("trajectory.radius_m", radius_m),
                     ("trajectory.center_m[0]", center_m[0]),
@@ -315,19 +338,27 @@ impl Scenario {
                     }
                 }
                 if radius_m < 0.0 {
-                    return Err(invalid("trajectory.radius_m", format!("must be >= 0, got {radius_m}")));
+                    return Err(invalid(
+                        "trajectory.radius_m",
+                        format!("must be >= 0, got {radius_m}"),
+                    ));
                 }
                 if climb_rate_m_s < 0.0 {
                     return Err(invalid(
                         "trajectory.climb_rate_m_s",
-                        format!("must be >= 0 (the helix starts on the ground), got {climb_rate_m_s}"),
+                        format!(
+                            "must be >= 0 (the helix starts on the ground), got {climb_rate_m_s}"
+                        ),
                     ));
                 }
             }
             TrajectorySpec::Hover { position_m } => {
                 for (i, v) in position_m.iter().enumerate() {
                     if !v.is_finite() {
-                        return Err(invalid(format!("trajectory.position_m[{i}]"), format!("must be finite, got {v}")));
+                        return Err(invalid(
+                            format!("trajectory.position_m[{i}]"),
+                            format!("must be finite, got {v}"),
+                        ));
                     }
                 }
                 if position_m[2] < 0.0 {
@@ -343,11 +374,17 @@ impl Scenario {
             if !(f.t_s.is_finite() && f.t_s >= 0.0 && f.t_s <= self.duration_s) {
                 return Err(invalid(
                     field("t_s"),
-                    format!("must lie within the run, 0..={} s, got {}", self.duration_s, f.t_s),
+                    format!(
+                        "must lie within the run, 0..={} s, got {}",
+                        self.duration_s, f.t_s
+                    ),
                 ));
             }
             if !(1..=ROTOR_COUNT as u8).contains(&f.motor) {
-                return Err(invalid(field("motor"), format!("must be 1..=8, got {}", f.motor)));
+                return Err(invalid(
+                    field("motor"),
+                    format!("must be 1..=8, got {}", f.motor),
+                ));
             }
             if f.loss.is_none() && f.noise_sigma_rad_s.is_none() {
                 return Err(invalid(
@@ -358,12 +395,18 @@ impl Scenario {
             if let Some(loss) = f.loss
                 && !(loss.is_finite() && (0.0..=1.0).contains(&loss))
             {
-                return Err(invalid(field("loss"), format!("must be within 0..=1, got {loss}")));
+                return Err(invalid(
+                    field("loss"),
+                    format!("must be within 0..=1, got {loss}"),
+                ));
             }
             if let Some(sigma) = f.noise_sigma_rad_s
                 && !(sigma.is_finite() && sigma >= 0.0)
             {
-                return Err(invalid(field("noise_sigma_rad_s"), format!("must be >= 0, got {sigma}")));
+                return Err(invalid(
+                    field("noise_sigma_rad_s"),
+                    format!("must be >= 0, got {sigma}"),
+                ));
             }
         }
         self.vehicle
@@ -393,7 +436,10 @@ impl Scenario {
             }
         }
         if self.output.timeseries_every_frames == 0 {
-            return Err(invalid("output.timeseries_every_frames", "must be at least 1"));
+            return Err(invalid(
+                "output.timeseries_every_frames",
+                "must be at least 1",
+            ));
         }
         Ok(())
     }
@@ -435,7 +481,10 @@ mod tests {
     fn partial_vehicle_table_overrides_only_what_it_names() {
         let s = Scenario::from_toml_str(&format!("{MINIMAL}\n[vehicle]\nmass_kg = 2.5\n")).unwrap();
         assert_eq!(s.vehicle.mass_kg, 2.5);
-        assert_eq!(s.vehicle.arm_length_m, VehicleParams::default().arm_length_m);
+        assert_eq!(
+            s.vehicle.arm_length_m,
+            VehicleParams::default().arm_length_m
+        );
     }
 
     fn error_of(text: &str) -> String {
@@ -484,7 +533,12 @@ mod tests {
 
     #[test]
     fn fault_start_frames_round_up_to_a_frame_boundary() {
-        let f = FaultSpec { t_s: 75.0, motor: 1, loss: Some(1.0), noise_sigma_rad_s: None };
+        let f = FaultSpec {
+            t_s: 75.0,
+            motor: 1,
+            loss: Some(1.0),
+            noise_sigma_rad_s: None,
+        };
         assert_eq!(f.start_frame(), 75_000);
         let f = FaultSpec { t_s: 0.0105, ..f };
         assert_eq!(f.start_frame(), 11);

@@ -85,7 +85,9 @@ impl FixedAllocator {
     /// Builds the allocator for `params`.
     pub fn new(params: &VehicleParams) -> Result<Self, AllocatorError> {
         let b = effectiveness_matrix(params);
-        let gram_inv = (b * b.transpose()).try_inverse().ok_or(AllocatorError::RankDeficient)?;
+        let gram_inv = (b * b.transpose())
+            .try_inverse()
+            .ok_or(AllocatorError::RankDeficient)?;
         Ok(Self {
             pseudo_inverse: b.transpose() * gram_inv,
             min_sq_rad2_s2: params.rotor_speed_min_rad_s.powi(2),
@@ -189,8 +191,11 @@ mod tests {
         let w = alloc.allocate(200.0, &[0.0; 3]);
         assert!(w.iter().all(|&s| s == p.rotor_speed_max_rad_s));
         let w = alloc.allocate(0.0, &[2.0, 0.0, 0.0]);
-        assert!(w.iter().all(|&s| (0.0..=p.rotor_speed_max_rad_s).contains(&s)));
-        assert!(w.iter().any(|&s| s == 0.0));
+        assert!(
+            w.iter()
+                .all(|&s| (0.0..=p.rotor_speed_max_rad_s).contains(&s))
+        );
+        assert!(w.contains(&0.0));
     }
 
     #[test]

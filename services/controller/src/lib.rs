@@ -1,0 +1,255 @@
+//! Flight controllers: the references, the position loop, and the inner loops of the passive
+//! methods — super-twisting sliding mode ([`sta`]) and the PID baseline ([`pid`]).
+//!
+//! # Layout
+//! - [`reference`]: the helix of eq. (23) and hover-at-point, pure functions of time.
+//! - [`gains`]: every gain, documented with how it was chosen and what it satisfies.
+//! - [`sta`], [`pid`]: one axis of each inner-loop law, plain structs.
+//! - [`FlightController`]: the cascade. A PD position loop with the reference's acceleration
+//!   fed forward maps the x–y error to desired roll and pitch (small-angle inversion, tilt
+//!   limited); the inner loop (STA or PID) tracks z, φ, θ, ψ and the model inversion
+//!   u = g⁻¹(v − f(x)) of the corrected eq. (14) turns its commanded accelerations into the
+//!   virtual input U = (u_f, τφ, τθ, τψ).
+//!
+//! Time is handed in: [`FlightController::step`] uses the sample's frame time and the fixed
+//! frame period, never a clock, so tests step it by hand.
+
+#![forbid(unsafe_code)]
+
+pub mod gains;
+pub mod pid;
+pub mod reference;
+pub mod sta;
+
+use shared_types::messages::{Header, StateSample, VirtualInput};
+use shared_types::params::VehicleParams;
+use shared_types::scenario::{Method, TrajectorySpec};
+
+use crate::gains::Gains;
+use crate::pid::Pid;
+use crate::reference::{Reference, Trajectory};
+use crate::sta::SuperTwisting;
+
+/// Desired roll and pitch from a desired horizontal acceleration (small-angle inversion of
+/// ẍ = (θcosψ + φsinψ)g, ÿ = (θsinψ − φcosψ)g), each limited to ±`max_tilt_rad`.
+pub fn attitude_from_acceleration(
+    accel_x_m_s2: f64,
+    accel_y_m_s2: f64,
+    yaw_rad: f64,
+    gravity_m_s2: f64,
+    max_tilt_rad: f64,
+) -> (f64, f64) {
+    let (s, c) = yaw_rad.sin_cos();
+    let pitch = (accel_x_m_s2 * c + accel_y_m_s2 * s) / gravity_m_s2;
+    let roll = (accel_x_m_s2 * s - accel_y_m_s2 * c) / gravity_m_s2;
+    (
+        roll.clamp(-max_tilt_rad, max_tilt_rad),
+        pitch.clamp(-max_tilt_rad, max_tilt_rad),
+    )
+}
+
+/// The inner loop on (z, φ, θ, ψ).
+#[derive(Debug, Clone, Copy)]
+enum InnerLoop {
+    Sta([SuperTwisting; 4]),
+    Pid([Pid; 4]),
+}
+
+/// The cascade controller of one method.
+#[derive(Debug, Clone)]
+pub struct FlightController {
+    params: VehicleParams,
+    trajectory: Trajectory,
+    gains: Gains,
+    inner: InnerLoop,
+}
+
+impl FlightController {
+    /// A controller for `method` flying `trajectory` with the default gains.
+    pub fn new(method: Method, params: VehicleParams, trajectory: TrajectorySpec) -> Self {
+        Self::with_gains(method, params, trajectory, Gains::default())
+    }
+
+    /// A controller with explicit gains.
+    pub fn with_gains(
+        method: Method,
+        params: VehicleParams,
+        trajectory: TrajectorySpec,
+        gains: Gains,
+    ) -> Self {
+        let inner = match method {
+            Method::Sta => InnerLoop::Sta(gains.sta.map(SuperTwisting::new)),
+            Method::Pid => InnerLoop::Pid(gains.pid.map(Pid::new)),
+        };
+        Self {
+            params,
+            trajectory: Trajectory::new(trajectory),
+            gains,
+            inner,
+        }
+    }
+
+    /// The reference at the sample's time.
+    pub fn reference(&self, t_s: f64) -> Reference {
+        self.trajectory.at(t_s)
+    }
+
+    /// Computes the virtual input for one frame's state sample; `dt_s` is the frame period.
+    pub fn step(&mut self, state: &StateSample, dt_s: f64) -> VirtualInput {
+        let p = &self.params;
+        let r = self.trajectory.at(state.header.sim_time_s);
+        let [roll, pitch, yaw] = state.attitude_rad;
+        let [roll_rate, pitch_rate, yaw_rate] = state.euler_rate_rad_s;
+
+        // Position loop: PD with the reference acceleration fed forward.
+        let pl = self.gains.position;
+        let accel = |k: usize| {
+            r.acceleration_m_s2[k]
+                + pl.kp * (r.position_m[k] - state.position_m[k])
+                + pl.kd * (r.velocity_m_s[k] - state.velocity_m_s[k])
+        };
+        let (roll_ref, pitch_ref) =
+            attitude_from_acceleration(accel(0), accel(1), yaw, p.gravity_m_s2, pl.max_tilt_rad);
+
+        // Inner loop: commanded accelerations of z, φ, θ, ψ. The attitude references are
+        // treated as quasi-static (their rates and accelerations taken as zero).
+        let errors = [
+            (
+                r.position_m[2] - state.position_m[2],
+                r.velocity_m_s[2] - state.velocity_m_s[2],
+                r.acceleration_m_s2[2],
+            ),
+            (roll_ref - roll, -roll_rate, 0.0),
+            (pitch_ref - pitch, -pitch_rate, 0.0),
+            (wrap_angle(r.yaw_rad - yaw), -yaw_rate, 0.0),
+        ];
+        let mut v = [0.0; 4];
+        match &mut self.inner {
+            InnerLoop::Sta(axes) => {
+                for ((out, axis), (e, e_dot, acc)) in v.iter_mut().zip(axes.iter_mut()).zip(errors)
+                {
+                    *out = axis.step(e, e_dot, acc, dt_s);
+                }
+            }
+            InnerLoop::Pid(axes) => {
+                for ((out, axis), (e, e_dot, acc)) in v.iter_mut().zip(axes.iter_mut()).zip(errors)
+                {
+                    *out = axis.step(e, e_dot, acc, dt_s);
+                }
+            }
+        }
+
+        // Model inversion u = g⁻¹(v − f), corrected eq. (14).
+        let [ixx, iyy, izz] = p.inertia_kg_m2;
+        let tilt_cos = (roll.cos() * pitch.cos()).max(0.5);
+        let thrust_n = (p.mass_kg * (v[0] + p.gravity_m_s2) / tilt_cos).max(0.0);
+        let torque_n_m = [
+            ixx * v[1] - (iyy - izz) * pitch_rate * yaw_rate,
+            iyy * v[2] - (izz - ixx) * roll_rate * yaw_rate,
+            izz * v[3] - (ixx - iyy) * roll_rate * pitch_rate,
+        ];
+        VirtualInput {
+            header: Header {
+                frame: state.header.frame,
+                sim_time_s: state.header.sim_time_s,
+                ..state.header
+            },
+            thrust_n,
+            torque_n_m,
+            position_ref_m: r.position_m,
+            attitude_ref_rad: [roll_ref, pitch_ref, r.yaw_rad],
+        }
+    }
+}
+
+/// Wraps an angle difference into (−π, π].
+fn wrap_angle(a: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    let w = a.rem_euclid(two_pi);
+    if w > std::f64::consts::PI {
+        w - two_pi
+    } else {
+        w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hover_sample(z: f64) -> StateSample {
+        StateSample {
+            position_m: [0.0, 0.0, z],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn level_at_the_reference_commands_hover_thrust_and_no_torque() {
+        let p = VehicleParams::default();
+        for method in Method::ALL {
+            let mut c = FlightController::new(
+                method,
+                p,
+                TrajectorySpec::Hover {
+                    position_m: [0.0, 0.0, 2.0],
+                },
+            );
+            let u = c.step(&hover_sample(2.0), 1e-3);
+            assert!(
+                (u.thrust_n - p.mass_kg * p.gravity_m_s2).abs() < 1e-9,
+                "{method}: {}",
+                u.thrust_n
+            );
+            assert_eq!(u.torque_n_m, [0.0; 3]);
+        }
+    }
+
+    #[test]
+    fn below_the_reference_commands_more_thrust() {
+        let p = VehicleParams::default();
+        for method in Method::ALL {
+            let mut c = FlightController::new(
+                method,
+                p,
+                TrajectorySpec::Hover {
+                    position_m: [0.0, 0.0, 2.0],
+                },
+            );
+            let u = c.step(&hover_sample(1.5), 1e-3);
+            assert!(u.thrust_n > p.mass_kg * p.gravity_m_s2, "{method}");
+        }
+    }
+
+    #[test]
+    fn a_reference_ahead_in_x_pitches_forward_and_one_to_the_left_rolls_left() {
+        // Positive pitch tilts thrust towards +x; negative roll tilts it towards +y.
+        let (roll, pitch) = attitude_from_acceleration(1.0, 0.0, 0.0, 9.81, 0.3);
+        assert!(pitch > 0.0 && roll.abs() < 1e-12);
+        let (roll, pitch) = attitude_from_acceleration(0.0, 1.0, 0.0, 9.81, 0.3);
+        assert!(roll < 0.0 && pitch.abs() < 1e-12);
+        let (roll, _) = attitude_from_acceleration(0.0, 100.0, 0.0, 9.81, 0.3);
+        assert_eq!(roll, -0.3);
+    }
+
+    #[test]
+    fn yaw_error_wraps() {
+        assert!((wrap_angle(2.0 * std::f64::consts::PI - 0.1) + 0.1).abs() < 1e-12);
+        assert!((wrap_angle(-0.1) + 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn controller_is_deterministic_given_the_same_samples() {
+        let p = VehicleParams::default();
+        let mut a = FlightController::new(Method::Sta, p, TrajectorySpec::paper_helix());
+        let mut b = a.clone();
+        let s = StateSample {
+            position_m: [12.4, 7.6, 0.1],
+            attitude_rad: [0.01, -0.02, 0.0],
+            ..Default::default()
+        };
+        for _ in 0..100 {
+            assert_eq!(a.step(&s, 1e-3), b.step(&s, 1e-3));
+        }
+    }
+}

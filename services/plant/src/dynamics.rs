@@ -31,7 +31,10 @@ pub struct ActuatorCondition {
 impl ActuatorCondition {
     /// Every rotor fully effective, no noise.
     pub const fn healthy() -> Self {
-        Self { effectiveness: [1.0; ROTOR_COUNT], speed_noise_rad_s: [0.0; ROTOR_COUNT] }
+        Self {
+            effectiveness: [1.0; ROTOR_COUNT],
+            speed_noise_rad_s: [0.0; ROTOR_COUNT],
+        }
     }
 }
 
@@ -110,7 +113,8 @@ pub fn rk4_step(
     let k4 = derivative(params, &axpy(x, dt_s, &k3), cmd, condition);
     let mut next: [f64; STATE_LEN] =
         std::array::from_fn(|i| x[i] + dt_s / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-    let norm = (next[6] * next[6] + next[7] * next[7] + next[8] * next[8] + next[9] * next[9]).sqrt();
+    let norm =
+        (next[6] * next[6] + next[7] * next[7] + next[8] * next[8] + next[9] * next[9]).sqrt();
     for v in &mut next[6..10] {
         *v /= norm;
     }

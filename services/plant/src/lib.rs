@@ -90,7 +90,11 @@ impl PlantState {
     /// Euler angle rates from the body rates, rad/s.
     pub fn euler_rate_rad_s(&self) -> [f64; 3] {
         let [roll, pitch, _] = self.euler_rad();
-        let (p, q, r) = (self.body_rate_rad_s.x, self.body_rate_rad_s.y, self.body_rate_rad_s.z);
+        let (p, q, r) = (
+            self.body_rate_rad_s.x,
+            self.body_rate_rad_s.y,
+            self.body_rate_rad_s.z,
+        );
         let (s, c) = roll.sin_cos();
         let cos_pitch = pitch.cos();
         [
@@ -151,7 +155,10 @@ impl std::fmt::Display for PlantError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             PlantError::TooManyFaults(n) => {
-                write!(f, "the scenario has {n} faults; the plant holds at most {MAX_FAULTS}")
+                write!(
+                    f,
+                    "the scenario has {n} faults; the plant holds at most {MAX_FAULTS}"
+                )
             }
         }
     }
@@ -188,7 +195,12 @@ impl Plant {
         if faults.len() > MAX_FAULTS {
             return Err(PlantError::TooManyFaults(faults.len()));
         }
-        let placeholder = FaultSpec { t_s: 0.0, motor: 1, loss: None, noise_sigma_rad_s: None };
+        let placeholder = FaultSpec {
+            t_s: 0.0,
+            motor: 1,
+            loss: None,
+            noise_sigma_rad_s: None,
+        };
         let mut table = [(u64::MAX, placeholder); MAX_FAULTS];
         for (slot, f) in table.iter_mut().zip(faults) {
             *slot = (f.start_frame(), *f);
@@ -263,7 +275,11 @@ impl Plant {
             add_noise(rng, &mut sample.attitude_rad, n.attitude_sigma_rad);
             add_noise(rng, &mut sample.euler_rate_rad_s, n.rate_sigma_rad_s);
             add_noise(rng, &mut sample.body_rate_rad_s, n.rate_sigma_rad_s);
-            add_noise(rng, &mut sample.rotor_speed_rad_s, n.rotor_speed_sigma_rad_s);
+            add_noise(
+                rng,
+                &mut sample.rotor_speed_rad_s,
+                n.rotor_speed_sigma_rad_s,
+            );
         }
         sample
     }
@@ -282,7 +298,12 @@ impl Plant {
             }
             self.next_fault += 1;
         }
-        for (noise, &sigma) in self.condition.speed_noise_rad_s.iter_mut().zip(&self.noise_sigma_rad_s) {
+        for (noise, &sigma) in self
+            .condition
+            .speed_noise_rad_s
+            .iter_mut()
+            .zip(&self.noise_sigma_rad_s)
+        {
             *noise = if sigma > 0.0 {
                 let z: f64 = StandardNormal.sample(&mut self.motor_rng);
                 sigma * z
@@ -291,10 +312,18 @@ impl Plant {
             };
         }
         let cmd: [f64; ROTOR_COUNT] = std::array::from_fn(|i| {
-            rotor_speed_cmd_rad_s[i]
-                .clamp(self.params.rotor_speed_min_rad_s, self.params.rotor_speed_max_rad_s)
+            rotor_speed_cmd_rad_s[i].clamp(
+                self.params.rotor_speed_min_rad_s,
+                self.params.rotor_speed_max_rad_s,
+            )
         });
-        self.state = dynamics::rk4_step(&self.params, &self.state, &cmd, &self.condition, FRAME_PERIOD_S);
+        self.state = dynamics::rk4_step(
+            &self.params,
+            &self.state,
+            &cmd,
+            &self.condition,
+            FRAME_PERIOD_S,
+        );
         self.frame += 1;
     }
 }

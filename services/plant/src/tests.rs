@@ -27,7 +27,11 @@ fn free_fall_matches_the_closed_form() {
     let g = params().gravity_m_s2;
     assert!((s.position_m.x - 1.5 * t).abs() < 1e-9);
     assert!((s.position_m.y + 0.5 * t).abs() < 1e-9);
-    assert!((s.position_m.z - (100.0 + 2.0 * t - 0.5 * g * t * t)).abs() < 1e-9, "{}", s.position_m.z);
+    assert!(
+        (s.position_m.z - (100.0 + 2.0 * t - 0.5 * g * t * t)).abs() < 1e-9,
+        "{}",
+        s.position_m.z
+    );
     assert!((s.velocity_m_s.z - (2.0 - g * t)).abs() < 1e-9);
 }
 
@@ -40,7 +44,11 @@ fn hover_is_an_equilibrium() {
         p.step(&hover);
     }
     let s = p.state();
-    assert!((s.position_m - Vector3::new(1.0, 2.0, 3.0)).norm() < 1e-6, "{}", s.position_m);
+    assert!(
+        (s.position_m - Vector3::new(1.0, 2.0, 3.0)).norm() < 1e-6,
+        "{}",
+        s.position_m
+    );
     assert!(s.velocity_m_s.norm() < 1e-6);
     assert!(s.tilt_rad() < 1e-9);
 }
@@ -48,7 +56,10 @@ fn hover_is_an_equilibrium() {
 #[test]
 fn torque_free_spin_conserves_angular_momentum_and_energy() {
     // An asymmetric body tumbling near its intermediate axis exercises ω × Iω fully.
-    let p_asym = VehicleParams { inertia_kg_m2: [0.02, 0.035, 0.05], ..params() };
+    let p_asym = VehicleParams {
+        inertia_kg_m2: [0.02, 0.035, 0.05],
+        ..params()
+    };
     let mut init = PlantState::at_rest_in_hover(&p_asym, [0.0, 0.0, 1000.0]);
     init.rotor_speed_rad_s = [0.0; ROTOR_COUNT];
     init.body_rate_rad_s = Vector3::new(0.3, 4.0, -0.7);
@@ -64,7 +75,10 @@ fn torque_free_spin_conserves_angular_momentum_and_energy() {
         p.step(&[0.0; ROTOR_COUNT]);
         let s = p.state();
         let l = s.angular_momentum_world(&p_asym);
-        assert!((l - l0).norm() < 1e-9 * l0.norm(), "momentum drifted: {l} vs {l0}");
+        assert!(
+            (l - l0).norm() < 1e-9 * l0.norm(),
+            "momentum drifted: {l} vs {l0}"
+        );
         assert!((energy(&s) - e0).abs() < 1e-9 * e0);
         max_axis_change = max_axis_change.max((s.body_rate_rad_s - init.body_rate_rad_s).norm());
     }
@@ -101,30 +115,54 @@ fn motors_follow_a_first_order_lag_with_separate_up_and_down_constants() {
     // h/τ = 0.08 is about 1e-5 rad/s here.
     let up = 500.0 + 100.0 * (1.0 - (-2.0f64).exp());
     let down = 500.0 - 100.0 * (1.0 - (-1.0f64).exp());
-    assert!((s.rotor_speed_rad_s[0] - up).abs() < 1e-4, "{}", s.rotor_speed_rad_s[0]);
-    assert!((s.rotor_speed_rad_s[1] - down).abs() < 1e-4, "{}", s.rotor_speed_rad_s[1]);
+    assert!(
+        (s.rotor_speed_rad_s[0] - up).abs() < 1e-4,
+        "{}",
+        s.rotor_speed_rad_s[0]
+    );
+    assert!(
+        (s.rotor_speed_rad_s[1] - down).abs() < 1e-4,
+        "{}",
+        s.rotor_speed_rad_s[1]
+    );
 }
 
 #[test]
 fn commands_beyond_the_speed_limit_are_clamped() {
-    let mut p = plant(PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 100.0]), &[]);
+    let mut p = plant(
+        PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 100.0]),
+        &[],
+    );
     for _ in 0..1000 {
         p.step(&[5000.0; ROTOR_COUNT]);
     }
     let max = params().rotor_speed_max_rad_s;
-    assert!(p.state().rotor_speed_rad_s.iter().all(|&w| w <= max + 1e-9 && w > max - 1e-3));
+    assert!(
+        p.state()
+            .rotor_speed_rad_s
+            .iter()
+            .all(|&w| w <= max + 1e-9 && w > max - 1e-3)
+    );
 }
 
 #[test]
 fn total_loss_removes_the_rotors_contribution_from_its_start_frame() {
-    let fault = FaultSpec { t_s: 0.5, motor: 3, loss: Some(1.0), noise_sigma_rad_s: None };
+    let fault = FaultSpec {
+        t_s: 0.5,
+        motor: 3,
+        loss: Some(1.0),
+        noise_sigma_rad_s: None,
+    };
     let init = PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 10.0]);
     let hover = init.rotor_speed_rad_s;
     let mut p = plant(init, &[fault]);
     for _ in 0..500 {
         p.step(&hover);
     }
-    assert!(p.state().body_rate_rad_s.norm() < 1e-9, "no fault before 0.5 s");
+    assert!(
+        p.state().body_rate_rad_s.norm() < 1e-9,
+        "no fault before 0.5 s"
+    );
     p.step(&hover);
     assert_eq!(p.condition().effectiveness[2], 0.0);
     let w = p.state().body_rate_rad_s;
@@ -135,7 +173,12 @@ fn total_loss_removes_the_rotors_contribution_from_its_start_frame() {
 
 #[test]
 fn rotor_noise_is_seeded_and_starts_at_its_time() {
-    let fault = FaultSpec { t_s: 0.1, motor: 1, loss: None, noise_sigma_rad_s: Some(40.0) };
+    let fault = FaultSpec {
+        t_s: 0.1,
+        motor: 1,
+        loss: None,
+        noise_sigma_rad_s: Some(40.0),
+    };
     let init = PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 10.0]);
     let hover = init.rotor_speed_rad_s;
     let run = |seed| {
@@ -160,7 +203,10 @@ fn rotor_noise_is_seeded_and_starts_at_its_time() {
 #[test]
 fn sensor_noise_leaves_the_true_state_and_motor_noise_alone() {
     let init = PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 10.0]);
-    let noisy = SensorNoise { position_sigma_m: 0.01, ..Default::default() };
+    let noisy = SensorNoise {
+        position_sigma_m: 0.01,
+        ..Default::default()
+    };
     let mut a = Plant::new(params(), init, &[], noisy, 3).unwrap();
     let mut b = Plant::new(params(), init, &[], SensorNoise::default(), 3).unwrap();
     let ma = a.measure();
@@ -185,6 +231,10 @@ fn euler_rates_match_a_numerical_derivative() {
     let e1 = p.state().euler_rad();
     for k in 0..3 {
         let numeric = (e1[k] - e0[k]) / FRAME_PERIOD_S;
-        assert!((numeric - rates[k]).abs() < 2e-3, "axis {k}: {numeric} vs {}", rates[k]);
+        assert!(
+            (numeric - rates[k]).abs() < 2e-3,
+            "axis {k}: {numeric} vs {}",
+            rates[k]
+        );
     }
 }

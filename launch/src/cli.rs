@@ -1,0 +1,201 @@
+//! The `octo` command line.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand, ValueEnum};
+use shared_types::scenario::{Method, Scenario};
+
+use crate::{EXIT_BAD_INPUT, EXIT_FAILURE, output, sim};
+
+/// octoftc: fault-tolerant flight control for a coaxial octorotor.
+///
+/// Runs the seed paper's scenarios (fault-free, partial-loss, total-loss, motor-noise; see
+/// launch/scenarios/) with the passive super-twisting controller or the PID baseline, and
+/// writes a run folder with summary.json and timeseries.csv.
+#[derive(Debug, Parser)]
+#[command(name = "octo", version, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scenario in-process (one process, as fast as possible: the reference result).
+    Sim(SimArgs),
+    /// Fly every method through the paper's four scenarios in-process (in parallel) and write
+    /// the comparison table (Markdown and JSON) with each run's folder.
+    Compare(CompareArgs),
+}
+
+/// Arguments of `octo compare`.
+#[derive(Debug, clap::Args)]
+pub struct CompareArgs {
+    /// Folder for the comparison and the run folders (default: runs/compare-<UTC time>/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Folder holding fault-free.toml, partial-loss.toml, total-loss.toml, motor-noise.toml.
+    #[arg(long, value_name = "DIR", default_value = "launch/scenarios")]
+    pub scenarios: PathBuf,
+    /// Also replace the generated results block of this README (between its markers).
+    #[arg(long, value_name = "FILE")]
+    pub readme: Option<PathBuf>,
+    /// Override every scenario's duration, s (faults after it are dropped).
+    #[arg(long, value_name = "S")]
+    pub duration_s: Option<f64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Method names accepted on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// PID baseline (PD position loop, PID altitude and attitude, fixed allocation).
+    Pid,
+    /// Passive FTC: super-twisting sliding mode on z, roll, pitch, yaw, fixed allocation.
+    Sta,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Pid => Method::Pid,
+            MethodArg::Sta => Method::Sta,
+        }
+    }
+}
+
+/// Arguments of `octo sim`.
+#[derive(Debug, clap::Args)]
+pub struct SimArgs {
+    /// Scenario file (TOML), e.g. launch/scenarios/total-loss.toml.
+    #[arg(long, short = 's', value_name = "FILE")]
+    pub scenario: PathBuf,
+    /// Control method; overrides the scenario's `method`.
+    #[arg(long, short = 'm', value_enum)]
+    pub method: Option<MethodArg>,
+    /// Print only the summary JSON on stdout (logs stay on stderr).
+    #[arg(long)]
+    pub json: bool,
+    /// Run folder to write (default: runs/<scenario>-<method>-<UTC time>/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Override the scenario's duration, s (for quick looks and tests).
+    #[arg(long, value_name = "S")]
+    pub duration_s: Option<f64>,
+}
+
+/// Runs the command line; returns the process exit code.
+pub fn run(cli: Cli) -> i32 {
+    match cli.command {
+        Command::Sim(args) => run_sim(args),
+        Command::Compare(args) => run_compare(args),
+    }
+}
+
+fn run_compare(args: CompareArgs) -> i32 {
+    let mut scenarios = match crate::compare::load_paper_scenarios(&args.scenarios) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            return EXIT_BAD_INPUT;
+        }
+    };
+    if let Some(d) = args.duration_s {
+        for s in &mut scenarios {
+            s.duration_s = d;
+            s.faults.retain(|f| f.t_s <= d);
+            if let Err(e) = s.validate() {
+                eprintln!("error: --duration-s: {e}");
+                return EXIT_BAD_INPUT;
+            }
+        }
+    }
+    match compare_and_write(&args, &scenarios) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            EXIT_FAILURE
+        }
+    }
+}
+
+fn compare_and_write(args: &CompareArgs, scenarios: &[Scenario]) -> anyhow::Result<()> {
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| output::default_run_dir("compare", "all"));
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let entries = crate::compare::run_all(scenarios, &Method::ALL, &out, args.quiet)?;
+    let table = crate::compare::markdown_table(&entries);
+    std::fs::write(out.join("comparison.md"), &table)?;
+    std::fs::write(
+        out.join("comparison.json"),
+        serde_json::to_string_pretty(&entries)? + "\n",
+    )?;
+    if let Some(readme) = &args.readme {
+        let text = std::fs::read_to_string(readme)
+            .with_context(|| format!("cannot read {}", readme.display()))?;
+        let block = format!(
+            "Measured with `octo compare --readme README.md` (octo {}):\n\n{table}",
+            env!("CARGO_PKG_VERSION")
+        );
+        std::fs::write(readme, crate::compare::splice_readme(&text, &block)?)?;
+    }
+    println!("{table}");
+    println!("comparison written to {}", out.display());
+    Ok(())
+}
+
+fn load_scenario(path: &std::path::Path, duration_s: Option<f64>) -> Result<Scenario, String> {
+    let mut scenario = Scenario::load(path).map_err(|e| e.to_string())?;
+    if let Some(d) = duration_s {
+        scenario.duration_s = d;
+        scenario.faults.retain(|f| f.t_s <= d);
+        scenario
+            .validate()
+            .map_err(|e| format!("--duration-s: {e}"))?;
+    }
+    Ok(scenario)
+}
+
+fn run_sim(args: SimArgs) -> i32 {
+    let scenario = match load_scenario(&args.scenario, args.duration_s) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_BAD_INPUT;
+        }
+    };
+    let method = args.method.map_or(scenario.method, Method::from);
+    match sim_and_write(&scenario, method, args.out, args.json) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            EXIT_FAILURE
+        }
+    }
+}
+
+fn sim_and_write(
+    scenario: &Scenario,
+    method: Method,
+    out: Option<PathBuf>,
+    json: bool,
+) -> anyhow::Result<()> {
+    tracing::info!(scenario = %scenario.name, %method, frames = scenario.frames(), "simulating in-process");
+    let result = sim::simulate(scenario, method).context("simulation could not start")?;
+    let dir = out.unwrap_or_else(|| output::default_run_dir(&scenario.name, method.name()));
+    output::write_run_folder(&dir, &result.summary, &result.timeseries)?;
+    tracing::info!(run_folder = %dir.display(), "wrote run folder");
+    if json {
+        println!("{}", serde_json::to_string_pretty(&result.summary)?);
+    } else {
+        println!("{}", output::render_summary(&result.summary));
+        println!("run folder {}", dir.display());
+    }
+    Ok(())
+}

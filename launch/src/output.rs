@@ -1,0 +1,107 @@
+//! Run folders and the readable summary.
+
+use std::fmt::Write as _;
+use std::fs;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use shared_types::metrics::Summary;
+
+use crate::timeseries::Timeseries;
+
+/// The default run folder: `runs/<scenario>-<method>-<UTC time>`.
+pub fn default_run_dir(scenario: &str, method: &str) -> PathBuf {
+    let stamp = jiff::Timestamp::now()
+        .strftime("%Y%m%dT%H%M%S%.3fZ")
+        .to_string();
+    PathBuf::from("runs").join(format!("{scenario}-{method}-{stamp}"))
+}
+
+/// Writes `summary.json` and `timeseries.csv` into `dir` (created if needed).
+pub fn write_run_folder(
+    dir: &Path,
+    summary: &Summary,
+    timeseries: &Timeseries,
+) -> anyhow::Result<()> {
+    fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create run folder {}", dir.display()))?;
+    let summary_path = dir.join("summary.json");
+    let json = serde_json::to_string_pretty(summary)?;
+    fs::write(&summary_path, json + "\n")
+        .with_context(|| format!("cannot write {}", summary_path.display()))?;
+    let csv_path = dir.join("timeseries.csv");
+    let file = fs::File::create(&csv_path)
+        .with_context(|| format!("cannot create {}", csv_path.display()))?;
+    timeseries
+        .write_csv(BufWriter::new(file))
+        .with_context(|| format!("cannot write {}", csv_path.display()))?;
+    Ok(())
+}
+
+fn opt_s(v: Option<f64>) -> String {
+    v.map_or_else(|| "never".to_string(), |s| format!("{s:.3} s"))
+}
+
+/// The summary as a few readable lines.
+pub fn render_summary(s: &Summary) -> String {
+    let mut out = String::new();
+    let status = match s.crash_t_s {
+        Some(t) => format!("CRASHED at {t:.3} s"),
+        None => "flew the whole run".to_string(),
+    };
+    let _ = writeln!(
+        out,
+        "scenario {} · method {} · seed {} · {} frames ({:.1} s): {status}",
+        s.scenario, s.method, s.seed, s.steps, s.duration_s
+    );
+    let t = &s.tracking;
+    let _ = writeln!(
+        out,
+        "tracking after {:.1} s: rms {:.4} m, max {:.4} m",
+        t.settle_s, t.rms_error_m, t.max_error_m
+    );
+    for f in &s.faults {
+        let what = match (f.loss, f.noise_sigma_rad_s) {
+            (Some(l), Some(n)) => format!("loss {:.0} % + noise σ {n} rad/s", l * 100.0),
+            (Some(l), None) => format!("loss {:.0} %", l * 100.0),
+            (None, Some(n)) => format!("noise σ {n} rad/s"),
+            (None, None) => String::new(),
+        };
+        let fdd = match (f.detected_s, f.isolated_motor) {
+            (Some(d), Some(m)) => format!(", detected at {d:.3} s as motor {m}"),
+            (Some(d), None) => format!(", detected at {d:.3} s"),
+            _ => String::new(),
+        };
+        let _ = writeln!(
+            out,
+            "fault at {:>6.1} s motor {} {what}: max deviation {:.4} m, recovered {} (band {:.3} m){fdd}",
+            f.t_s,
+            f.motor,
+            f.max_deviation_m,
+            opt_s(f.recovery_s),
+            f.recovery_band_m
+        );
+    }
+    let e = &s.effort;
+    let _ = writeln!(
+        out,
+        "effort: thrust {:.1} N·s, roll {:.3} N·m·s, pitch {:.3} N·m·s, yaw {:.3} N·m·s",
+        e.thrust_n_s, e.roll_n_m_s, e.pitch_n_m_s, e.yaw_n_m_s
+    );
+    let _ = writeln!(
+        out,
+        "smoothness (total variation): commands {:.0} rad/s, rotor speeds {:.0} rad/s; false alarms {}",
+        s.smoothness.rotor_cmd_total_variation_rad_s,
+        s.smoothness.rotor_speed_total_variation_rad_s,
+        s.false_alarms
+    );
+    let c = &s.compute;
+    let _ = writeln!(
+        out,
+        "compute per frame: plant {:.2} µs, controller {:.2} µs, allocator {:.2} µs",
+        c.plant_us, c.controller_us, c.allocator_us
+    );
+    let _ = write!(out, "trajectory digest {}", s.trajectory_digest);
+    out
+}

@@ -1,0 +1,141 @@
+//! The run's time series: one row every `output.timeseries_every_frames` frames, kept in memory
+//! during the run (allocated up front) and written as CSV afterwards.
+
+use std::io::Write;
+
+use octo_plant::{ActuatorCondition, PlantState};
+use shared_types::messages::VirtualInput;
+use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
+
+/// Number of columns of a row.
+pub const COLUMNS: usize = 26 + 3 * ROTOR_COUNT;
+
+/// Column names, with units.
+pub fn header() -> Vec<String> {
+    let mut h: Vec<String> = [
+        "t_s",
+        "x_m",
+        "y_m",
+        "z_m",
+        "x_ref_m",
+        "y_ref_m",
+        "z_ref_m",
+        "error_m",
+        "vx_m_s",
+        "vy_m_s",
+        "vz_m_s",
+        "roll_rad",
+        "pitch_rad",
+        "yaw_rad",
+        "roll_ref_rad",
+        "pitch_ref_rad",
+        "yaw_ref_rad",
+        "p_rad_s",
+        "q_rad_s",
+        "r_rad_s",
+        "thrust_n",
+        "tau_roll_n_m",
+        "tau_pitch_n_m",
+        "tau_yaw_n_m",
+        "tilt_rad",
+        "frame",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for i in 1..=ROTOR_COUNT {
+        h.push(format!("w{i}_rad_s"));
+    }
+    for i in 1..=ROTOR_COUNT {
+        h.push(format!("w{i}_cmd_rad_s"));
+    }
+    for i in 1..=ROTOR_COUNT {
+        h.push(format!("eta{i}"));
+    }
+    h
+}
+
+/// One row.
+#[derive(Debug, Clone, Copy)]
+pub struct TimeseriesRow(pub [f64; COLUMNS]);
+
+impl TimeseriesRow {
+    /// The row of frame `k`.
+    pub fn new(
+        k: u64,
+        truth: &PlantState,
+        u: &VirtualInput,
+        cmd: &[f64; ROTOR_COUNT],
+        condition: &ActuatorCondition,
+        error_m: f64,
+    ) -> Self {
+        let mut r = [0.0; COLUMNS];
+        let e = truth.euler_rad();
+        let head = [
+            k as f64 * FRAME_PERIOD_S,
+            truth.position_m.x,
+            truth.position_m.y,
+            truth.position_m.z,
+            u.position_ref_m[0],
+            u.position_ref_m[1],
+            u.position_ref_m[2],
+            error_m,
+            truth.velocity_m_s.x,
+            truth.velocity_m_s.y,
+            truth.velocity_m_s.z,
+            e[0],
+            e[1],
+            e[2],
+            u.attitude_ref_rad[0],
+            u.attitude_ref_rad[1],
+            u.attitude_ref_rad[2],
+            truth.body_rate_rad_s.x,
+            truth.body_rate_rad_s.y,
+            truth.body_rate_rad_s.z,
+            u.thrust_n,
+            u.torque_n_m[0],
+            u.torque_n_m[1],
+            u.torque_n_m[2],
+            truth.tilt_rad(),
+            k as f64,
+        ];
+        r[..26].copy_from_slice(&head);
+        for i in 0..ROTOR_COUNT {
+            r[26 + i] = (truth.rotor_speed_rad_s[i] + condition.speed_noise_rad_s[i]).max(0.0);
+            r[26 + ROTOR_COUNT + i] = cmd[i];
+            r[26 + 2 * ROTOR_COUNT + i] = condition.effectiveness[i];
+        }
+        Self(r)
+    }
+}
+
+/// All rows of a run.
+#[derive(Debug, Clone, Default)]
+pub struct Timeseries {
+    pub rows: Vec<TimeseriesRow>,
+}
+
+impl Timeseries {
+    /// Room for `rows` rows.
+    pub fn with_capacity(rows: usize) -> Self {
+        Self {
+            rows: Vec::with_capacity(rows),
+        }
+    }
+
+    /// Appends a row (within the capacity reserved, so no allocation).
+    pub fn push(&mut self, row: TimeseriesRow) {
+        self.rows.push(row);
+    }
+
+    /// Writes the CSV (header, then one line per row).
+    pub fn write_csv<W: Write>(&self, out: W) -> csv::Result<()> {
+        let mut w = csv::Writer::from_writer(out);
+        w.write_record(header())?;
+        for row in &self.rows {
+            w.serialize(row.0.as_slice())?;
+        }
+        w.flush()?;
+        Ok(())
+    }
+}

@@ -1,0 +1,158 @@
+//! End-to-end tests of `octo sim`: the binary, its run folder, its errors.
+
+use octo_tests::{octo, octo_json, scenario, scratch};
+
+/// Proves that `--json` prints exactly the summary, with the stable field names of the
+/// interface, and that the run folder holds the same summary and a time series.
+#[test]
+fn sim_json_prints_the_summary_and_writes_the_run_folder() {
+    let dir = scratch("sim-json");
+    let out = dir.join("run");
+    let s = octo_json(&[
+        "sim",
+        "--scenario",
+        scenario("total-loss").to_str().unwrap(),
+        "--json",
+        "--duration-s",
+        "80",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    for key in [
+        "scenario",
+        "method",
+        "duration_s",
+        "steps",
+        "crashed",
+        "tracking",
+        "faults",
+        "effort",
+        "false_alarms",
+        "final_state",
+        "trajectory_digest",
+    ] {
+        assert!(s.get(key).is_some(), "summary lacks `{key}`: {s}");
+    }
+    assert_eq!(s["scenario"], "total-loss");
+    assert_eq!(s["method"], "sta");
+    assert_eq!(s["steps"], 80_000);
+    assert_eq!(
+        s["faults"].as_array().unwrap().len(),
+        1,
+        "faults after --duration-s are dropped"
+    );
+    for key in [
+        "t_s",
+        "motor",
+        "loss",
+        "max_deviation_m",
+        "recovery_s",
+        "detected_s",
+        "isolated_motor",
+    ] {
+        assert!(
+            s["faults"][0].get(key).is_some(),
+            "fault report lacks `{key}`"
+        );
+    }
+    for key in ["settle_s", "rms_error_m", "max_error_m"] {
+        assert!(s["tracking"].get(key).is_some());
+    }
+    for key in ["thrust_n_s", "roll_n_m_s", "pitch_n_m_s", "yaw_n_m_s"] {
+        assert!(s["effort"][key].as_f64().unwrap() > 0.0);
+    }
+    let stored: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(stored, s);
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    assert!(header.starts_with("t_s,x_m,y_m,z_m,"), "{header}");
+    assert!(header.contains("w8_cmd_rad_s") && header.contains("eta1"));
+    // One row every 10 frames: 8000 rows.
+    assert_eq!(lines.count(), 8000);
+}
+
+/// Proves that the same scenario gives the same trajectory digest, and that a different
+/// method gives a different one (the digest really covers the trajectory).
+#[test]
+fn same_scenario_twice_gives_the_same_digest() {
+    let dir = scratch("digest");
+    let run = |method: &str, name: &str| {
+        let out = dir.join(name);
+        octo_json(&[
+            "sim",
+            "-s",
+            scenario("motor-noise").to_str().unwrap(),
+            "--json",
+            "--duration-s",
+            "210",
+            "--method",
+            method,
+            "--out",
+            out.to_str().unwrap(),
+        ])["trajectory_digest"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    let a = run("sta", "a");
+    assert_eq!(a.len(), 64);
+    assert_eq!(a, run("sta", "b"));
+    assert_ne!(a, run("pid", "c"));
+}
+
+/// Proves that a malformed scenario is refused with exit code 2, an error naming the field
+/// and the problem, and that nothing is started (no run folder appears).
+#[test]
+fn a_malformed_scenario_names_the_field_and_starts_nothing() {
+    let dir = scratch("malformed");
+    let cases = [
+        (
+            "name = \"x\"\nduration_s = 10.0\n[trajectory]\nkind = \"helix\"\n[[faults]]\nt_s = 1.0\nmotor = 9\nloss = 1.0\n",
+            "faults[0].motor",
+        ),
+        (
+            "name = \"x\"\nduration_s = 10.0\n[trajectory]\nkind = \"helix\"\n[[faults]]\nt_s = 1.0\nmotor = 2\nloss = 2.0\n",
+            "faults[0].loss",
+        ),
+        (
+            "name = \"x\"\nduration_s = 10.0\nmass_kg = 3.0\n[trajectory]\nkind = \"helix\"\n",
+            "unknown field `mass_kg`",
+        ),
+        (
+            "name = \"x\"\nduration_s = \"long\"\n[trajectory]\nkind = \"helix\"\n",
+            "duration_s",
+        ),
+    ];
+    for (i, (text, expected)) in cases.iter().enumerate() {
+        let file = dir.join(format!("bad{i}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let out_dir = dir.join(format!("run{i}"));
+        let out = octo(&[
+            "sim",
+            "-s",
+            file.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "case {i}: {stderr}");
+        assert!(
+            stderr.contains(expected),
+            "case {i}: `{expected}` not in: {stderr}"
+        );
+        assert!(!out_dir.exists(), "case {i}: a run folder was created");
+    }
+    let missing = octo(&["sim", "-s", dir.join("nope.toml").to_str().unwrap()]);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("nope.toml"));
+    let bad_method = octo(&[
+        "sim",
+        "-s",
+        scenario("fault-free").to_str().unwrap(),
+        "--method",
+        "lqr",
+    ]);
+    assert_eq!(bad_method.status.code(), Some(2));
+}
