@@ -53,7 +53,8 @@ fn candidates(method: Method) -> Vec<(String, Gains)> {
                 }
             }
         }
-        Method::Pid => {
+        // The PID baseline (main accepts only `sta` and `pid`).
+        _ => {
             for omega_z in [2.0, 4.0, 6.0] {
                 for omega_att in [6.0, 10.0, 15.0, 20.0, 25.0, 30.0] {
                     let mut g = Gains::default();

@@ -28,6 +28,24 @@ pub enum Command {
     /// Fly every method through the paper's four scenarios in-process (in parallel) and write
     /// the comparison table (Markdown and JSON) with each run's folder.
     Compare(CompareArgs),
+    /// Regenerate the offline allocation table (all 256 failed-motor subsets) for the
+    /// reference vehicle, or check that the stored one is current.
+    AllocTable(AllocTableArgs),
+}
+
+/// Arguments of `octo alloc-table`.
+#[derive(Debug, clap::Args)]
+pub struct AllocTableArgs {
+    /// File to write.
+    #[arg(
+        long,
+        value_name = "FILE",
+        default_value = "services/allocator/data/allocation-table.json"
+    )]
+    pub out: PathBuf,
+    /// Do not write: exit 1 if the file differs from a fresh build.
+    #[arg(long)]
+    pub check: bool,
 }
 
 /// Arguments of `octo compare`.
@@ -57,6 +75,12 @@ pub enum MethodArg {
     Pid,
     /// Passive FTC: super-twisting sliding mode on z, roll, pitch, yaw, fixed allocation.
     Sta,
+    /// Active FTC: PID position, PD attitude, Thau FDD, weighted pseudo-inverse (eq. 28).
+    AftcOnline,
+    /// Active FTC: PID position, PD attitude, Thau FDD, precomputed allocation table.
+    AftcOffline,
+    /// Hybrid FTC: STA robustness plus FDD-driven, saturation-aware reallocation.
+    Hybrid,
 }
 
 impl From<MethodArg> for Method {
@@ -64,6 +88,9 @@ impl From<MethodArg> for Method {
         match m {
             MethodArg::Pid => Method::Pid,
             MethodArg::Sta => Method::Sta,
+            MethodArg::AftcOnline => Method::AftcOnline,
+            MethodArg::AftcOffline => Method::AftcOffline,
+            MethodArg::Hybrid => Method::Hybrid,
         }
     }
 }
@@ -93,6 +120,50 @@ pub fn run(cli: Cli) -> i32 {
     match cli.command {
         Command::Sim(args) => run_sim(args),
         Command::Compare(args) => run_compare(args),
+        Command::AllocTable(args) => run_alloc_table(args),
+    }
+}
+
+fn run_alloc_table(args: AllocTableArgs) -> i32 {
+    let table = octo_allocator::table::AllocationTable::build(
+        &shared_types::params::VehicleParams::default(),
+    );
+    let text = table.to_file_text();
+    let controllable = table.entries.iter().filter(|e| e.controllable).count();
+    if args.check {
+        return match std::fs::read_to_string(&args.out) {
+            Ok(stored) if stored == text => {
+                println!(
+                    "{} is current ({controllable} of 256 subsets controllable)",
+                    args.out.display()
+                );
+                0
+            }
+            Ok(_) => {
+                eprintln!(
+                    "error: {} differs from a fresh build; run `octo alloc-table`",
+                    args.out.display()
+                );
+                EXIT_FAILURE
+            }
+            Err(e) => {
+                eprintln!("error: cannot read {}: {e}", args.out.display());
+                EXIT_BAD_INPUT
+            }
+        };
+    }
+    match std::fs::write(&args.out, text) {
+        Ok(()) => {
+            println!(
+                "wrote {} ({controllable} of 256 subsets controllable)",
+                args.out.display()
+            );
+            0
+        }
+        Err(e) => {
+            eprintln!("error: cannot write {}: {e}", args.out.display());
+            EXIT_FAILURE
+        }
     }
 }
 

@@ -4,11 +4,11 @@
 use std::io::Write;
 
 use octo_plant::{ActuatorCondition, PlantState};
-use shared_types::messages::VirtualInput;
+use shared_types::messages::{FaultEstimate, VirtualInput};
 use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
 
 /// Number of columns of a row.
-pub const COLUMNS: usize = 26 + 3 * ROTOR_COUNT;
+pub const COLUMNS: usize = 26 + 3 * ROTOR_COUNT + 7;
 
 /// Column names, with units.
 pub fn header() -> Vec<String> {
@@ -52,6 +52,17 @@ pub fn header() -> Vec<String> {
     for i in 1..=ROTOR_COUNT {
         h.push(format!("eta{i}"));
     }
+    for name in [
+        "r_roll_rad",
+        "r_pitch_rad",
+        "r_yaw_rad",
+        "th_roll_rad",
+        "th_pitch_rad",
+        "th_yaw_rad",
+        "failed_mask",
+    ] {
+        h.push(name.to_string());
+    }
     h
 }
 
@@ -67,6 +78,7 @@ impl TimeseriesRow {
         u: &VirtualInput,
         cmd: &[f64; ROTOR_COUNT],
         condition: &ActuatorCondition,
+        estimate: &FaultEstimate,
         error_m: f64,
     ) -> Self {
         let mut r = [0.0; COLUMNS];
@@ -105,6 +117,10 @@ impl TimeseriesRow {
             r[26 + ROTOR_COUNT + i] = cmd[i];
             r[26 + 2 * ROTOR_COUNT + i] = condition.effectiveness[i];
         }
+        let tail = 26 + 3 * ROTOR_COUNT;
+        r[tail..tail + 3].copy_from_slice(&estimate.residual_rad);
+        r[tail + 3..tail + 6].copy_from_slice(&estimate.threshold_rad);
+        r[tail + 6] = f64::from(estimate.failed_mask);
         Self(r)
     }
 }

@@ -73,8 +73,57 @@ pub struct FaultReport {
     pub recovery_s: Option<f64>,
     /// Time the FDD declared a motor failed after this fault, s (null without FDD or detection).
     pub detected_s: Option<f64>,
+    /// `detected_s − t_s`, s.
+    #[serde(default)]
+    pub detection_delay_s: Option<f64>,
     /// The motor the FDD isolated for this fault (null without FDD or detection).
     pub isolated_motor: Option<u8>,
+}
+
+/// One FDD decision: at `frame`, `motor` (1..=8) was declared failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Detection {
+    pub frame: u64,
+    pub motor: u8,
+}
+
+/// Attributes FDD decisions to faults and counts false alarms.
+///
+/// Only effectiveness losses (loss > 0) can be detected; noise is a disturbance. A decision is
+/// attributed to a started, not yet attributed loss fault — the one on the isolated motor if
+/// there is one (a correct isolation), else the most recent (a wrong isolation, visible as
+/// `isolated_motor ≠ motor`). A decision with no such fault left is a **false alarm**.
+pub fn attribute_detections(reports: &mut [FaultReport], detections: &[Detection]) -> u32 {
+    let mut false_alarms = 0;
+    let mut taken = vec![false; reports.len()];
+    for d in detections {
+        let t = d.frame as f64 * FRAME_PERIOD_S;
+        let candidates = |i: &usize| {
+            let r = &reports[*i];
+            !taken[*i]
+                && r.loss.is_some_and(|l| l > 0.0)
+                && crate::scenario::frame_at_or_after(r.t_s) <= d.frame
+        };
+        let chosen = (0..reports.len())
+            .filter(candidates)
+            .find(|&i| reports[i].motor == d.motor)
+            .or_else(|| {
+                (0..reports.len())
+                    .filter(candidates)
+                    .max_by(|&a, &b| reports[a].t_s.total_cmp(&reports[b].t_s))
+            });
+        match chosen {
+            Some(i) => {
+                taken[i] = true;
+                let r = &mut reports[i];
+                r.detected_s = Some(t);
+                r.detection_delay_s = Some(t - r.t_s);
+                r.isolated_motor = Some(d.motor);
+            }
+            None => false_alarms += 1,
+        }
+    }
+    false_alarms
 }
 
 /// Control effort integrals.
@@ -99,6 +148,9 @@ pub struct Smoothness {
 pub struct ComputeCost {
     pub plant_us: f64,
     pub controller_us: f64,
+    /// 0 for methods without FDD.
+    #[serde(default)]
+    pub fdd_us: f64,
     pub allocator_us: f64,
 }
 
@@ -266,6 +318,7 @@ impl MetricsRecorder {
                     recovery_band_m: band,
                     recovery_s,
                     detected_s: None,
+                    detection_delay_s: None,
                     isolated_motor: None,
                 }
             })
@@ -409,6 +462,37 @@ mod tests {
         let s = scenario("[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 0.1\n");
         let r = run(&s, |_| 0.0).fault_reports(&s.faults);
         assert_eq!(r[0].recovery_s, Some(0.0));
+    }
+
+    #[test]
+    fn detections_are_attributed_by_motor_and_extra_ones_are_false_alarms() {
+        let s = scenario(
+            "[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 1.0\n[[faults]]\nt_s = 20.0\nmotor = 5\nloss = 1.0\n[[faults]]\nt_s = 25.0\nmotor = 2\nnoise_sigma_rad_s = 40.0\n",
+        );
+        let mut r = run(&s, |_| 0.0).fault_reports(&s.faults);
+        let detections = [
+            Detection {
+                frame: 5_000,
+                motor: 3,
+            }, // before any fault
+            Detection {
+                frame: 10_080,
+                motor: 1,
+            }, // fault 1, right motor
+            Detection {
+                frame: 20_050,
+                motor: 6,
+            }, // fault 2, wrong motor
+            Detection {
+                frame: 26_000,
+                motor: 2,
+            }, // noise is not a loss
+        ];
+        assert_eq!(attribute_detections(&mut r, &detections), 2);
+        assert_eq!(r[0].isolated_motor, Some(1));
+        assert!((r[0].detection_delay_s.unwrap() - 0.08).abs() < 1e-9);
+        assert_eq!(r[1].isolated_motor, Some(6));
+        assert_eq!(r[2].detected_s, None);
     }
 
     #[test]

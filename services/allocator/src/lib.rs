@@ -6,10 +6,20 @@
 //!   B is the one that makes the paper's Table II hold, and the tests prove it.
 //! - [`FixedAllocator`]: the fixed pseudo-inverse v = B⁺U of the passive methods, clamped to the
 //!   motor limits.
+//! - [`weighted`]: online reallocation by the weighted pseudo-inverse of eq. (28).
+//! - [`constrained`]: the exact bounded problem of eq. (26) (offline) and the run-time
+//!   saturation-aware allocator (redistributed pseudo-inverse, yaw last).
+//! - [`table`]: the offline table over all 256 failed-motor subsets, stored in `data/`.
+//! - [`stage`]: the allocator stage of each method — what the allocator process runs.
 //!
 //! Everything here is pure: no I/O, no clock, no allocation after construction.
 
 #![forbid(unsafe_code)]
+
+pub mod constrained;
+pub mod stage;
+pub mod table;
+pub mod weighted;
 
 use nalgebra::{SMatrix, SVector};
 use shared_types::ROTOR_COUNT;

@@ -22,6 +22,8 @@ pub struct PositionGains {
     pub kp: f64,
     /// Derivative gain, 1/s.
     pub kd: f64,
+    /// Integral gain, 1/s³ (0 for a PD position loop).
+    pub ki: f64,
     /// Largest desired roll or pitch, rad.
     pub max_tilt_rad: f64,
 }
@@ -30,15 +32,32 @@ pub struct PositionGains {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gains {
+    /// PD position loop of `pid`, `sta` and `hybrid`.
     pub position: PositionGains,
+    /// PID position loop of the active methods (the paper's Section 4.3).
+    pub position_aftc: PositionGains,
+    /// STA inner loop of `sta` and `hybrid`.
     pub sta: [StaGains; 4],
+    /// PID inner loop of `pid`.
     pub pid: [PidGains; 4],
+    /// PD inner loop of the active methods (the paper's Section 4.3).
+    pub pd: [PidGains; 4],
 }
 
 /// Position loop: critically damped at ω = 2 rad/s (kp = ω², kd = 2ω).
 pub const POSITION: PositionGains = PositionGains {
     kp: 4.0,
     kd: 4.0,
+    ki: 0.0,
+    max_tilt_rad: 0.35,
+};
+
+/// PID position loop of the active methods: triple pole at −1.5 rad/s
+/// (kp = 3ω², kd = 3ω, ki = ω³), about the PD loop's bandwidth.
+pub const POSITION_AFTC: PositionGains = PositionGains {
+    kp: 6.75,
+    kd: 4.5,
+    ki: 3.375,
     max_tilt_rad: 0.35,
 };
 
@@ -61,15 +80,21 @@ pub const STA_ATTITUDE: StaGains = StaGains {
 pub const PID_Z_OMEGA_RAD_S: f64 = 6.0;
 /// PID on attitude: triple pole at −25 rad/s.
 pub const PID_ATTITUDE_OMEGA_RAD_S: f64 = 25.0;
+// The active methods' PD inner loop uses the same bandwidths as a double pole
+// (kp = ω², kd = 2ω): without the integral it leaves the fault to the reallocation.
 
 impl Default for Gains {
     fn default() -> Self {
         let z = PidGains::triple_pole(PID_Z_OMEGA_RAD_S);
         let att = PidGains::triple_pole(PID_ATTITUDE_OMEGA_RAD_S);
+        let pd_z = PidGains::double_pole(PID_Z_OMEGA_RAD_S);
+        let pd_att = PidGains::double_pole(PID_ATTITUDE_OMEGA_RAD_S);
         Self {
             position: POSITION,
+            position_aftc: POSITION_AFTC,
             sta: [STA_Z, STA_ATTITUDE, STA_ATTITUDE, STA_ATTITUDE],
             pid: [z, att, att, att],
+            pd: [pd_z, pd_att, pd_att, pd_att],
         }
     }
 }

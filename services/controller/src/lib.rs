@@ -60,7 +60,8 @@ enum InnerLoop {
 pub struct FlightController {
     params: VehicleParams,
     trajectory: Trajectory,
-    gains: Gains,
+    position: gains::PositionGains,
+    position_integral: [f64; 2],
     inner: InnerLoop,
 }
 
@@ -77,14 +78,21 @@ impl FlightController {
         trajectory: TrajectorySpec,
         gains: Gains,
     ) -> Self {
-        let inner = match method {
-            Method::Sta => InnerLoop::Sta(gains.sta.map(SuperTwisting::new)),
-            Method::Pid => InnerLoop::Pid(gains.pid.map(Pid::new)),
+        let (position, inner) = match method {
+            Method::Sta | Method::Hybrid => (
+                gains.position,
+                InnerLoop::Sta(gains.sta.map(SuperTwisting::new)),
+            ),
+            Method::Pid => (gains.position, InnerLoop::Pid(gains.pid.map(Pid::new))),
+            Method::AftcOnline | Method::AftcOffline => {
+                (gains.position_aftc, InnerLoop::Pid(gains.pd.map(Pid::new)))
+            }
         };
         Self {
             params,
             trajectory: Trajectory::new(trajectory),
-            gains,
+            position,
+            position_integral: [0.0; 2],
             inner,
         }
     }
@@ -101,15 +109,19 @@ impl FlightController {
         let [roll, pitch, yaw] = state.attitude_rad;
         let [roll_rate, pitch_rate, yaw_rate] = state.euler_rate_rad_s;
 
-        // Position loop: PD with the reference acceleration fed forward.
-        let pl = self.gains.position;
-        let accel = |k: usize| {
-            r.acceleration_m_s2[k]
-                + pl.kp * (r.position_m[k] - state.position_m[k])
-                + pl.kd * (r.velocity_m_s[k] - state.velocity_m_s[k])
-        };
+        // Position loop: PD (or PID) with the reference acceleration fed forward.
+        let pl = self.position;
+        let mut accel = [0.0; 2];
+        for (k, a) in accel.iter_mut().enumerate() {
+            let e = r.position_m[k] - state.position_m[k];
+            *a = r.acceleration_m_s2[k]
+                + pl.kp * e
+                + pl.ki * self.position_integral[k]
+                + pl.kd * (r.velocity_m_s[k] - state.velocity_m_s[k]);
+            self.position_integral[k] += e * dt_s;
+        }
         let (roll_ref, pitch_ref) =
-            attitude_from_acceleration(accel(0), accel(1), yaw, p.gravity_m_s2, pl.max_tilt_rad);
+            attitude_from_acceleration(accel[0], accel[1], yaw, p.gravity_m_s2, pl.max_tilt_rad);
 
         // Inner loop: commanded accelerations of z, φ, θ, ψ. The attitude references are
         // treated as quasi-static (their rates and accelerations taken as zero).

@@ -23,6 +23,17 @@ impl PidGains {
     }
 }
 
+impl PidGains {
+    /// A PD law (ki = 0) with a double pole at −ω: kp = ω², kd = 2ω.
+    pub fn double_pole(omega_rad_s: f64) -> Self {
+        Self {
+            kp: omega_rad_s.powi(2),
+            ki: 0.0,
+            kd: 2.0 * omega_rad_s,
+        }
+    }
+}
+
 /// One PID axis with its integral state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pid {

@@ -1,2 +1,185 @@
-//! Placeholder crate: the layout of design.md §6 is fixed now, its content lands with a later
-//! issue (see the crate description). It holds no code yet on purpose.
+//! Fault detection and isolation: a nonlinear Thau observer on the attitude (the seed's
+//! eqs. 24–26) and a detector that turns its residuals into a fault estimate.
+//!
+//! # Layout
+//! - [`observer`]: the Thau observer, its Riccati gain design and the Lipschitz check.
+//! - [`FaultDetector`]: thresholds with a persistence window, isolation by the residual sign
+//!   pattern of the paper's Table II (derived from B, see `octo_allocator::residual_sign_table`),
+//!   and re-arming on the new baseline after each isolation, so successive faults are found one
+//!   after another.
+//!
+//! Pure library: samples in, estimates out; no clock, no I/O, no allocation per frame.
+
+#![forbid(unsafe_code)]
+
+pub mod observer;
+
+use octo_allocator::residual_sign_table;
+use serde::{Deserialize, Serialize};
+use shared_types::ROTOR_COUNT;
+use shared_types::messages::{FaultEstimate, Header, NOT_DETECTED, StateSample};
+use shared_types::params::VehicleParams;
+
+pub use observer::{ObserverGains, ThauObserver};
+
+/// Largest body rate of the envelope over which the observer's convergence condition is
+/// checked, rad/s.
+pub const ENVELOPE_RATE_RAD_S: f64 = 2.0;
+
+/// Detector settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DetectorConfig {
+    /// Observer bandwidths.
+    pub observer: ObserverGains,
+    /// Thresholds on |r| for roll, pitch, yaw, rad. See [`DEFAULT_THRESHOLDS_RAD`].
+    pub threshold_rad: [f64; 3],
+    /// Roll or pitch residual must stay above its threshold this many consecutive frames.
+    pub persistence_frames: u32,
+    /// After roll/pitch confirm a fault, wait at most this many frames for the (weak) yaw
+    /// residual to cross its threshold before isolating on its sign anyway.
+    pub yaw_wait_frames: u32,
+}
+
+/// Residual thresholds, rad. Chosen from fault-free flights: three times the largest residual
+/// seen on each axis over the 400 s fault-free and motor-noise scenarios flown by every FDD
+/// method (`cargo run --release --example calibrate_fdd` prints the peaks; a test checks the
+/// margin still holds).
+pub const DEFAULT_THRESHOLDS_RAD: [f64; 3] = [0.02, 0.02, 0.0015];
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        Self {
+            observer: ObserverGains::default(),
+            threshold_rad: DEFAULT_THRESHOLDS_RAD,
+            persistence_frames: 10,
+            yaw_wait_frames: 150,
+        }
+    }
+}
+
+/// Where the detector is in its cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    /// Watching for a roll/pitch residual above threshold; counts consecutive frames.
+    Armed { above: u32 },
+    /// Roll/pitch confirmed a fault at `since`; waiting for the yaw residual's sign.
+    Confirming { since: u64, below: u32 },
+    /// A motor was just isolated; waiting for every residual to settle below threshold.
+    Settling { below: u32 },
+}
+
+/// The detector: observer, thresholds, isolation, health estimate.
+#[derive(Debug, Clone)]
+pub struct FaultDetector {
+    config: DetectorConfig,
+    observer: ThauObserver,
+    signs: [[i8; 3]; ROTOR_COUNT],
+    health: [f64; ROTOR_COUNT],
+    failed_mask: u8,
+    detected_frame: u64,
+    phase: Phase,
+}
+
+impl FaultDetector {
+    /// A detector for `params`.
+    pub fn new(params: VehicleParams, config: DetectorConfig) -> Self {
+        Self {
+            config,
+            observer: ThauObserver::new(params, config.observer),
+            signs: residual_sign_table(&octo_allocator::effectiveness_matrix(&params)),
+            health: [1.0; ROTOR_COUNT],
+            failed_mask: 0,
+            detected_frame: NOT_DETECTED,
+            phase: Phase::Armed { above: 0 },
+        }
+    }
+
+    /// Motors declared failed so far (bit i-1 for motor i).
+    pub fn failed_mask(&self) -> u8 {
+        self.failed_mask
+    }
+
+    /// The healthy motor whose Table II pattern best matches the residuals (normalised by the
+    /// thresholds), 0-based, or `None` when every motor is already declared failed.
+    pub fn isolate(&self, residual_rad: &[f64; 3]) -> Option<usize> {
+        let th = self.config.threshold_rad;
+        let normalised: [f64; 3] = std::array::from_fn(|k| residual_rad[k] / th[k]);
+        (0..ROTOR_COUNT)
+            .filter(|i| self.failed_mask & (1 << i) == 0)
+            .map(|i| {
+                let score: f64 = (0..3)
+                    .map(|k| normalised[k] * f64::from(self.signs[i][k]))
+                    .sum();
+                (i, score)
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
+    }
+
+    /// Takes frame k's state sample, returns the fault estimate of frame k.
+    pub fn step(&mut self, sample: &StateSample, dt_s: f64) -> FaultEstimate {
+        let r = self.observer.step(sample, &self.health, dt_s);
+        let th = self.config.threshold_rad;
+        let roll_pitch_above = r[0].abs() > th[0] || r[1].abs() > th[1];
+        let all_below = (0..3).all(|k| r[k].abs() <= th[k]);
+        let frame = sample.header.frame;
+        let n = self.config.persistence_frames;
+        self.phase = match self.phase {
+            Phase::Armed { above } => {
+                let above = if roll_pitch_above { above + 1 } else { 0 };
+                if above >= n {
+                    Phase::Confirming {
+                        since: frame,
+                        below: 0,
+                    }
+                } else {
+                    Phase::Armed { above }
+                }
+            }
+            Phase::Confirming { since, below } => {
+                let below = if roll_pitch_above { 0 } else { below + 1 };
+                let yaw_decided = r[2].abs() > th[2];
+                let waited = frame.saturating_sub(since) >= u64::from(self.config.yaw_wait_frames);
+                if below >= n {
+                    Phase::Armed { above: 0 }
+                } else if yaw_decided || waited {
+                    match self.isolate(&r) {
+                        Some(i) => {
+                            self.health[i] = 0.0;
+                            self.failed_mask |= 1 << i;
+                            self.detected_frame = frame;
+                            Phase::Settling { below: 0 }
+                        }
+                        None => Phase::Settling { below: 0 },
+                    }
+                } else {
+                    Phase::Confirming { since, below }
+                }
+            }
+            Phase::Settling { below } => {
+                let below = if all_below { below + 1 } else { 0 };
+                if below >= n {
+                    Phase::Armed { above: 0 }
+                } else {
+                    Phase::Settling { below }
+                }
+            }
+        };
+        FaultEstimate {
+            header: Header {
+                frame,
+                sim_time_s: sample.header.sim_time_s,
+                ..sample.header
+            },
+            residual_rad: r,
+            threshold_rad: th,
+            health: self.health,
+            failed_mask: self.failed_mask,
+            detected_frame: self.detected_frame,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
