@@ -90,9 +90,9 @@ pub struct Detection {
 /// Attributes FDD decisions to faults and counts false alarms.
 ///
 /// Only effectiveness losses (loss > 0) can be detected; noise is a disturbance. A decision is
-/// attributed to a started, not yet attributed loss fault — the one on the isolated motor if
-/// there is one (a correct isolation), else the most recent (a wrong isolation, visible as
-/// `isolated_motor ≠ motor`). A decision with no such fault left is a **false alarm**.
+/// attributed to the most recent started loss fault not yet attributed (a wrong isolation is
+/// visible as `isolated_motor ≠ motor`). A decision with no such fault left is a
+/// **false alarm**.
 pub fn attribute_detections(reports: &mut [FaultReport], detections: &[Detection]) -> u32 {
     let mut false_alarms = 0;
     let mut taken = vec![false; reports.len()];

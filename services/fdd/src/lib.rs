@@ -32,20 +32,28 @@ pub const ENVELOPE_RATE_RAD_S: f64 = 2.0;
 pub struct DetectorConfig {
     /// Observer bandwidths.
     pub observer: ObserverGains,
-    /// Thresholds on |r| for roll, pitch, yaw, rad. See [`DEFAULT_THRESHOLDS_RAD`].
+    /// Thresholds on |r − baseline| for roll, pitch, yaw, rad. See [`DEFAULT_THRESHOLDS_RAD`].
     pub threshold_rad: [f64; 3],
     /// Roll or pitch residual must stay above its threshold this many consecutive frames.
     pub persistence_frames: u32,
     /// After roll/pitch confirm a fault, wait at most this many frames for the (weak) yaw
     /// residual to cross its threshold before isolating on its sign anyway.
     pub yaw_wait_frames: u32,
+    /// Time constant of the baseline that follows slow residual offsets while armed (an
+    /// undetected small loss, a drift), s.
+    pub baseline_time_constant_s: f64,
+    /// After an isolation, frames to wait for the observer to settle on the new fault model
+    /// before taking the residual as the new baseline and re-arming.
+    pub settle_frames: u32,
 }
 
 /// Residual thresholds, rad. Chosen from fault-free flights: three times the largest residual
 /// seen on each axis over the 400 s fault-free and motor-noise scenarios flown by every FDD
-/// method (`cargo run --release --example calibrate_fdd` prints the peaks; a test checks the
-/// margin still holds).
-pub const DEFAULT_THRESHOLDS_RAD: [f64; 3] = [0.02, 0.02, 0.0015];
+/// method, rounded up (`cargo run --release --example calibrate_fdd` prints the peaks, all from
+/// the noisy motor; without it the residuals stay below 2e-6 rad because the observer's model
+/// of a healthy vehicle is exact up to integration). `tests/fdd_results.rs` checks the margin
+/// of 3 still holds. Recalibrate when enabling sensor noise.
+pub const DEFAULT_THRESHOLDS_RAD: [f64; 3] = [0.0096, 0.0096, 0.00042];
 
 impl Default for DetectorConfig {
     fn default() -> Self {
@@ -54,6 +62,8 @@ impl Default for DetectorConfig {
             threshold_rad: DEFAULT_THRESHOLDS_RAD,
             persistence_frames: 10,
             yaw_wait_frames: 150,
+            baseline_time_constant_s: 5.0,
+            settle_frames: 300,
         }
     }
 }
@@ -65,11 +75,19 @@ enum Phase {
     Armed { above: u32 },
     /// Roll/pitch confirmed a fault at `since`; waiting for the yaw residual's sign.
     Confirming { since: u64, below: u32 },
-    /// A motor was just isolated; waiting for every residual to settle below threshold.
-    Settling { below: u32 },
+    /// A motor was just isolated at `since`; the observer settles on the new fault model.
+    Settling { since: u64 },
 }
 
-/// The detector: observer, thresholds, isolation, health estimate.
+/// The detector: observer, baseline, thresholds, isolation, health estimate.
+///
+/// Cycle: **armed** — the baseline follows slow offsets of the residual; a roll or pitch
+/// residual (minus baseline) above threshold for `persistence_frames` moves to
+/// **confirming** — the baseline freezes; as soon as the yaw residual also crosses its
+/// threshold (or after `yaw_wait_frames`) the motor whose Table II pattern best matches is
+/// declared failed (health 0, in the observer's model too) and the detector goes to
+/// **settling** — after `settle_frames` the residual, now explained by the new fault model,
+/// becomes the new baseline and the detector re-arms for the next fault.
 #[derive(Debug, Clone)]
 pub struct FaultDetector {
     config: DetectorConfig,
@@ -78,6 +96,7 @@ pub struct FaultDetector {
     health: [f64; ROTOR_COUNT],
     failed_mask: u8,
     detected_frame: u64,
+    baseline: [f64; 3],
     phase: Phase,
 }
 
@@ -91,6 +110,7 @@ impl FaultDetector {
             health: [1.0; ROTOR_COUNT],
             failed_mask: 0,
             detected_frame: NOT_DETECTED,
+            baseline: [0.0; 3],
             phase: Phase::Armed { above: 0 },
         }
     }
@@ -117,17 +137,24 @@ impl FaultDetector {
             .map(|(i, _)| i)
     }
 
-    /// Takes frame k's state sample, returns the fault estimate of frame k.
+    /// Takes frame k's state sample, returns the fault estimate of frame k. Its residuals are
+    /// relative to the baseline: what the thresholds are compared with.
     pub fn step(&mut self, sample: &StateSample, dt_s: f64) -> FaultEstimate {
-        let r = self.observer.step(sample, &self.health, dt_s);
+        let raw = self.observer.step(sample, &self.health, dt_s);
+        let r: [f64; 3] = std::array::from_fn(|k| raw[k] - self.baseline[k]);
         let th = self.config.threshold_rad;
         let roll_pitch_above = r[0].abs() > th[0] || r[1].abs() > th[1];
-        let all_below = (0..3).all(|k| r[k].abs() <= th[k]);
         let frame = sample.header.frame;
         let n = self.config.persistence_frames;
         self.phase = match self.phase {
             Phase::Armed { above } => {
                 let above = if roll_pitch_above { above + 1 } else { 0 };
+                if above == 0 {
+                    let gain = (dt_s / self.config.baseline_time_constant_s).min(1.0);
+                    for k in 0..3 {
+                        self.baseline[k] += gain * r[k];
+                    }
+                }
                 if above >= n {
                     Phase::Confirming {
                         since: frame,
@@ -144,25 +171,22 @@ impl FaultDetector {
                 if below >= n {
                     Phase::Armed { above: 0 }
                 } else if yaw_decided || waited {
-                    match self.isolate(&r) {
-                        Some(i) => {
-                            self.health[i] = 0.0;
-                            self.failed_mask |= 1 << i;
-                            self.detected_frame = frame;
-                            Phase::Settling { below: 0 }
-                        }
-                        None => Phase::Settling { below: 0 },
+                    if let Some(i) = self.isolate(&r) {
+                        self.health[i] = 0.0;
+                        self.failed_mask |= 1 << i;
+                        self.detected_frame = frame;
                     }
+                    Phase::Settling { since: frame }
                 } else {
                     Phase::Confirming { since, below }
                 }
             }
-            Phase::Settling { below } => {
-                let below = if all_below { below + 1 } else { 0 };
-                if below >= n {
+            Phase::Settling { since } => {
+                if frame.saturating_sub(since) >= u64::from(self.config.settle_frames) {
+                    self.baseline = raw;
                     Phase::Armed { above: 0 }
                 } else {
-                    Phase::Settling { below }
+                    Phase::Settling { since }
                 }
             }
         };

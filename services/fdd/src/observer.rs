@@ -56,7 +56,7 @@ pub struct ObserverGains {
 impl Default for ObserverGains {
     fn default() -> Self {
         Self {
-            attitude_omega_rad_s: 15.0,
+            attitude_omega_rad_s: 25.0,
             position_omega_rad_s: 6.0,
         }
     }
