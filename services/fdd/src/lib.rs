@@ -151,8 +151,8 @@ impl FaultDetector {
                 let above = if roll_pitch_above { above + 1 } else { 0 };
                 if above == 0 {
                     let gain = (dt_s / self.config.baseline_time_constant_s).min(1.0);
-                    for k in 0..3 {
-                        self.baseline[k] += gain * r[k];
+                    for (b, rk) in self.baseline.iter_mut().zip(r) {
+                        *b += gain * rk;
                     }
                 }
                 if above >= n {
