@@ -79,13 +79,17 @@ fn no_false_alarm_in_fault_free_and_motor_noise_flights() {
             );
             assert!(r.detections.is_empty());
             let peaks = simulate_with(&s, method, &open).unwrap();
-            let tail = octo::timeseries::COLUMNS - 7;
-            for row in peaks.timeseries.rows.iter().filter(|row| row.0[0] >= 1.0) {
-                for k in 0..3 {
+            for row in peaks.timeseries.rows.iter().filter(|row| row.t_s() >= 1.0) {
+                for (k, (r, th)) in row
+                    .residual_rad()
+                    .iter()
+                    .zip(DEFAULT_THRESHOLDS_RAD)
+                    .enumerate()
+                {
                     assert!(
-                        3.0 * row.0[tail + k].abs() <= DEFAULT_THRESHOLDS_RAD[k],
+                        3.0 * r.abs() <= th,
                         "{name} {method} axis {k} at {} s",
-                        row.0[0]
+                        row.t_s()
                     );
                 }
             }
@@ -107,17 +111,11 @@ fn fdd_methods_survive_the_successive_total_losses() {
             assert_eq!(f.isolated_motor, Some(f.motor), "{method}: {f:?}");
             assert!(f.max_deviation_m < 0.25, "{method}: {f:?}");
         }
-        let rate_cols = 17..20; // p, q, r
         let max_rate = r
             .timeseries
             .rows
             .iter()
-            .flat_map(|row| {
-                row.0[rate_cols.clone()]
-                    .iter()
-                    .map(|w| w.abs())
-                    .collect::<Vec<_>>()
-            })
+            .flat_map(|row| row.body_rate_rad_s().map(f64::abs))
             .fold(0.0, f64::max);
         assert!(
             max_rate < ENVELOPE_RATE_RAD_S,

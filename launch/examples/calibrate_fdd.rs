@@ -28,11 +28,10 @@ fn main() -> anyhow::Result<()> {
         for method in Method::ALL.into_iter().filter(|m| m.has_fdd()) {
             let r = simulate_with(&scenario, method, &config)?;
             let mut peak = [0.0f64; 3];
-            // Residual columns come last but for the failed mask; skip the take-off second.
-            for row in r.timeseries.rows.iter().filter(|row| row.0[0] >= 1.0) {
-                let tail = octo::timeseries::COLUMNS - 7;
-                for k in 0..3 {
-                    peak[k] = peak[k].max(row.0[tail + k].abs());
+            // Skip the take-off second.
+            for row in r.timeseries.rows.iter().filter(|row| row.t_s() >= 1.0) {
+                for (p, r) in peak.iter_mut().zip(row.residual_rad()) {
+                    *p = p.max(r.abs());
                 }
             }
             println!(

@@ -125,6 +125,29 @@ impl TimeseriesRow {
     }
 }
 
+impl TimeseriesRow {
+    /// Simulation time, s.
+    pub fn t_s(&self) -> f64 {
+        self.0[0]
+    }
+
+    /// Tracking error, m.
+    pub fn error_m(&self) -> f64 {
+        self.0[7]
+    }
+
+    /// Body rates p, q, r, rad/s.
+    pub fn body_rate_rad_s(&self) -> [f64; 3] {
+        [self.0[17], self.0[18], self.0[19]]
+    }
+
+    /// FDD residuals (relative to the baseline), rad; zeros without FDD.
+    pub fn residual_rad(&self) -> [f64; 3] {
+        let tail = 26 + 3 * ROTOR_COUNT;
+        [self.0[tail], self.0[tail + 1], self.0[tail + 2]]
+    }
+}
+
 /// All rows of a run.
 #[derive(Debug, Clone, Default)]
 pub struct Timeseries {
