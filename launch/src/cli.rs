@@ -195,31 +195,82 @@ fn run_compare(args: CompareArgs) -> i32 {
 }
 
 fn compare_and_write(args: &CompareArgs, scenarios: &[Scenario]) -> anyhow::Result<()> {
+    use crate::compare;
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| output::default_run_dir("compare", "all"));
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-    let entries = crate::compare::run_all(scenarios, &Method::ALL, &out, args.quiet)?;
-    let table = crate::compare::markdown_table(&entries);
-    std::fs::write(out.join("comparison.md"), &table)?;
+    let entries = compare::run_all(scenarios, &Method::ALL, &out, args.quiet)?;
+    let helix = scenarios
+        .iter()
+        .find(|s| s.name == "fault-free")
+        .context("the fault-free scenario is needed for the isolation campaign")?;
+    let isolation = if args.duration_s.is_some_and(|d| d < 135.0) {
+        Vec::new()
+    } else {
+        compare::isolation_campaign(helix, args.quiet)?
+    };
+    let total_loss = scenarios
+        .iter()
+        .find(|s| s.name == "total-loss")
+        .context("the total-loss scenario is needed for the cost measurement and the scores")?;
+    let costs = compare::measure_costs(total_loss, args.quiet)?;
+    let scores = compare::score(&entries, "total-loss", &costs);
+    let tables = format!(
+        "### Every method, every scenario\n\n{}\n### Isolation campaign: each motor fails alone (total loss) at {} s and {} s of the helix\n\n{}\n### Computation cost per frame (in-process, one flight at a time, fastest of {})\n\n{}\n### Table III, measured (rule in `launch/src/compare.rs`)\n\n{}",
+        compare::markdown_table(&entries),
+        compare::ISOLATION_TIMES_S[0],
+        compare::ISOLATION_TIMES_S[1],
+        compare::isolation_table(&isolation),
+        compare::COST_REPEATS,
+        compare::cost_table(&costs),
+        compare::score_table(&scores),
+    );
+    std::fs::write(out.join("comparison.md"), &tables)?;
+    let json = serde_json::json!({ "entries": entries, "isolation": isolation, "costs": costs, "scores": scores });
     std::fs::write(
         out.join("comparison.json"),
-        serde_json::to_string_pretty(&entries)? + "\n",
+        serde_json::to_string_pretty(&json)? + "\n",
     )?;
     if let Some(readme) = &args.readme {
         let text = std::fs::read_to_string(readme)
             .with_context(|| format!("cannot read {}", readme.display()))?;
+        let figures_dir = readme
+            .parent()
+            .unwrap_or(std::path::Path::new("."))
+            .join("docs")
+            .join("figures");
+        std::fs::create_dir_all(&figures_dir)?;
+        let mut links = String::new();
+        for (scenario, method) in README_FIGURES {
+            let name = format!("{scenario}-{method}");
+            std::fs::copy(
+                out.join(&name).join("figure.svg"),
+                figures_dir.join(format!("{name}.svg")),
+            )
+            .with_context(|| format!("cannot copy the figure of {name}"))?;
+            links.push_str(&format!(
+                "![{scenario} flown by {method}](docs/figures/{name}.svg)\n\n"
+            ));
+        }
         let block = format!(
-            "Measured with `octo compare --readme README.md` (octo {}):\n\n{table}",
+            "Measured with `octo compare --readme README.md` (octo {}; 400 s flights, seed 1):\n\n{tables}\n{links}",
             env!("CARGO_PKG_VERSION")
         );
-        std::fs::write(readme, crate::compare::splice_readme(&text, &block)?)?;
+        std::fs::write(readme, compare::splice_readme(&text, &block)?)?;
     }
-    println!("{table}");
+    println!("{tables}");
     println!("comparison written to {}", out.display());
     Ok(())
 }
+
+/// The runs whose figures the README shows.
+const README_FIGURES: [(&str, &str); 3] = [
+    ("total-loss", "sta"),
+    ("total-loss", "aftc-online"),
+    ("total-loss", "hybrid"),
+];
 
 fn load_scenario(path: &std::path::Path, duration_s: Option<f64>) -> Result<Scenario, String> {
     let mut scenario = Scenario::load(path).map_err(|e| e.to_string())?;

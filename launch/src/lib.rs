@@ -6,6 +6,7 @@
 //!   the frame order of design.md §6.
 //! - [`timeseries`]: the per-run time series and its CSV.
 //! - [`compare`]: every method over the paper's scenarios and the comparison table.
+//! - [`figures`]: SVG figures of a run (trajectory, errors, rotors, torques, residuals).
 //! - [`output`]: run folders (`summary.json`, `timeseries.csv`) and the readable summary.
 //!
 //! The algorithms live in `services/*` (pure libraries); the definitions shared by every run
@@ -13,6 +14,7 @@
 
 pub mod cli;
 pub mod compare;
+pub mod figures;
 pub mod output;
 pub mod sim;
 pub mod timeseries;

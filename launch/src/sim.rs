@@ -120,6 +120,7 @@ pub fn simulate_with(
         if let Some(fdd) = fdd.as_mut() {
             let previous = estimate.failed_mask;
             estimate = fdd.step(&measured, FRAME_PERIOD_S);
+            cost_ns[2] += t2.elapsed().as_nanos();
             let new = estimate.failed_mask & !previous;
             for i in 0..ROTOR_COUNT as u8 {
                 if new & (1 << i) != 0 {
@@ -158,7 +159,6 @@ pub fn simulate_with(
         let t6 = Instant::now();
         cost_ns[0] += (t1 - t0 + (t6 - t5)).as_nanos();
         cost_ns[1] += (t2 - t1).as_nanos();
-        cost_ns[2] += (t3 - t2).as_nanos();
         cost_ns[3] += (t4 - t3).as_nanos();
     }
     let steps = plant.frame();
