@@ -331,7 +331,7 @@ pub fn isolation_table(runs: &[IsolationRun]) -> String {
             "—".to_string()
         } else {
             let n = delays.len();
-            let median = if n % 2 == 0 {
+            let median = if n.is_multiple_of(2) {
                 (delays[n / 2 - 1] + delays[n / 2]) / 2.0
             } else {
                 delays[n / 2]
@@ -441,7 +441,8 @@ pub fn score_table(scores: &[Score]) -> String {
     }
     let _ = writeln!(t);
     let _ = writeln!(t, "|---|{}", "---|".repeat(scores.len()));
-    let rows: [(&str, fn(&Score) -> u32); 7] = [
+    type Criterion = (&'static str, fn(&Score) -> u32);
+    let rows: [Criterion; 7] = [
         ("actuator behaviour (smoother)", |s| s.actuator_behaviour),
         ("computation cost (less)", |s| s.computation_cost),
         ("FDD burden (less)", |s| s.fdd_burden),
