@@ -4,7 +4,7 @@
 //! - [`cli`]: the command-line interface (clap) and the dispatch of each subcommand.
 //! - [`sim`]: the in-process simulator — plant, controller and allocator libraries composed in
 //!   the frame order of design.md §6.
-//! - [`timeseries`]: the per-run time series and its CSV.
+//! - [`timeseries`]: the per-run time series (re-exported from the plant crate).
 //! - [`compare`]: every method over the paper's scenarios and the comparison table.
 //! - [`figures`]: SVG figures of a run (trajectory, errors, rotors, torques, residuals).
 //! - [`output`]: run folders (`summary.json`, `timeseries.csv`) and the readable summary.
@@ -17,7 +17,8 @@ pub mod compare;
 pub mod figures;
 pub mod output;
 pub mod sim;
-pub mod timeseries;
+
+pub use octo_plant::timeseries;
 
 /// Exit code for bad input (a malformed scenario, a bad argument): nothing was started.
 pub const EXIT_BAD_INPUT: i32 = 2;

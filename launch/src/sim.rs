@@ -9,16 +9,13 @@ use octo_allocator::stage::AllocatorStage;
 use octo_controller::FlightController;
 use octo_controller::gains::Gains;
 use octo_fdd::{DetectorConfig, FaultDetector};
+use octo_plant::recorder::FlightRecorder;
+use octo_plant::timeseries::Timeseries;
 use octo_plant::{Plant, PlantError, PlantState};
+use shared_types::FRAME_PERIOD_S;
 use shared_types::messages::FaultEstimate;
-use shared_types::metrics::{
-    ComputeCost, Detection, FrameRecord, MetricsRecorder, Summary, TrajectoryDigest,
-    attribute_detections, is_crashed,
-};
+use shared_types::metrics::{ComputeCost, Detection, Summary};
 use shared_types::scenario::{Method, Scenario};
-use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
-
-use crate::timeseries::{Timeseries, TimeseriesRow};
 
 /// Why a simulation could not start.
 #[derive(Debug, thiserror::Error)]
@@ -96,20 +93,12 @@ pub fn simulate_with(
     let allocator = AllocatorStage::for_method(method, &params)?;
 
     let frames = scenario.frames();
-    let every = u64::from(scenario.output.timeseries_every_frames);
-    let mut metrics = MetricsRecorder::new(scenario);
-    let mut digest = TrajectoryDigest::default();
-    let mut timeseries = Timeseries::with_capacity((frames / every + 1) as usize);
-    let mut detections = Vec::with_capacity(ROTOR_COUNT);
-    let mut crash_t_s = None;
+    let mut recorder = FlightRecorder::new(scenario);
     let mut cost_ns = [0u128; 4];
     let mut estimate = FaultEstimate::default();
 
-    for k in 0..frames {
-        let truth = plant.state();
-        digest.update(plant.state_array());
-        if is_crashed(truth.position_m.z, truth.tilt_rad()) {
-            crash_t_s = Some(k as f64 * FRAME_PERIOD_S);
+    for _ in 0..frames {
+        if !recorder.begin_frame(&plant) {
             break;
         }
         let t0 = Instant::now();
@@ -118,42 +107,13 @@ pub fn simulate_with(
         let u = controller.step(&measured, FRAME_PERIOD_S);
         let t2 = Instant::now();
         if let Some(fdd) = fdd.as_mut() {
-            let previous = estimate.failed_mask;
             estimate = fdd.step(&measured, FRAME_PERIOD_S);
             cost_ns[2] += t2.elapsed().as_nanos();
-            let new = estimate.failed_mask & !previous;
-            for i in 0..ROTOR_COUNT as u8 {
-                if new & (1 << i) != 0 {
-                    detections.push(Detection {
-                        frame: k,
-                        motor: i + 1,
-                    });
-                }
-            }
         }
         let t3 = Instant::now();
         let cmd = allocator.allocate(u.thrust_n, &u.torque_n_m, &estimate);
         let t4 = Instant::now();
-        metrics.record(&FrameRecord {
-            position_m: &truth.position_m.into(),
-            position_ref_m: &u.position_ref_m,
-            thrust_n: u.thrust_n,
-            torque_n_m: &u.torque_n_m,
-            rotor_cmd_rad_s: &cmd,
-            rotor_speed_rad_s: &truth.rotor_speed_rad_s,
-        });
-        if k % every == 0 {
-            let error = metrics.errors_m().last().copied().unwrap_or(0.0);
-            timeseries.push(TimeseriesRow::new(
-                k,
-                &truth,
-                &u,
-                &cmd,
-                plant.condition(),
-                &estimate,
-                error,
-            ));
-        }
+        recorder.record(&plant, &u, &estimate, &cmd);
         let t5 = Instant::now();
         plant.step(&cmd);
         let t6 = Instant::now();
@@ -161,48 +121,18 @@ pub fn simulate_with(
         cost_ns[1] += (t2 - t1).as_nanos();
         cost_ns[3] += (t4 - t3).as_nanos();
     }
-    let steps = plant.frame();
-    if crash_t_s.is_none() {
-        digest.update(plant.state_array());
-        let truth = plant.state();
-        if is_crashed(truth.position_m.z, truth.tilt_rad()) {
-            crash_t_s = Some(steps as f64 * FRAME_PERIOD_S);
-        }
-    }
-    let per_frame_us = |ns: u128| {
-        if steps > 0 {
-            ns as f64 / steps as f64 / 1000.0
-        } else {
-            0.0
-        }
+    let steps = plant.frame().max(1);
+    let per_frame_us = |ns: u128| ns as f64 / steps as f64 / 1000.0;
+    let compute = ComputeCost {
+        plant_us: per_frame_us(cost_ns[0]),
+        controller_us: per_frame_us(cost_ns[1]),
+        fdd_us: per_frame_us(cost_ns[2]),
+        allocator_us: per_frame_us(cost_ns[3]),
     };
-    let mut faults = metrics.fault_reports(&scenario.faults);
-    let false_alarms = attribute_detections(&mut faults, &detections);
-    let summary = Summary {
-        scenario: scenario.name.clone(),
-        method: method.name().to_string(),
-        seed: scenario.seed,
-        duration_s: scenario.duration_s,
-        steps,
-        crashed: crash_t_s.is_some(),
-        crash_t_s,
-        tracking: metrics.tracking(),
-        faults,
-        effort: metrics.effort(),
-        smoothness: metrics.smoothness(),
-        false_alarms,
-        compute: ComputeCost {
-            plant_us: per_frame_us(cost_ns[0]),
-            controller_us: per_frame_us(cost_ns[1]),
-            fdd_us: per_frame_us(cost_ns[2]),
-            allocator_us: per_frame_us(cost_ns[3]),
-        },
-        final_state: plant.state().summary_vector().to_vec(),
-        trajectory_digest: digest.hex(),
-    };
+    let record = recorder.finish(scenario, method, &plant, compute);
     Ok(SimResult {
-        summary,
-        timeseries,
-        detections,
+        summary: record.summary,
+        timeseries: record.timeseries,
+        detections: record.detections,
     })
 }

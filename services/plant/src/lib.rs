@@ -8,6 +8,11 @@
 //! - [`dynamics`]: the equations of motion, pure functions of the state and the inputs.
 //! - [`Plant`]: steps the dynamics one frame (1 ms, classic RK4), applies the scenario's faults
 //!   at frame boundaries and publishes measurements.
+//! - [`recorder`]: the flight recorder — metrics, trajectory digest, time series and FDD
+//!   decisions, fed frame by frame with the truth and what the other stages sent. The
+//!   in-process simulator and the plant process both use it, so their summaries agree bit for
+//!   bit.
+//! - [`timeseries`]: the rows of the time series and their CSV.
 //!
 //! Frames and time are handed in by the caller (`step` advances exactly one frame); the plant
 //! reads no clock and does no I/O. All randomness comes from the scenario seed, on separate
@@ -16,6 +21,8 @@
 #![forbid(unsafe_code)]
 
 pub mod dynamics;
+pub mod recorder;
+pub mod timeseries;
 
 use nalgebra::{UnitQuaternion, Vector3};
 use rand::SeedableRng;

@@ -3,7 +3,7 @@
 
 use std::io::Write;
 
-use octo_plant::{ActuatorCondition, PlantState};
+use crate::{ActuatorCondition, PlantState};
 use shared_types::messages::{FaultEstimate, VirtualInput};
 use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
 

@@ -1,0 +1,155 @@
+//! The flight recorder: everything a run's summary and time series are made of, fed once per
+//! frame. It sits next to the plant because only the plant knows the true state.
+//!
+//! Per frame k: [`FlightRecorder::begin_frame`] hashes the state into the digest and checks for
+//! a crash; [`FlightRecorder::record`] takes what the stages produced for frame k (virtual input,
+//! fault estimate, motor command). [`FlightRecorder::finish`] builds the [`Summary`]. Nothing
+//! allocates per frame: the time series and the decision list are reserved up front.
+
+use shared_types::messages::{FaultEstimate, VirtualInput};
+use shared_types::metrics::{
+    ComputeCost, Detection, FrameRecord, MetricsRecorder, Summary, TrajectoryDigest,
+    attribute_detections, is_crashed,
+};
+use shared_types::scenario::{Method, Scenario};
+use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
+
+use crate::Plant;
+use crate::timeseries::{Timeseries, TimeseriesRow};
+
+/// What a finished run produced.
+#[derive(Debug, Clone)]
+pub struct FlightRecord {
+    pub summary: Summary,
+    pub timeseries: Timeseries,
+    /// Every FDD decision, in order.
+    pub detections: Vec<Detection>,
+}
+
+/// The recorder of one run.
+#[derive(Debug, Clone)]
+pub struct FlightRecorder {
+    metrics: MetricsRecorder,
+    digest: TrajectoryDigest,
+    timeseries: Timeseries,
+    detections: Vec<Detection>,
+    every: u64,
+    failed_mask: u8,
+    crash_t_s: Option<f64>,
+}
+
+impl FlightRecorder {
+    /// A recorder for `scenario`.
+    pub fn new(scenario: &Scenario) -> Self {
+        let every = u64::from(scenario.output.timeseries_every_frames.max(1));
+        Self {
+            metrics: MetricsRecorder::new(scenario),
+            digest: TrajectoryDigest::default(),
+            timeseries: Timeseries::with_capacity((scenario.frames() / every + 1) as usize),
+            detections: Vec::with_capacity(ROTOR_COUNT),
+            every,
+            failed_mask: 0,
+            crash_t_s: None,
+        }
+    }
+
+    /// Hashes the plant's state of its current frame and checks for a crash. Returns `false`
+    /// when the vehicle has crashed: the run ends at this frame.
+    pub fn begin_frame(&mut self, plant: &Plant) -> bool {
+        self.digest.update(plant.state_array());
+        let truth = plant.state();
+        if is_crashed(truth.position_m.z, truth.tilt_rad()) {
+            self.crash_t_s = Some(plant.frame() as f64 * FRAME_PERIOD_S);
+            return false;
+        }
+        true
+    }
+
+    /// Records frame k (the plant's current frame, before it steps): the virtual input, the
+    /// fault estimate and the motor command the stages produced for it.
+    pub fn record(
+        &mut self,
+        plant: &Plant,
+        u: &VirtualInput,
+        estimate: &FaultEstimate,
+        cmd: &[f64; ROTOR_COUNT],
+    ) {
+        let k = plant.frame();
+        let truth = plant.state();
+        self.metrics.record(&FrameRecord {
+            position_m: &truth.position_m.into(),
+            position_ref_m: &u.position_ref_m,
+            thrust_n: u.thrust_n,
+            torque_n_m: &u.torque_n_m,
+            rotor_cmd_rad_s: cmd,
+            rotor_speed_rad_s: &truth.rotor_speed_rad_s,
+        });
+        let new = estimate.failed_mask & !self.failed_mask;
+        if new != 0 && self.detections.len() < self.detections.capacity() {
+            for i in 0..ROTOR_COUNT as u8 {
+                if new & (1 << i) != 0 {
+                    self.detections.push(Detection {
+                        frame: k,
+                        motor: i + 1,
+                    });
+                }
+            }
+        }
+        self.failed_mask |= estimate.failed_mask;
+        if k.is_multiple_of(self.every) {
+            let error = self.metrics.errors_m().last().copied().unwrap_or(0.0);
+            self.timeseries.push(TimeseriesRow::new(
+                k,
+                &truth,
+                u,
+                cmd,
+                plant.condition(),
+                estimate,
+                error,
+            ));
+        }
+    }
+
+    /// Ends the run: the final state goes into the digest (unless the run ended in a crash)
+    /// and the summary is built.
+    pub fn finish(
+        mut self,
+        scenario: &Scenario,
+        method: Method,
+        plant: &Plant,
+        compute: ComputeCost,
+    ) -> FlightRecord {
+        let steps = plant.frame();
+        if self.crash_t_s.is_none() {
+            self.digest.update(plant.state_array());
+            let truth = plant.state();
+            if is_crashed(truth.position_m.z, truth.tilt_rad()) {
+                self.crash_t_s = Some(steps as f64 * FRAME_PERIOD_S);
+            }
+        }
+        let mut faults = self.metrics.fault_reports(&scenario.faults);
+        let false_alarms = attribute_detections(&mut faults, &self.detections);
+        let summary = Summary {
+            scenario: scenario.name.clone(),
+            method: method.name().to_string(),
+            seed: scenario.seed,
+            duration_s: scenario.duration_s,
+            steps,
+            crashed: self.crash_t_s.is_some(),
+            crash_t_s: self.crash_t_s,
+            tracking: self.metrics.tracking(),
+            faults,
+            effort: self.metrics.effort(),
+            smoothness: self.metrics.smoothness(),
+            false_alarms,
+            compute,
+            final_state: plant.state().summary_vector().to_vec(),
+            trajectory_digest: self.digest.hex(),
+        };
+        FlightRecord {
+            summary,
+            timeseries: self.timeseries,
+            detections: self.detections,
+        }
+    }
+}
