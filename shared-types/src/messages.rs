@@ -24,6 +24,149 @@ pub mod service_names {
     pub const FAULT_ESTIMATE: &str = "octoftc/fault_estimate";
     /// Allocator → plant: the rotor speed commands.
     pub const MOTOR_COMMAND: &str = "octoftc/motor_command";
+    /// Supervisor → services: start and stop.
+    pub const CONTROL: &str = "octoftc/control";
+    /// Services → supervisor: lifecycle state and heartbeat.
+    pub const STATUS: &str = "octoftc/status";
+    /// Services → supervisor and monitors: loop timing and counters.
+    pub const TELEMETRY: &str = "octoftc/telemetry";
+}
+
+/// The four hard-rate stages, as carried in [`Status::stage`] and [`Telemetry::stage`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Stage {
+    Plant = 0,
+    Controller = 1,
+    Fdd = 2,
+    Allocator = 3,
+}
+
+impl Stage {
+    /// Every stage, in frame order.
+    pub const ALL: [Stage; 4] = [
+        Stage::Plant,
+        Stage::Controller,
+        Stage::Fdd,
+        Stage::Allocator,
+    ];
+
+    /// The stage's process (binary) name.
+    pub fn binary(self) -> &'static str {
+        match self {
+            Stage::Plant => "octo-plant",
+            Stage::Controller => "octo-controller",
+            Stage::Fdd => "octo-fdd",
+            Stage::Allocator => "octo-allocator",
+        }
+    }
+
+    /// The short name used in summaries (`plant`, `controller`, `fdd`, `allocator`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Plant => "plant",
+            Stage::Controller => "controller",
+            Stage::Fdd => "fdd",
+            Stage::Allocator => "allocator",
+        }
+    }
+
+    /// The stage with wire id `id`.
+    pub fn from_id(id: u32) -> Option<Self> {
+        Stage::ALL.into_iter().find(|s| *s as u32 == id)
+    }
+}
+
+/// [`Control::command`]: nothing (the initial value).
+pub const CONTROL_NONE: u32 = 0;
+/// [`Control::command`]: start the run.
+pub const CONTROL_START: u32 = 1;
+/// [`Control::command`]: stop and exit.
+pub const CONTROL_STOP: u32 = 2;
+
+/// A command from the supervisor; services keep the latest.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("octoftc::Control/v1")]
+#[repr(C)]
+pub struct Control {
+    /// Increases with every command.
+    pub seq: u64,
+    /// [`CONTROL_NONE`], [`CONTROL_START`] or [`CONTROL_STOP`].
+    pub command: u32,
+    pub reserved: u32,
+    /// Monotonic clock at which frame 0 starts (real-time mode), ns.
+    pub start_stamp_ns: u64,
+}
+
+/// [`Status::state`]: ports are open, waiting for the start command.
+pub const STATUS_READY: u32 = 1;
+/// [`Status::state`]: running.
+pub const STATUS_RUNNING: u32 = 2;
+/// [`Status::state`]: the run is over (the plant has written its record).
+pub const STATUS_FINISHED: u32 = 3;
+/// [`Status::state`]: the service hit an error and is exiting.
+pub const STATUS_FAILED: u32 = 4;
+
+/// A service's lifecycle state; published on every change and as a heartbeat.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("octoftc::Status/v1")]
+#[repr(C)]
+pub struct Status {
+    /// [`Stage`] as u32.
+    pub stage: u32,
+    /// One of the `STATUS_*` values.
+    pub state: u32,
+    /// The service's process id.
+    pub pid: u32,
+    pub reserved: u32,
+    /// Last frame the service handled.
+    pub frame: u64,
+    /// Monotonic clock at publication, ns.
+    pub stamp_ns: u64,
+}
+
+/// Percentiles of one timing histogram, µs.
+#[derive(
+    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, serde::Serialize, serde::Deserialize,
+)]
+#[type_name("octoftc::Percentiles/v1")]
+#[repr(C)]
+pub struct Percentiles {
+    /// Samples recorded.
+    pub count: u64,
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub p999_us: f64,
+    pub max_us: f64,
+}
+
+/// A service's loop timing and counters, published periodically and at the end of the run.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("octoftc::Telemetry/v1")]
+#[repr(C)]
+pub struct Telemetry {
+    /// [`Stage`] as u32.
+    pub stage: u32,
+    pub pid: u32,
+    /// Frames handled.
+    pub frames: u64,
+    /// Execution time of one frame's work (receive to publish).
+    pub exec: Percentiles,
+    /// Time between the starts of successive frames.
+    pub period: Percentiles,
+    /// Plant: state published → motor command received (end to end). Others: state published
+    /// → this stage's output published.
+    pub latency: Percentiles,
+    /// Plant in real-time mode: wake-up lateness against the scheduled tick.
+    pub lateness: Percentiles,
+    /// Frames whose input did not arrive in time (the last good value was used).
+    pub deadline_misses: u64,
+    /// Incoming samples refused (NaN or infinity); the last good value was used.
+    pub rejected_samples: u64,
+    /// Plant in real-time mode: ticks that started more than one period late.
+    pub overruns: u64,
+    /// 1 in the last telemetry a service publishes.
+    pub final_report: u32,
+    pub reserved: u32,
 }
 
 /// Common header of every sample.
@@ -122,6 +265,38 @@ impl Default for FaultEstimate {
         }
     }
 }
+
+/// A sample that belongs to a frame.
+pub trait Framed: Copy {
+    /// The sample's header.
+    fn header(&self) -> &Header;
+    /// The sample's header, to stamp.
+    fn header_mut(&mut self) -> &mut Header;
+    /// Makes the sample invalid (NaN in its first value): for fault injection in tests.
+    fn poison(&mut self);
+}
+
+macro_rules! framed {
+    ($t:ty, |$s:ident| $poison:expr) => {
+        impl Framed for $t {
+            fn header(&self) -> &Header {
+                &self.header
+            }
+            fn header_mut(&mut self) -> &mut Header {
+                &mut self.header
+            }
+            fn poison(&mut self) {
+                let $s = self;
+                $poison;
+            }
+        }
+    };
+}
+
+framed!(StateSample, |s| s.position_m[0] = f64::NAN);
+framed!(VirtualInput, |s| s.thrust_n = f64::NAN);
+framed!(MotorCommand, |s| s.rotor_speed_cmd_rad_s[0] = f64::NAN);
+framed!(FaultEstimate, |s| s.residual_rad[0] = f64::NAN);
 
 /// Why a sample was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]

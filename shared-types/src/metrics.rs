@@ -195,6 +195,51 @@ pub struct Summary {
     /// BLAKE3 over the bits of every frame's full plant state: equal digests mean bit-identical
     /// trajectories.
     pub trajectory_digest: String,
+    /// Multi-process runs only: timing, deadline misses, refused samples, process ids.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<Timing>,
+}
+
+/// Timing of one stage of a multi-process run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageTiming {
+    /// Process id of the stage's service.
+    pub pid: u32,
+    /// Frames it handled.
+    pub frames: u64,
+    /// Execution time per frame.
+    pub exec_us: crate::messages::Percentiles,
+    /// Period between successive frames.
+    pub period_us: crate::messages::Percentiles,
+    /// State published → this stage's output published (plant: → motor command received).
+    pub latency_us: crate::messages::Percentiles,
+    /// Frames whose input came too late (last good value used).
+    pub deadline_misses: u64,
+    /// Incoming samples refused for NaN or infinity (last good value used).
+    pub rejected_samples: u64,
+}
+
+/// The `timing` section of a multi-process run's summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// `lockstep` or `realtime`.
+    pub mode: String,
+    /// Wall time from start to the plant's last frame, s.
+    pub wall_s: f64,
+    /// Frames per second of wall time.
+    pub frames_per_s: f64,
+    /// State published → motor command received by the plant.
+    pub end_to_end_us: crate::messages::Percentiles,
+    /// Real-time mode: plant wake-up lateness against the scheduled 1 ms tick.
+    pub tick_lateness_us: Option<crate::messages::Percentiles>,
+    /// Real-time mode: plant ticks more than one period late.
+    pub overruns: u64,
+    /// Sum of every stage's deadline misses.
+    pub deadline_misses: u64,
+    /// Sum of every stage's refused samples.
+    pub rejected_samples: u64,
+    /// Per stage: `plant`, `controller`, `fdd`, `allocator`.
+    pub stages: std::collections::BTreeMap<String, StageTiming>,
 }
 
 /// Running digest over the bits of each frame's state.

@@ -228,6 +228,44 @@ impl Default for OutputConfig {
     }
 }
 
+/// A stage of the multi-process runtime, as named in scenario files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StageName {
+    Plant,
+    Controller,
+    Fdd,
+    Allocator,
+}
+
+/// What an injected stage fault does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StageFaultKind {
+    /// The stage publishes NaN in its output of that frame.
+    Nan,
+    /// The stage sleeps `duration_ms` before handling that frame.
+    Stall,
+    /// The stage's process exits when it reaches that frame.
+    Exit,
+}
+
+/// A fault injected into a stage of the multi-process runtime, for testing deadline logic and
+/// sample validation. The in-process simulator ignores these.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageFaultSpec {
+    /// The stage.
+    pub stage: StageName,
+    /// The frame.
+    pub frame: u64,
+    /// What happens.
+    pub kind: StageFaultKind,
+    /// Length of a stall, ms.
+    #[serde(default)]
+    pub duration_ms: f64,
+}
+
 /// A complete scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -259,6 +297,9 @@ pub struct Scenario {
     /// Output settings.
     #[serde(default)]
     pub output: OutputConfig,
+    /// Faults injected into the multi-process runtime's stages (tests only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stage_faults: Vec<StageFaultSpec>,
 }
 
 /// Why a scenario was refused. Nothing is started when loading fails.
@@ -459,6 +500,29 @@ impl Scenario {
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(invalid(name, format!("must be >= 0, got {v}")));
+            }
+        }
+        for (i, f) in self.stage_faults.iter().enumerate() {
+            if f.frame >= self.frames() {
+                return Err(invalid(
+                    format!("stage_faults[{i}].frame"),
+                    format!(
+                        "must be below the run's {} frames, got {}",
+                        self.frames(),
+                        f.frame
+                    ),
+                ));
+            }
+            if f.kind == StageFaultKind::Stall
+                && !(f.duration_ms.is_finite() && f.duration_ms > 0.0 && f.duration_ms <= 60_000.0)
+            {
+                return Err(invalid(
+                    format!("stage_faults[{i}].duration_ms"),
+                    format!(
+                        "a stall needs 0 < duration_ms <= 60000, got {}",
+                        f.duration_ms
+                    ),
+                ));
             }
         }
         if self.output.timeseries_every_frames == 0 {

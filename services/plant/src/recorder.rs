@@ -145,6 +145,7 @@ impl FlightRecorder {
             compute,
             final_state: plant.state().summary_vector().to_vec(),
             trajectory_digest: self.digest.hex(),
+            timing: None,
         };
         FlightRecord {
             summary,

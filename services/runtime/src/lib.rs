@@ -1,2 +1,36 @@
-//! Placeholder crate: the layout of design.md §6 is fixed now, its content lands with a later
-//! issue (see the crate description). It holds no code yet on purpose.
+//! The process shell every octoftc service runs in, so each service's `main.rs` stays a screen
+//! of wiring over its pure library.
+//!
+//! # Layout
+//! - [`spec`]: the run a service joins ([`spec::RunSpec`], written by the supervisor into the
+//!   run folder as `run.json`): scenario, method, mode, iceoryx2 namespace.
+//! - [`bus`]: iceoryx2 inside the run's namespace (its own root path and prefix): one node per
+//!   process, typed [`bus::Outbox`] (publisher + notifier) and [`bus::Inbox`] (subscriber +
+//!   listener) per topic, every topic built by one function so all processes agree on its
+//!   settings.
+//! - [`wait`]: how a stage waits for its next input — spin-and-yield (lockstep throughput) or
+//!   blocking on iceoryx2 events through a WaitSet (~0 % CPU).
+//! - [`clock`]: the monotonic clock and absolute-deadline sleeps (`clock_nanosleep`
+//!   TIMER_ABSTIME) for the plant's 1 kHz tick.
+//! - [`realtime`]: SCHED_FIFO, mlockall, CPU affinity — attempted when asked, with a warning and
+//!   a clean fallback when not permitted.
+//! - [`timing`]: per-loop HDR histograms and the telemetry they produce.
+//! - [`service`]: the lifecycle shared by every service — join the run, report ready, wait for
+//!   start, heartbeat, stop on command or SIGINT/SIGTERM, publish the final telemetry.
+//! - [`logging`]: `tracing` to stderr (readable) and to the run folder (JSON lines), one span
+//!   per service, `RUST_LOG` honoured.
+//!
+//! Log levels: `error` — the service is about to fail; `warn` — degraded but running (a
+//! real-time request refused, a refused sample, a deadline miss, rate-limited); `info` —
+//! lifecycle (joined, ready, started, finished); `debug` — per-run details; nothing is logged
+//! per frame.
+
+pub mod bus;
+pub mod clock;
+pub mod logging;
+pub mod realtime;
+pub mod service;
+pub mod spec;
+pub mod stage;
+pub mod timing;
+pub mod wait;

@@ -1,0 +1,280 @@
+//! The plant's process loop over the runtime (see `main.rs`).
+
+use octo_plant::recorder::FlightRecorder;
+use octo_plant::{Plant, PlantState};
+use octo_runtime::bus::{Inbox, Outbox};
+use octo_runtime::clock::{monotonic_ns, sleep_until_ns};
+use octo_runtime::service::{ServiceContext, ServiceError};
+use octo_runtime::spec::Mode;
+use octo_runtime::stage::{Guard, Injections};
+use octo_runtime::wait::Flow;
+use serde::{Deserialize, Serialize};
+use shared_types::messages::{
+    FaultEstimate, Framed, MotorCommand, STATUS_FINISHED, StateSample, VirtualInput,
+    service_names as names,
+};
+use shared_types::metrics::{ComputeCost, Detection, Summary};
+use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
+
+/// File the plant writes into the run folder at the end: its summary (without timing) and the
+/// FDD decisions. The supervisor completes it into `summary.json`.
+pub const RECORD_FILE: &str = "plant-record.json";
+
+/// What the plant leaves for the supervisor.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PlantRecord {
+    pub summary: Summary,
+    pub detections: Vec<Detection>,
+    /// Wall time from frame 0 to the end of the last frame, s.
+    pub wall_s: f64,
+}
+
+/// The frame's inputs from the other stages, as last seen.
+struct Inputs {
+    cmd: Inbox<MotorCommand>,
+    u: Inbox<VirtualInput>,
+    e: Inbox<FaultEstimate>,
+    last_u: VirtualInput,
+    last_e: FaultEstimate,
+    pending_cmd: Option<MotorCommand>,
+}
+
+impl Inputs {
+    /// Drains the virtual inputs and estimates, keeping the newest at or before `frame`.
+    fn catch_up(&mut self, frame: u64) -> Result<(), ServiceError> {
+        while let Some(u) = self.u.next()? {
+            if u.header.frame <= frame {
+                self.last_u = u;
+            }
+        }
+        while let Some(e) = self.e.next()? {
+            if e.header.frame <= frame {
+                self.last_e = e;
+            }
+        }
+        Ok(())
+    }
+
+    /// The motor command of `frame` if it has come (older ones are dropped).
+    fn command_for(&mut self, frame: u64) -> Result<Option<MotorCommand>, ServiceError> {
+        while let Some(c) = self.cmd.next()? {
+            if c.header.frame == frame {
+                self.pending_cmd = Some(c);
+            }
+        }
+        Ok(self.pending_cmd.take_if(|c| c.header.frame == frame))
+    }
+}
+
+/// The plant's state between frames.
+struct Flight {
+    plant: Plant,
+    recorder: FlightRecorder,
+    state_out: Outbox<StateSample>,
+    guard: Guard<MotorCommand>,
+    hold: [f64; ROTOR_COUNT],
+    injections: Injections,
+    published_ns: u64,
+    frames: u64,
+    done: bool,
+}
+
+impl Flight {
+    /// Starts frame k: hashes it, checks for a crash, publishes its state.
+    fn begin(&mut self, ctx: &mut ServiceContext) -> Result<(), ServiceError> {
+        if self.plant.frame() >= self.frames || !self.recorder.begin_frame(&self.plant) {
+            self.done = true;
+            return Ok(());
+        }
+        let mut y = self.plant.measure();
+        if self.injections.apply(self.plant.frame()) {
+            y.poison();
+        }
+        let now = monotonic_ns();
+        y.header.origin_stamp_ns = now;
+        y.header.publish_stamp_ns = now;
+        self.published_ns = now;
+        self.state_out.send(y)?;
+        ctx.tick(self.plant.frame());
+        Ok(())
+    }
+
+    /// Ends frame k with `cmd` (None: missed, hold the last good command) and steps to k+1.
+    fn end(
+        &mut self,
+        ctx: &mut ServiceContext,
+        inputs: &mut Inputs,
+        cmd: Option<MotorCommand>,
+    ) -> Result<(), ServiceError> {
+        let k = self.plant.frame();
+        let t0 = monotonic_ns();
+        match cmd.and_then(|c| self.guard.admit(c, &mut ctx.timing.rejected_samples)) {
+            Some(c) => {
+                ctx.timing.latency.record_ns(
+                    c.header
+                        .publish_stamp_ns
+                        .saturating_sub(c.header.origin_stamp_ns),
+                );
+                self.hold = c.rotor_speed_cmd_rad_s;
+            }
+            None => ctx.timing.deadline_misses += u64::from(cmd.is_none()),
+        }
+        inputs.catch_up(k)?;
+        self.recorder
+            .record(&self.plant, &inputs.last_u, &inputs.last_e, &self.hold);
+        self.plant.step(&self.hold);
+        ctx.timing.exec.record_ns(monotonic_ns() - t0);
+        Ok(())
+    }
+}
+
+/// The plant process: see the crate's `main.rs`.
+pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
+    let spec = ctx.spec.clone();
+    let scenario = &spec.scenario;
+    let params = scenario.vehicle;
+    let start = PlantState::at_rest_in_hover(
+        &params,
+        octo_controller::reference::Trajectory::new(scenario.trajectory)
+            .at(0.0)
+            .position_m,
+    );
+    let plant = Plant::new(
+        params,
+        start,
+        &scenario.faults,
+        scenario.sensors,
+        scenario.seed,
+    )
+    .map_err(|e| ServiceError::Stage(e.to_string()))?;
+    let mut flight = Flight {
+        hold: start.rotor_speed_rad_s,
+        plant,
+        recorder: FlightRecorder::new(scenario),
+        state_out: ctx.bus.outbox(names::STATE)?,
+        guard: Guard::default(),
+        injections: Injections::of(ctx),
+        published_ns: 0,
+        frames: scenario.frames(),
+        done: false,
+    };
+    let mut inputs = Inputs {
+        cmd: ctx.bus.inbox(names::MOTOR_COMMAND)?,
+        u: ctx.bus.inbox(names::VIRTUAL_INPUT)?,
+        e: ctx.bus.inbox(names::FAULT_ESTIMATE)?,
+        last_u: VirtualInput::default(),
+        last_e: FaultEstimate::default(),
+        pending_cmd: None,
+    };
+    let Some(start_ns) = ctx.wait_for_start()? else {
+        ctx.finish(STATUS_FINISHED);
+        return Ok(());
+    };
+    let stopped = match spec.mode {
+        Mode::Lockstep => {
+            sleep_until_ns(start_ns);
+            lockstep(ctx, &mut flight, &mut inputs)?
+        }
+        Mode::Realtime => realtime(ctx, &mut flight, &mut inputs, start_ns)?,
+    };
+    let wall_s = monotonic_ns().saturating_sub(start_ns) as f64 / 1e9;
+    if stopped {
+        tracing::warn!(
+            frame = flight.plant.frame(),
+            "stopped before the end of the run"
+        );
+    }
+    let record =
+        flight
+            .recorder
+            .finish(scenario, spec.method, &flight.plant, ComputeCost::default());
+    let file = std::fs::File::create(spec.run_dir.join("timeseries.csv"))
+        .map_err(|e| ServiceError::Stage(format!("cannot write timeseries.csv: {e}")))?;
+    record
+        .timeseries
+        .write_csv(std::io::BufWriter::new(file))
+        .map_err(|e| ServiceError::Stage(format!("cannot write timeseries.csv: {e}")))?;
+    let out = PlantRecord {
+        summary: record.summary,
+        detections: record.detections,
+        wall_s,
+    };
+    let text =
+        serde_json::to_string_pretty(&out).map_err(|e| ServiceError::Stage(e.to_string()))?;
+    std::fs::write(spec.run_dir.join(RECORD_FILE), text)
+        .map_err(|e| ServiceError::Stage(format!("cannot write {RECORD_FILE}: {e}")))?;
+    ctx.finish(STATUS_FINISHED);
+    Ok(())
+}
+
+/// Lockstep: each frame waits for its motor command. Returns true when stopped early.
+fn lockstep(
+    ctx: &mut ServiceContext,
+    flight: &mut Flight,
+    inputs: &mut Inputs,
+) -> Result<bool, ServiceError> {
+    let mut failure = None;
+    let mut stopped = false;
+    flight.begin(ctx)?;
+    ctx.timing.start_frame(monotonic_ns());
+    ctx.run(|ctx| {
+        if flight.done {
+            return Flow::Stop;
+        }
+        if ctx.stop_requested() {
+            stopped = true;
+            return Flow::Stop;
+        }
+        let mut step = || -> Result<bool, ServiceError> {
+            let k = flight.plant.frame();
+            let Some(cmd) = inputs.command_for(k)? else {
+                return Ok(false);
+            };
+            flight.end(ctx, inputs, Some(cmd))?;
+            ctx.timing.start_frame(monotonic_ns());
+            flight.begin(ctx)?;
+            Ok(true)
+        };
+        match step() {
+            Ok(true) => Flow::Worked,
+            Ok(false) => Flow::Idle,
+            Err(e) => {
+                failure = Some(e);
+                Flow::Stop
+            }
+        }
+    })?;
+    failure.map_or(Ok(stopped), Err)
+}
+
+/// Real time: frame k+1 starts at `start_ns + (k+1)·1 ms` whatever happened; the command of
+/// frame k must have come by then. Returns true when stopped early.
+fn realtime(
+    ctx: &mut ServiceContext,
+    flight: &mut Flight,
+    inputs: &mut Inputs,
+    start_ns: u64,
+) -> Result<bool, ServiceError> {
+    let period_ns = (FRAME_PERIOD_S * 1e9) as u64;
+    sleep_until_ns(start_ns);
+    ctx.timing.start_frame(monotonic_ns());
+    flight.begin(ctx)?;
+    while !flight.done {
+        if ctx.stop_requested() {
+            return Ok(true);
+        }
+        let k = flight.plant.frame();
+        let deadline = start_ns + (k + 1) * period_ns;
+        sleep_until_ns(deadline);
+        let woke = monotonic_ns();
+        ctx.timing.lateness.record_ns(woke.saturating_sub(deadline));
+        if woke.saturating_sub(deadline) > period_ns {
+            ctx.timing.overruns += 1;
+        }
+        ctx.timing.start_frame(woke);
+        let cmd = inputs.command_for(k)?;
+        flight.end(ctx, inputs, cmd)?;
+        flight.begin(ctx)?;
+    }
+    Ok(false)
+}

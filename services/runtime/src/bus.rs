@@ -1,0 +1,406 @@
+//! iceoryx2 inside one run's namespace.
+//!
+//! Every process of a run creates one [`Bus`] (one iceoryx2 node) from the run's
+//! [`Namespace`]; topics are opened through [`Bus::outbox`] and [`Bus::inbox`], which build
+//! every service with the settings of [`topic_settings`] — one place, so all processes request
+//! the same limits (iceoryx2 treats the opener's settings as minimums).
+//!
+//! Wake-ups: each stage process listens on one event service of its own
+//! (`octoftc/wake/<stage>`); an [`Outbox`] notifies the wake events of the stages that consume
+//! its topic ([`consumers`]). A stage therefore blocks on exactly one listener, whatever it
+//! waits for.
+
+use std::path::Path as StdPath;
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use shared_types::messages::{Stage, service_names as names};
+
+use crate::spec::Namespace;
+
+/// Why a bus operation failed. Each variant names the topic involved.
+#[derive(Debug, thiserror::Error)]
+pub enum BusError {
+    /// The namespace could not be turned into an iceoryx2 config (path or prefix invalid).
+    #[error("invalid iceoryx2 namespace (root {root}, prefix {prefix}): {message}")]
+    Namespace {
+        root: String,
+        prefix: String,
+        message: String,
+    },
+    /// The node could not be created.
+    #[error("cannot create the iceoryx2 node `{name}`: {message}")]
+    Node { name: String, message: String },
+    /// The topic exists with another message type or layout: the processes were built from
+    /// different versions of shared-types.
+    #[error(
+        "topic `{topic}` carries another message type than this build's `{type_name}` (another octoftc version?): {message}"
+    )]
+    IncompatibleType {
+        topic: String,
+        type_name: String,
+        message: String,
+    },
+    /// Any other failure opening a topic or a port.
+    #[error("cannot open topic `{topic}`: {message}")]
+    Open { topic: String, message: String },
+    /// Sending failed.
+    #[error("cannot publish on `{topic}`: {message}")]
+    Send { topic: String, message: String },
+    /// Receiving failed.
+    #[error("cannot receive from `{topic}`: {message}")]
+    Receive { topic: String, message: String },
+}
+
+/// Limits of one topic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TopicSettings {
+    pub max_publishers: usize,
+    pub max_subscribers: usize,
+    pub history: usize,
+    pub buffer: usize,
+}
+
+/// The settings of every topic (see the module doc).
+pub fn topic_settings(topic: &str) -> TopicSettings {
+    match topic {
+        names::STATUS | names::TELEMETRY => TopicSettings {
+            max_publishers: 8,
+            max_subscribers: 8,
+            history: 0,
+            buffer: 256,
+        },
+        names::CONTROL => TopicSettings {
+            max_publishers: 2,
+            max_subscribers: 16,
+            history: 1,
+            buffer: 4,
+        },
+        // The frame data: a publisher (plus one for a restarted service), stages, the
+        // supervisor and monitors; a few frames of slack for real-time jitter.
+        _ => TopicSettings {
+            max_publishers: 2,
+            max_subscribers: 8,
+            history: 1,
+            buffer: 8,
+        },
+    }
+}
+
+/// The stages woken when `topic` gets a sample.
+pub fn consumers(topic: &str) -> &'static [Stage] {
+    match topic {
+        names::STATE => &[Stage::Controller, Stage::Fdd],
+        names::VIRTUAL_INPUT | names::FAULT_ESTIMATE => &[Stage::Allocator],
+        names::MOTOR_COMMAND => &[Stage::Plant],
+        names::CONTROL => &[
+            Stage::Plant,
+            Stage::Controller,
+            Stage::Fdd,
+            Stage::Allocator,
+        ],
+        _ => &[],
+    }
+}
+
+/// Name of a stage's wake event.
+pub fn wake_topic(stage: Stage) -> String {
+    format!("octoftc/wake/{}", stage.name())
+}
+
+/// The iceoryx2 config of a namespace.
+pub fn config(ns: &Namespace) -> Result<Config, BusError> {
+    let err = |message: String| BusError::Namespace {
+        root: ns.root_path.display().to_string(),
+        prefix: ns.prefix.clone(),
+        message,
+    };
+    let mut cfg = Config::default();
+    let root = ns
+        .root_path
+        .to_str()
+        .ok_or_else(|| err("root path is not UTF-8".into()))?;
+    cfg.global
+        .set_root_path(&Path::new(root.as_bytes()).map_err(|e| err(format!("{e:?}")))?);
+    cfg.global.prefix = FileName::new(ns.prefix.as_bytes()).map_err(|e| err(format!("{e:?}")))?;
+    Ok(cfg)
+}
+
+/// One process's connection to the run.
+pub struct Bus {
+    node: Node<ipc::Service>,
+}
+
+impl std::fmt::Debug for Bus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Bus").finish_non_exhaustive()
+    }
+}
+
+fn service_name(topic: &str) -> Result<ServiceName, BusError> {
+    ServiceName::new(topic).map_err(|e| BusError::Open {
+        topic: topic.to_string(),
+        message: format!("{e:?}"),
+    })
+}
+
+/// Iceoryx2's log level: warnings only, unless `IOX2_LOG_LEVEL` says otherwise.
+pub fn quiet_iceoryx2_logs() {
+    set_log_level_from_env_or(LogLevel::Warn);
+}
+
+impl Bus {
+    /// Joins the namespace as node `name`.
+    pub fn join(ns: &Namespace, name: &str) -> Result<Self, BusError> {
+        let cfg = config(ns)?;
+        let node_name = NodeName::new(name).map_err(|e| BusError::Node {
+            name: name.to_string(),
+            message: format!("{e:?}"),
+        })?;
+        let node = NodeBuilder::new()
+            .config(&cfg)
+            .name(&node_name)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| BusError::Node {
+                name: name.to_string(),
+                message: format!("{e:?}"),
+            })?;
+        Ok(Self { node })
+    }
+
+    /// The iceoryx2 node.
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    fn pubsub<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<ipc::Service, T, ()>,
+        BusError,
+    > {
+        let s = topic_settings(topic);
+        self.node
+            .service_builder(&service_name(topic)?)
+            .publish_subscribe::<T>()
+            .max_publishers(s.max_publishers)
+            .max_subscribers(s.max_subscribers)
+            .max_nodes(32)
+            .history_size(s.history)
+            .subscriber_max_buffer_size(s.buffer)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| {
+                let message = format!("{e:?}");
+                if message.contains("IncompatibleTypes") {
+                    // SAFETY-free: type_name() is a plain accessor of the derived trait.
+                    BusError::IncompatibleType {
+                        topic: topic.to_string(),
+                        type_name: type_name_of::<T>(),
+                        message,
+                    }
+                } else {
+                    BusError::Open {
+                        topic: topic.to_string(),
+                        message,
+                    }
+                }
+            })
+    }
+
+    fn event(
+        &self,
+        topic: &str,
+    ) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, BusError> {
+        self.node
+            .service_builder(&service_name(topic)?)
+            .event()
+            .max_notifiers(16)
+            .max_listeners(4)
+            .max_nodes(32)
+            .open_or_create()
+            .map_err(|e| BusError::Open {
+                topic: topic.to_string(),
+                message: format!("{e:?}"),
+            })
+    }
+
+    /// A publisher on `topic` that wakes the topic's consumers.
+    pub fn outbox<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<Outbox<T>, BusError> {
+        let factory = self.pubsub::<T>(topic)?;
+        let publisher = factory
+            .publisher_builder()
+            .create()
+            .map_err(|e| BusError::Open {
+                topic: topic.to_string(),
+                message: format!("{e:?}"),
+            })?;
+        let mut notifiers = Vec::new();
+        for stage in consumers(topic) {
+            let wake = wake_topic(*stage);
+            let n = self
+                .event(&wake)?
+                .notifier_builder()
+                .create()
+                .map_err(|e| BusError::Open {
+                    topic: wake.clone(),
+                    message: format!("{e:?}"),
+                })?;
+            notifiers.push(n);
+        }
+        Ok(Outbox {
+            topic: topic.to_string(),
+            publisher,
+            notifiers,
+        })
+    }
+
+    /// A subscriber on `topic`.
+    pub fn inbox<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
+        &self,
+        topic: &str,
+    ) -> Result<Inbox<T>, BusError> {
+        let factory = self.pubsub::<T>(topic)?;
+        let subscriber = factory
+            .subscriber_builder()
+            .create()
+            .map_err(|e| BusError::Open {
+                topic: topic.to_string(),
+                message: format!("{e:?}"),
+            })?;
+        Ok(Inbox {
+            topic: topic.to_string(),
+            subscriber,
+        })
+    }
+
+    /// The wake-up listener of `stage`.
+    pub fn wake_listener(&self, stage: Stage) -> Result<Listener<ipc::Service>, BusError> {
+        let wake = wake_topic(stage);
+        self.event(&wake)?
+            .listener_builder()
+            .create()
+            .map_err(|e| BusError::Open {
+                topic: wake,
+                message: format!("{e:?}"),
+            })
+    }
+}
+
+fn type_name_of<T: ZeroCopySend>() -> String {
+    // `type_name` is an unsafe trait fn only because implementors promise layout; calling it
+    // reads a constant.
+    #[allow(unsafe_code)]
+    let name = unsafe { <T as ZeroCopySend>::type_name() };
+    name.to_string()
+}
+
+/// A typed publisher plus the notifiers of its consumers' wake events.
+pub struct Outbox<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> {
+    topic: String,
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifiers: Vec<Notifier<ipc::Service>>,
+}
+
+impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
+    /// Publishes a copy of `value` and wakes the consumers.
+    pub fn send(&self, value: T) -> Result<(), BusError> {
+        self.publisher
+            .send_copy(value)
+            .map_err(|e| BusError::Send {
+                topic: self.topic.clone(),
+                message: format!("{e:?}"),
+            })?;
+        for n in &self.notifiers {
+            n.notify().map_err(|e| BusError::Send {
+                topic: self.topic.clone(),
+                message: format!("{e:?}"),
+            })?;
+        }
+        Ok(())
+    }
+
+    /// The topic's name.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+}
+
+/// A typed subscriber.
+pub struct Inbox<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> {
+    topic: String,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+}
+
+impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
+    /// The next pending sample, oldest first.
+    pub fn next(&self) -> Result<Option<T>, BusError> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample)),
+            Ok(None) => Ok(None),
+            Err(e) => Err(BusError::Receive {
+                topic: self.topic.clone(),
+                message: format!("{e:?}"),
+            }),
+        }
+    }
+
+    /// Drains the pending samples and returns the newest.
+    pub fn latest(&self) -> Result<Option<T>, BusError> {
+        let mut last = None;
+        while let Some(v) = self.next()? {
+            last = Some(v);
+        }
+        Ok(last)
+    }
+
+    /// The topic's name.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+}
+
+/// Removes every file of a namespace: its /dev/shm segments (by prefix) and its root folder.
+/// Call only when no process of the run is left.
+pub fn remove_namespace(ns: &Namespace) -> std::io::Result<usize> {
+    let mut removed = 0;
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&ns.prefix)
+                && std::fs::remove_file(e.path()).is_ok()
+            {
+                removed += 1;
+            }
+        }
+    }
+    if StdPath::new(&ns.root_path).exists() {
+        std::fs::remove_dir_all(&ns.root_path)?;
+        removed += 1;
+    }
+    Ok(removed)
+}
+
+/// What is left of a namespace: /dev/shm entries with its prefix and its root folder.
+pub fn namespace_leftovers(ns: &Namespace) -> Vec<String> {
+    let mut left = Vec::new();
+    if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with(&ns.prefix) {
+                left.push(format!("/dev/shm/{name}"));
+            }
+        }
+    }
+    if StdPath::new(&ns.root_path).exists() {
+        left.push(ns.root_path.display().to_string());
+    }
+    left
+}

@@ -1,0 +1,34 @@
+//! `tracing` for every process: readable lines on stderr and JSON lines in the run folder
+//! (`logs/<service>.jsonl`), filtered by `RUST_LOG` (default `info`).
+
+use std::path::Path;
+use std::sync::Mutex;
+
+use tracing_subscriber::layer::SubscriberExt;
+use tracing_subscriber::util::SubscriberInitExt;
+use tracing_subscriber::{EnvFilter, Layer};
+
+/// Installs the subscriber for service `name`; with `run_dir`, also writes JSON lines to
+/// `run_dir/logs/<name>.jsonl`. Safe to call once per process.
+pub fn init(name: &str, run_dir: Option<&Path>) {
+    let filter = || EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let stderr = tracing_subscriber::fmt::layer()
+        .with_writer(std::io::stderr)
+        .with_target(false)
+        .with_filter(filter());
+    let file = run_dir.and_then(|dir| {
+        let logs = dir.join("logs");
+        std::fs::create_dir_all(&logs).ok()?;
+        std::fs::File::create(logs.join(format!("{name}.jsonl"))).ok()
+    });
+    let json = file.map(|f| {
+        tracing_subscriber::fmt::layer()
+            .json()
+            .with_writer(Mutex::new(f))
+            .with_filter(filter())
+    });
+    let _ = tracing_subscriber::registry()
+        .with(stderr)
+        .with(json)
+        .try_init();
+}

@@ -1,0 +1,251 @@
+//! The lifecycle shared by every service: join the run, report ready, wait for the start
+//! command, heartbeat, stop on command or SIGINT/SIGTERM, publish the final telemetry.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::prelude::ipc;
+use shared_types::messages::{
+    CONTROL_START, CONTROL_STOP, Control, STATUS_FAILED, STATUS_READY, STATUS_RUNNING, Stage,
+    Status, Telemetry, service_names as names,
+};
+
+use crate::bus::{Bus, BusError, Inbox, Outbox, quiet_iceoryx2_logs};
+use crate::clock::monotonic_ns;
+use crate::realtime::{RealtimeRequest, apply, die_with_parent};
+use crate::spec::{RunSpec, SpecError};
+use crate::timing::LoopTiming;
+use crate::wait::{Flow, WaitError, run_loop};
+
+/// Heartbeat and telemetry period, ns.
+const REPORT_PERIOD_NS: u64 = 100_000_000;
+
+/// Why a service could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ServiceError {
+    #[error(transparent)]
+    Spec(#[from] SpecError),
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    #[error(transparent)]
+    Wait(#[from] WaitError),
+    /// The service's own work failed.
+    #[error("{0}")]
+    Stage(String),
+}
+
+impl ServiceError {
+    /// The process exit code: 2 for bad input (no run, bad spec, another message version),
+    /// 1 otherwise.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            ServiceError::Spec(_) | ServiceError::Bus(BusError::IncompatibleType { .. }) => 2,
+            _ => 1,
+        }
+    }
+}
+
+/// A service's connection to its run.
+pub struct ServiceContext {
+    pub spec: RunSpec,
+    pub stage: Stage,
+    pub bus: Bus,
+    pub timing: LoopTiming,
+    status: Outbox<Status>,
+    telemetry: Outbox<Telemetry>,
+    control: Inbox<Control>,
+    wake: Option<Listener<ipc::Service>>,
+    signalled: Arc<AtomicBool>,
+    stop: bool,
+    start_stamp_ns: u64,
+    last_report_ns: u64,
+    frame: u64,
+}
+
+impl std::fmt::Debug for ServiceContext {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ServiceContext")
+            .field("stage", &self.stage)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ServiceContext {
+    /// Joins the run named by the process's `--run DIR` argument.
+    pub fn join(stage: Stage) -> Result<Self, ServiceError> {
+        let run_dir = RunSpec::run_dir_from_args(std::env::args().skip(1))?;
+        let spec = RunSpec::load(&run_dir)?;
+        Self::join_spec(stage, spec)
+    }
+
+    /// Joins the run described by `spec`.
+    pub fn join_spec(stage: Stage, spec: RunSpec) -> Result<Self, ServiceError> {
+        crate::logging::init(stage.binary(), Some(&spec.run_dir));
+        quiet_iceoryx2_logs();
+        die_with_parent();
+        let signalled = Arc::new(AtomicBool::new(false));
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            let _ = signal_hook::flag::register(sig, Arc::clone(&signalled));
+        }
+        let refused = apply(&RealtimeRequest {
+            fifo_priority: spec.sched_fifo_priority,
+            lock_memory: spec.sched_fifo_priority.is_some(),
+            cpu: None,
+        });
+        for r in refused {
+            tracing::warn!(
+                service = stage.binary(),
+                "real-time setup: {r}; running with normal scheduling"
+            );
+        }
+        let bus = Bus::join(&spec.namespace, stage.binary())?;
+        let status = bus.outbox::<Status>(names::STATUS)?;
+        let telemetry = bus.outbox::<Telemetry>(names::TELEMETRY)?;
+        let control = bus.inbox::<Control>(names::CONTROL)?;
+        let wake = Some(bus.wake_listener(stage)?);
+        tracing::info!(service = stage.binary(), run = %spec.run_id, "joined the run");
+        Ok(Self {
+            spec,
+            stage,
+            bus,
+            timing: LoopTiming::default(),
+            status,
+            telemetry,
+            control,
+            wake,
+            signalled,
+            stop: false,
+            start_stamp_ns: 0,
+            last_report_ns: 0,
+            frame: 0,
+        })
+    }
+
+    /// Publishes the lifecycle `state` with the last frame handled.
+    pub fn report(&self, state: u32) {
+        let _ = self.status.send(Status {
+            stage: self.stage as u32,
+            state,
+            pid: std::process::id(),
+            reserved: 0,
+            frame: self.frame,
+            stamp_ns: monotonic_ns(),
+        });
+    }
+
+    /// Notes the frame being handled and, at most every 100 ms, publishes a heartbeat and the
+    /// telemetry so far. Cheap enough for every frame (one clock read).
+    pub fn tick(&mut self, frame: u64) {
+        self.frame = frame;
+        let now = monotonic_ns();
+        if now.saturating_sub(self.last_report_ns) >= REPORT_PERIOD_NS {
+            self.last_report_ns = now;
+            self.report(STATUS_RUNNING);
+            let _ = self
+                .telemetry
+                .send(self.timing.telemetry(self.stage as u32, false));
+        }
+    }
+
+    /// Reads new control commands and the signal flag; true once a stop was requested.
+    pub fn stop_requested(&mut self) -> bool {
+        if self.signalled.load(Ordering::Relaxed) {
+            self.stop = true;
+        }
+        while let Ok(Some(c)) = self.control.next() {
+            match c.command {
+                CONTROL_STOP => self.stop = true,
+                CONTROL_START => self.start_stamp_ns = c.start_stamp_ns,
+                _ => {}
+            }
+        }
+        self.stop
+    }
+
+    /// Reports ready and waits for the start command. Returns the start stamp (monotonic ns,
+    /// frame 0 of a real-time run), or `None` when stopped before starting.
+    pub fn wait_for_start(&mut self) -> Result<Option<u64>, ServiceError> {
+        self.report(STATUS_READY);
+        let mut last_ready = monotonic_ns();
+        let mut started = None;
+        self.run(|ctx| {
+            if ctx.stop_requested() {
+                return Flow::Stop;
+            }
+            if ctx.start_stamp_ns != 0 {
+                started = Some(ctx.start_stamp_ns);
+                return Flow::Stop;
+            }
+            // Repeat the ready report: the supervisor may have subscribed after the first.
+            let now = monotonic_ns();
+            if now - last_ready > 50_000_000 {
+                last_ready = now;
+                ctx.report(STATUS_READY);
+            }
+            Flow::Idle
+        })?;
+        if started.is_some() {
+            tracing::info!(service = self.stage.binary(), "started");
+            self.report(STATUS_RUNNING);
+        }
+        Ok(started)
+    }
+
+    /// Runs `work` in the event-driven loop of [`crate::wait::run_loop`] with the run's wait
+    /// strategy.
+    pub fn run(&mut self, mut work: impl FnMut(&mut Self) -> Flow) -> Result<(), ServiceError> {
+        let wake = self
+            .wake
+            .take()
+            .ok_or_else(|| ServiceError::Stage("nested run loops".into()))?;
+        let strategy = self.spec.wait;
+        let result = run_loop(&wake, strategy, self, |ctx| work(ctx));
+        self.wake = Some(wake);
+        Ok(result?)
+    }
+
+    /// Publishes the final telemetry and the final `state`.
+    pub fn finish(&mut self, state: u32) {
+        let _ = self
+            .telemetry
+            .send(self.timing.telemetry(self.stage as u32, true));
+        self.report(state);
+        tracing::info!(
+            service = self.stage.binary(),
+            frames = self.timing.frames,
+            "finished"
+        );
+    }
+
+    /// Reports failure and logs `error`.
+    pub fn fail(&mut self, error: &ServiceError) {
+        tracing::error!(service = self.stage.binary(), "{error}");
+        self.finish(STATUS_FAILED);
+    }
+}
+
+/// The standard `main` of a service: join, run `body`, map errors to a clear message on
+/// stderr naming the service and an exit code.
+pub fn main_of(
+    stage: Stage,
+    body: impl FnOnce(&mut ServiceContext) -> Result<(), ServiceError>,
+) -> i32 {
+    let mut ctx = match ServiceContext::join(stage) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("{}: {e}", stage.binary());
+            return e.exit_code();
+        }
+    };
+    let span = tracing::info_span!("service", name = stage.binary(), run = %ctx.spec.run_id);
+    let _entered = span.enter();
+    match body(&mut ctx) {
+        Ok(()) => 0,
+        Err(e) => {
+            ctx.fail(&e);
+            eprintln!("{}: {e}", stage.binary());
+            e.exit_code()
+        }
+    }
+}

@@ -1,0 +1,147 @@
+//! The run a service joins.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use shared_types::scenario::{Method, Scenario, StageFaultSpec, StageName};
+
+/// File name of the run spec inside the run folder.
+pub const RUN_SPEC_FILE: &str = "run.json";
+
+/// Lockstep or real-time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// The plant waits for each frame's motor command: as fast as the chain allows,
+    /// bit-identical to the in-process simulator.
+    Lockstep,
+    /// The plant ticks on absolute 1 ms deadlines; a late stage is a deadline miss.
+    Realtime,
+}
+
+impl Mode {
+    /// `lockstep` or `realtime`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
+        }
+    }
+}
+
+/// How stages wait for their inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WaitStrategy {
+    /// Poll, yielding the CPU between polls, for up to `spin_us`, then block: lowest latency,
+    /// burns CPU. The lockstep default.
+    SpinYield { spin_us: u64 },
+    /// Block on iceoryx2 events (WaitSet): about 0 % CPU at 1 kHz, tens of µs per wake-up on
+    /// this machine. The real-time default.
+    Block,
+}
+
+/// The iceoryx2 namespace of one run: every file it creates lives under `root_path` or in
+/// /dev/shm with the `prefix`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Namespace {
+    pub root_path: PathBuf,
+    pub prefix: String,
+}
+
+/// Everything a service needs to join a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSpec {
+    /// Unique id of the run.
+    pub run_id: String,
+    /// The run folder (holds this spec, the logs and the results).
+    pub run_dir: PathBuf,
+    pub namespace: Namespace,
+    pub scenario: Scenario,
+    pub method: Method,
+    pub mode: Mode,
+    pub wait: WaitStrategy,
+    /// SCHED_FIFO priority to request (None: normal scheduling).
+    pub sched_fifo_priority: Option<i32>,
+    /// Process id of the supervisor (services exit when it dies).
+    pub supervisor_pid: u32,
+}
+
+/// Why a service could not join a run.
+#[derive(Debug, thiserror::Error)]
+pub enum SpecError {
+    /// No `--run DIR` was given: the service was started by hand.
+    #[error(
+        "no run to join: services are started by the supervisor (`octo run` or `octo-supervisor`), which passes --run <run folder>"
+    )]
+    NoRun,
+    /// The run folder has no readable spec.
+    #[error("cannot read the run spec {path}: {source}")]
+    Read {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    /// The spec is not valid.
+    #[error("the run spec {path} is malformed: {message}")]
+    Malformed { path: String, message: String },
+}
+
+impl RunSpec {
+    /// Path of the spec in `run_dir`.
+    pub fn path_in(run_dir: &Path) -> PathBuf {
+        run_dir.join(RUN_SPEC_FILE)
+    }
+
+    /// Reads the spec of the run folder `run_dir`.
+    pub fn load(run_dir: &Path) -> Result<Self, SpecError> {
+        let path = Self::path_in(run_dir);
+        let text = std::fs::read_to_string(&path).map_err(|source| SpecError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let spec: RunSpec = serde_json::from_str(&text).map_err(|e| SpecError::Malformed {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        spec.scenario.validate().map_err(|e| SpecError::Malformed {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(spec)
+    }
+
+    /// Writes the spec into its run folder.
+    pub fn store(&self) -> std::io::Result<()> {
+        let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
+        std::fs::write(Self::path_in(&self.run_dir), text + "\n")
+    }
+
+    /// The run folder from a service's command line: `--run DIR`.
+    pub fn run_dir_from_args(mut args: impl Iterator<Item = String>) -> Result<PathBuf, SpecError> {
+        while let Some(a) = args.next() {
+            if a == "--run" {
+                return args.next().map(PathBuf::from).ok_or(SpecError::NoRun);
+            }
+            if let Some(dir) = a.strip_prefix("--run=") {
+                return Ok(PathBuf::from(dir));
+            }
+        }
+        Err(SpecError::NoRun)
+    }
+
+    /// The injected faults of `stage`, in frame order.
+    pub fn faults_of(&self, stage: StageName) -> Vec<StageFaultSpec> {
+        let mut v: Vec<StageFaultSpec> = self
+            .scenario
+            .stage_faults
+            .iter()
+            .filter(|f| f.stage == stage)
+            .copied()
+            .collect();
+        v.sort_by_key(|f| f.frame);
+        v
+    }
+}

@@ -1,0 +1,292 @@
+//! The loops of the event-driven stages.
+//!
+//! - [`run_transform`]: one input, one output per frame (the controller: state → virtual
+//!   input; the FDD: state → fault estimate).
+//! - [`run_join`]: two inputs of the same frame, one output (the allocator: virtual input +
+//!   fault estimate → motor command).
+//!
+//! Both validate every incoming sample: one with NaN or infinity is refused, counted in the
+//! telemetry and replaced by the last good value (re-stamped with the new frame), so it never
+//! travels further down the chain. Both honour the run's injected stage faults (stall, NaN,
+//! exit) for the deadline tests.
+
+use iceoryx2::prelude::ZeroCopySend;
+use shared_types::messages::{Framed, Header, STATUS_FINISHED, Validate};
+use shared_types::scenario::{StageFaultKind, StageFaultSpec, StageName};
+
+use crate::clock::{monotonic_ns, yield_now};
+use crate::service::{ServiceContext, ServiceError};
+use crate::spec::Mode;
+use crate::wait::Flow;
+
+/// Exit code of a process that exits because a test injected it.
+pub const INJECTED_EXIT_CODE: i32 = 3;
+/// In real-time mode, how long the allocator waits for the FDD's estimate of a frame after
+/// the state of that frame was published, ns; then it uses the last estimate it has.
+pub const JOIN_WAIT_NS: u64 = 500_000;
+
+fn stage_name(stage: shared_types::messages::Stage) -> StageName {
+    match stage {
+        shared_types::messages::Stage::Plant => StageName::Plant,
+        shared_types::messages::Stage::Controller => StageName::Controller,
+        shared_types::messages::Stage::Fdd => StageName::Fdd,
+        shared_types::messages::Stage::Allocator => StageName::Allocator,
+    }
+}
+
+/// Injected faults of one stage, consumed in frame order.
+#[derive(Debug, Clone, Default)]
+pub struct Injections {
+    faults: Vec<StageFaultSpec>,
+    next: usize,
+}
+
+impl Injections {
+    /// The injections of `ctx`'s stage.
+    pub fn of(ctx: &ServiceContext) -> Self {
+        Self {
+            faults: ctx.spec.faults_of(stage_name(ctx.stage)),
+            next: 0,
+        }
+    }
+
+    /// Applies the faults due at `frame` (stall: sleeps; exit: exits the process); returns
+    /// true when the output of this frame must be poisoned.
+    pub fn apply(&mut self, frame: u64) -> bool {
+        let mut poison = false;
+        while let Some(f) = self.faults.get(self.next).copied() {
+            if f.frame > frame {
+                break;
+            }
+            self.next += 1;
+            if f.frame < frame {
+                continue;
+            }
+            match f.kind {
+                StageFaultKind::Stall => {
+                    std::thread::sleep(std::time::Duration::from_secs_f64(f.duration_ms / 1000.0))
+                }
+                StageFaultKind::Nan => poison = true,
+                StageFaultKind::Exit => std::process::exit(INJECTED_EXIT_CODE),
+            }
+        }
+        poison
+    }
+}
+
+/// Keeps the last valid sample; refuses invalid ones.
+#[derive(Debug, Clone)]
+pub struct Guard<T> {
+    last_good: Option<T>,
+}
+
+impl<T> Default for Guard<T> {
+    fn default() -> Self {
+        Self { last_good: None }
+    }
+}
+
+impl<T: Framed + Validate> Guard<T> {
+    /// The sample to use for `sample`'s frame: itself when valid, else the last good one
+    /// re-stamped (None when there is none yet). `rejected` counts refusals.
+    pub fn admit(&mut self, sample: T, rejected: &mut u64) -> Option<T> {
+        if sample.validate().is_ok() {
+            self.last_good = Some(sample);
+            return Some(sample);
+        }
+        *rejected += 1;
+        if *rejected <= 5 || rejected.is_power_of_two() {
+            tracing::warn!(
+                frame = sample.header().frame,
+                refused = *rejected,
+                "refused a sample with NaN or infinity; using the last good one"
+            );
+        }
+        self.last_good.map(|mut g| {
+            *g.header_mut() = *sample.header();
+            g
+        })
+    }
+
+    /// The last good sample.
+    pub fn last(&self) -> Option<&T> {
+        self.last_good.as_ref()
+    }
+}
+
+fn stamp<O: Framed>(out: &mut O, input: &Header) {
+    *out.header_mut() = Header {
+        publish_stamp_ns: monotonic_ns(),
+        ..*input
+    };
+}
+
+/// Runs a one-input stage: for every new `I` (newest first when several queued), `step`
+/// computes the `O` of the same frame, which is published.
+pub fn run_transform<I, O>(
+    ctx: &mut ServiceContext,
+    input_topic: &str,
+    output_topic: &str,
+    mut step: impl FnMut(&I) -> O,
+) -> Result<(), ServiceError>
+where
+    I: Framed + Validate + std::fmt::Debug + ZeroCopySend + 'static,
+    O: Framed + std::fmt::Debug + ZeroCopySend + 'static,
+{
+    let input = ctx.bus.inbox::<I>(input_topic)?;
+    let output = ctx.bus.outbox::<O>(output_topic)?;
+    let mut injections = Injections::of(ctx);
+    let mut guard = Guard::<I>::default();
+    let mut next_frame = 0u64;
+    let mut failure = None;
+    if ctx.wait_for_start()?.is_none() {
+        ctx.finish(STATUS_FINISHED);
+        return Ok(());
+    }
+    ctx.run(|ctx| {
+        if ctx.stop_requested() {
+            return Flow::Stop;
+        }
+        let sample = match input.latest() {
+            Ok(Some(s)) if s.header().frame >= next_frame => s,
+            Ok(_) => return Flow::Idle,
+            Err(e) => {
+                failure = Some(e);
+                return Flow::Stop;
+            }
+        };
+        let t0 = monotonic_ns();
+        ctx.timing.start_frame(t0);
+        let frame = sample.header().frame;
+        next_frame = frame + 1;
+        let poison = injections.apply(frame);
+        let Some(value) = guard.admit(sample, &mut ctx.timing.rejected_samples) else {
+            return Flow::Worked;
+        };
+        let mut out = step(&value);
+        stamp(&mut out, sample.header());
+        if poison {
+            out.poison();
+        }
+        if let Err(e) = output.send(out) {
+            failure = Some(e);
+            return Flow::Stop;
+        }
+        let t1 = monotonic_ns();
+        ctx.timing.exec.record_ns(t1 - t0);
+        ctx.timing
+            .latency
+            .record_ns(t1.saturating_sub(sample.header().origin_stamp_ns));
+        ctx.tick(frame);
+        Flow::Worked
+    })?;
+    if let Some(e) = failure {
+        return Err(e.into());
+    }
+    ctx.finish(STATUS_FINISHED);
+    Ok(())
+}
+
+/// Runs a two-input stage: when an `A` and a `B` of the same frame are there, `step` computes
+/// the `O` of that frame. In real-time mode an `A` whose `B` has not come [`JOIN_WAIT_NS`]
+/// after the frame's state was published is joined with the last `B` (a deadline miss of the
+/// stage producing `B`).
+pub fn run_join<A, B, O>(
+    ctx: &mut ServiceContext,
+    a_topic: &str,
+    b_topic: &str,
+    output_topic: &str,
+    mut step: impl FnMut(&A, &B) -> O,
+) -> Result<(), ServiceError>
+where
+    A: Framed + Validate + std::fmt::Debug + ZeroCopySend + 'static,
+    B: Framed + Validate + Default + std::fmt::Debug + ZeroCopySend + 'static,
+    O: Framed + std::fmt::Debug + ZeroCopySend + 'static,
+{
+    let a_in = ctx.bus.inbox::<A>(a_topic)?;
+    let b_in = ctx.bus.inbox::<B>(b_topic)?;
+    let output = ctx.bus.outbox::<O>(output_topic)?;
+    let mut injections = Injections::of(ctx);
+    let mut a_guard = Guard::<A>::default();
+    let mut b_guard = Guard::<B>::default();
+    let mut pending_a: Option<A> = None;
+    let mut latest_b: Option<B> = None;
+    let mut next_frame = 0u64;
+    let realtime = ctx.spec.mode == Mode::Realtime;
+    let mut failure = None;
+    if ctx.wait_for_start()?.is_none() {
+        ctx.finish(STATUS_FINISHED);
+        return Ok(());
+    }
+    ctx.run(|ctx| {
+        if ctx.stop_requested() {
+            return Flow::Stop;
+        }
+        match (a_in.latest(), b_in.latest()) {
+            (Ok(a), Ok(b)) => {
+                if let Some(a) = a.filter(|a| a.header().frame >= next_frame) {
+                    pending_a = Some(a);
+                }
+                if let Some(b) = b {
+                    latest_b = Some(b);
+                }
+            }
+            (Err(e), _) | (_, Err(e)) => {
+                failure = Some(e);
+                return Flow::Stop;
+            }
+        }
+        let Some(a) = pending_a else {
+            return Flow::Idle;
+        };
+        let frame = a.header().frame;
+        let b_ready = latest_b.is_some_and(|b| b.header().frame >= frame);
+        if !b_ready {
+            let waited = monotonic_ns().saturating_sub(a.header().origin_stamp_ns);
+            if !(realtime && waited > JOIN_WAIT_NS) {
+                if realtime {
+                    // Sub-millisecond wait: yield and poll rather than block.
+                    yield_now();
+                    return Flow::Worked;
+                }
+                return Flow::Idle;
+            }
+            ctx.timing.deadline_misses += 1;
+        }
+        pending_a = None;
+        next_frame = frame + 1;
+        let t0 = monotonic_ns();
+        ctx.timing.start_frame(t0);
+        let poison = injections.apply(frame);
+        let Some(a_value) = a_guard.admit(a, &mut ctx.timing.rejected_samples) else {
+            return Flow::Worked;
+        };
+        let b_value = match latest_b {
+            Some(b) if b.header().frame == frame || !b_ready => b_guard
+                .admit(b, &mut ctx.timing.rejected_samples)
+                .unwrap_or_default(),
+            _ => b_guard.last().copied().unwrap_or_default(),
+        };
+        let mut out = step(&a_value, &b_value);
+        stamp(&mut out, a.header());
+        if poison {
+            out.poison();
+        }
+        if let Err(e) = output.send(out) {
+            failure = Some(e);
+            return Flow::Stop;
+        }
+        let t1 = monotonic_ns();
+        ctx.timing.exec.record_ns(t1 - t0);
+        ctx.timing
+            .latency
+            .record_ns(t1.saturating_sub(a.header().origin_stamp_ns));
+        ctx.tick(frame);
+        Flow::Worked
+    })?;
+    if let Some(e) = failure {
+        return Err(e.into());
+    }
+    ctx.finish(STATUS_FINISHED);
+    Ok(())
+}
