@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use shared_types::scenario::{Method, Scenario};
 
-use crate::{EXIT_BAD_INPUT, EXIT_FAILURE, output, sim};
+use crate::{EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_INTERRUPTED, output, sim};
 
 /// octoftc: fault-tolerant flight control for a coaxial octorotor.
 ///
@@ -25,6 +25,9 @@ pub struct Cli {
 pub enum Command {
     /// Run a scenario in-process (one process, as fast as possible: the reference result).
     Sim(SimArgs),
+    /// Run a scenario multi-process: plant, controller, FDD and allocator as separate
+    /// processes over iceoryx2 shared memory, under the supervisor.
+    Run(RunArgs),
     /// Fly every method through the paper's four scenarios in-process (in parallel) and write
     /// the comparison table (Markdown and JSON) with each run's folder.
     Compare(CompareArgs),
@@ -46,6 +49,58 @@ pub struct AllocTableArgs {
     /// Do not write: exit 1 if the file differs from a fresh build.
     #[arg(long)]
     pub check: bool,
+}
+
+/// Execution mode of `octo run`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ModeArg {
+    /// The plant waits for every frame's motor command: as fast as the chain allows,
+    /// bit-identical to `octo sim`.
+    Lockstep,
+    /// The plant ticks on absolute 1 ms deadlines; late stages are deadline misses.
+    Realtime,
+}
+
+/// How stages wait for input in `octo run`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum WaitArg {
+    /// Poll and yield (lowest latency, busy CPUs; lockstep default).
+    Spin,
+    /// Block on iceoryx2 events (about 0 % CPU; real-time default).
+    Block,
+}
+
+/// Arguments of `octo run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML), e.g. launch/scenarios/total-loss.toml.
+    #[arg(long, short = 's', value_name = "FILE")]
+    pub scenario: PathBuf,
+    /// Control method; overrides the scenario's `method`.
+    #[arg(long, short = 'm', value_enum)]
+    pub method: Option<MethodArg>,
+    /// Lockstep (default) or real time at 1 kHz.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    pub mode: ModeArg,
+    /// Print only the summary JSON on stdout (logs stay on stderr).
+    #[arg(long)]
+    pub json: bool,
+    /// Run folder to write (default: runs/<scenario>-<method>-<UTC time>/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Override the scenario's duration, s.
+    #[arg(long, value_name = "S")]
+    pub duration_s: Option<f64>,
+    /// How the stages wait for their inputs (default: spin in lockstep, block in real time).
+    #[arg(long, value_enum)]
+    pub wait: Option<WaitArg>,
+    /// Ask for SCHED_FIFO at this priority (1-99) and locked memory; refused requests are
+    /// reported and the run goes on with normal scheduling.
+    #[arg(long, value_name = "PRIO")]
+    pub sched_fifo: Option<i32>,
+    /// Folder of the service binaries (default: next to this executable).
+    #[arg(long, value_name = "DIR")]
+    pub bin_dir: Option<PathBuf>,
 }
 
 /// Arguments of `octo compare`.
@@ -119,6 +174,7 @@ pub struct SimArgs {
 pub fn run(cli: Cli) -> i32 {
     match cli.command {
         Command::Sim(args) => run_sim(args),
+        Command::Run(args) => run_multi(args),
         Command::Compare(args) => run_compare(args),
         Command::AllocTable(args) => run_alloc_table(args),
     }
@@ -282,6 +338,74 @@ fn load_scenario(path: &std::path::Path, duration_s: Option<f64>) -> Result<Scen
             .map_err(|e| format!("--duration-s: {e}"))?;
     }
     Ok(scenario)
+}
+
+fn run_multi(args: RunArgs) -> i32 {
+    use octo_runtime::spec::{Mode, WaitStrategy};
+    let mut scenario = match load_scenario(&args.scenario, args.duration_s) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_BAD_INPUT;
+        }
+    };
+    if let Some(p) = args.sched_fifo
+        && !(1..=99).contains(&p)
+    {
+        eprintln!("error: --sched-fifo must be 1..=99, got {p}");
+        return EXIT_BAD_INPUT;
+    }
+    let method = args.method.map_or(scenario.method, Method::from);
+    scenario.method = method;
+    let mode = match args.mode {
+        ModeArg::Lockstep => Mode::Lockstep,
+        ModeArg::Realtime => Mode::Realtime,
+    };
+    let out_dir = args
+        .out
+        .unwrap_or_else(|| output::default_run_dir(&scenario.name, method.name()));
+    let request = octo_supervisor::RunRequest {
+        scenario,
+        method,
+        mode,
+        out_dir,
+        bin_dir: args.bin_dir,
+        wait: args.wait.map(|w| match w {
+            WaitArg::Spin => WaitStrategy::SpinYield { spin_us: 20_000 },
+            WaitArg::Block => WaitStrategy::Block,
+        }),
+        sched_fifo_priority: args.sched_fifo,
+    };
+    let interrupt = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        let _ = signal_hook::flag::register(sig, std::sync::Arc::clone(&interrupt));
+    }
+    tracing::info!(scenario = %request.scenario.name, %method, mode = mode.name(), "running multi-process");
+    match octo_supervisor::run(&request, interrupt) {
+        Ok(outcome) => {
+            if !outcome.leftovers.is_empty() {
+                tracing::warn!(leftovers = ?outcome.leftovers, "files of the run's namespace were left behind");
+            }
+            if args.json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&outcome.summary).unwrap_or_default()
+                );
+            } else {
+                println!("{}", output::render_summary(&outcome.summary));
+                println!("run folder {}", outcome.run_dir.display());
+            }
+            0
+        }
+        Err(e @ octo_supervisor::SupervisorError::Interrupted { .. }) => {
+            eprintln!("{e}");
+            EXIT_INTERRUPTED
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            EXIT_FAILURE
+        }
+    }
 }
 
 fn run_sim(args: SimArgs) -> i32 {

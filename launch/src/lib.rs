@@ -24,3 +24,5 @@ pub use octo_plant::timeseries;
 pub const EXIT_BAD_INPUT: i32 = 2;
 /// Exit code for a failure while running.
 pub const EXIT_FAILURE: i32 = 1;
+/// Exit code of a run stopped by SIGINT/SIGTERM (after a clean shutdown).
+pub const EXIT_INTERRUPTED: i32 = 130;

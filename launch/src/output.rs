@@ -96,12 +96,50 @@ pub fn render_summary(s: &Summary) -> String {
         s.smoothness.rotor_speed_total_variation_rad_s,
         s.false_alarms
     );
-    let c = &s.compute;
-    let _ = writeln!(
-        out,
-        "compute per frame: plant {:.2} µs, controller {:.2} µs, allocator {:.2} µs",
-        c.plant_us, c.controller_us, c.allocator_us
-    );
+    match &s.timing {
+        None => {
+            let c = &s.compute;
+            let _ = writeln!(
+                out,
+                "compute per frame: plant {:.2} µs, controller {:.2} µs, FDD {:.2} µs, allocator {:.2} µs",
+                c.plant_us, c.controller_us, c.fdd_us, c.allocator_us
+            );
+        }
+        Some(t) => {
+            let _ = writeln!(
+                out,
+                "{}: {:.0} frames/s over {:.2} s; state→command latency p50 {:.1} µs, p99 {:.1} µs, max {:.0} µs; deadline misses {}, refused samples {}",
+                t.mode,
+                t.frames_per_s,
+                t.wall_s,
+                t.end_to_end_us.p50_us,
+                t.end_to_end_us.p99_us,
+                t.end_to_end_us.max_us,
+                t.deadline_misses,
+                t.rejected_samples
+            );
+            if let Some(l) = &t.tick_lateness_us {
+                let _ = writeln!(
+                    out,
+                    "plant tick lateness p50 {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.0} µs; overruns {}",
+                    l.p50_us, l.p99_us, l.p999_us, l.max_us, t.overruns
+                );
+            }
+            for (name, st) in &t.stages {
+                let _ = writeln!(
+                    out,
+                    "  {name:<10} pid {:>7}  exec p50 {:>6.2} p99 {:>7.2} p99.9 {:>7.2} max {:>8.0} µs  misses {}  refused {}",
+                    st.pid,
+                    st.exec_us.p50_us,
+                    st.exec_us.p99_us,
+                    st.exec_us.p999_us,
+                    st.exec_us.max_us,
+                    st.deadline_misses,
+                    st.rejected_samples
+                );
+            }
+        }
+    }
     let _ = write!(out, "trajectory digest {}", s.trajectory_digest);
     out
 }
