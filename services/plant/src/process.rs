@@ -9,6 +9,7 @@ use octo_runtime::spec::Mode;
 use octo_runtime::stage::{Guard, Injections};
 use octo_runtime::wait::Flow;
 use serde::{Deserialize, Serialize};
+use shared_types::messages::Validate;
 use shared_types::messages::{
     FaultEstimate, Framed, MotorCommand, STATUS_FINISHED, StateSample, VirtualInput,
     service_names as names,
@@ -29,7 +30,10 @@ pub struct PlantRecord {
     pub wall_s: f64,
 }
 
-/// The frame's inputs from the other stages, as last seen.
+/// The frame's inputs from the other stages, as last seen. The virtual input and the fault
+/// estimate only feed the flight record (the allocator, which controls with them, refuses and
+/// counts invalid ones); an invalid one is replaced by the last good one here without being
+/// counted twice.
 struct Inputs {
     cmd: Inbox<MotorCommand>,
     u: Inbox<VirtualInput>,
@@ -43,12 +47,12 @@ impl Inputs {
     /// Drains the virtual inputs and estimates, keeping the newest at or before `frame`.
     fn catch_up(&mut self, frame: u64) -> Result<(), ServiceError> {
         while let Some(u) = self.u.next()? {
-            if u.header.frame <= frame {
+            if u.header.frame <= frame && u.validate().is_ok() {
                 self.last_u = u;
             }
         }
         while let Some(e) = self.e.next()? {
-            if e.header.frame <= frame {
+            if e.header.frame <= frame && e.validate().is_ok() {
                 self.last_e = e;
             }
         }

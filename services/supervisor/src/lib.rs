@@ -106,11 +106,13 @@ struct PlantRecord {
     wall_s: f64,
 }
 
-/// A fresh namespace for one run: unique prefix (pid and clock) and its own root folder.
+/// A fresh namespace for one run: a unique prefix (pid and clock) and its own root folder
+/// under /tmp/octoftc. Kept short on purpose: iceoryx2 places unix sockets in the root
+/// folder, and a socket path may not exceed 107 bytes.
 pub fn fresh_namespace() -> (String, Namespace) {
-    let id = format!("{}-{:x}", std::process::id(), monotonic_ns());
+    let id = format!("{}-{:x}", std::process::id(), monotonic_ns() & 0xffff_ffff);
     let prefix = format!("octo_{}_", id.replace('-', "_"));
-    let root_path = std::env::temp_dir().join("octoftc").join(&id);
+    let root_path = PathBuf::from("/tmp/octoftc").join(&id);
     (id, Namespace { root_path, prefix })
 }
 

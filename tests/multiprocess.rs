@@ -1,0 +1,346 @@
+//! End-to-end tests of the multi-process runtime: the real binaries, the real shared memory.
+//! They assert behaviour (digests, counts, exit codes, files left behind), never wall time.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use iceoryx2::prelude::ZeroCopySend;
+use octo_runtime::spec::RunSpec;
+use octo_tests::{bin, octo, octo_json, scenario, scratch};
+
+fn write_scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn digest_of(v: &serde_json::Value) -> String {
+    v["trajectory_digest"].as_str().unwrap().to_string()
+}
+
+/// Nothing of the run's namespace (read from its run.json) is left in /dev/shm or on disk.
+fn assert_namespace_gone(run_dir: &Path) {
+    let spec = RunSpec::load(run_dir).unwrap();
+    let left = octo_runtime::bus::namespace_leftovers(&spec.namespace);
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+/// Proves lockstep multi-process runs equal the in-process simulator bit for bit, for two
+/// scenarios and methods (one with FDD and reallocation, one with motor and sensor noise).
+#[test]
+fn lockstep_equals_in_process_bit_for_bit() {
+    let dir = scratch("lockstep-digest");
+    let noisy = write_scenario(
+        &dir,
+        "noisy",
+        "name = \"noisy\"\nduration_s = 12.0\nseed = 7\n[trajectory]\nkind = \"helix\"\n[[faults]]\nt_s = 4.0\nmotor = 3\nnoise_sigma_rad_s = 60.0\n[sensors]\nattitude_sigma_rad = 0.0005\n",
+    );
+    let cases = [
+        (scenario("total-loss"), "hybrid", "80"),
+        (noisy, "sta", "12"),
+    ];
+    for (file, method, duration) in &cases {
+        let f = file.to_str().unwrap();
+        let sim = octo_json(&[
+            "sim",
+            "-s",
+            f,
+            "-m",
+            method,
+            "--duration-s",
+            duration,
+            "--json",
+            "--out",
+            dir.join(format!("sim-{method}")).to_str().unwrap(),
+        ]);
+        let run_dir = dir.join(format!("run-{method}"));
+        let run = octo_json(&[
+            "run",
+            "-s",
+            f,
+            "-m",
+            method,
+            "--duration-s",
+            duration,
+            "--json",
+            "--out",
+            run_dir.to_str().unwrap(),
+        ]);
+        assert_eq!(digest_of(&sim), digest_of(&run), "{method} on {f}");
+        assert_eq!(run["timing"]["mode"], "lockstep");
+        assert_eq!(run["timing"]["deadline_misses"], 0);
+        for stage in ["plant", "controller", "fdd", "allocator"] {
+            assert!(
+                run["timing"]["stages"][stage]["pid"].as_u64().unwrap() > 0,
+                "{stage}"
+            );
+            assert!(
+                run["timing"]["stages"][stage]["frames"].as_u64().unwrap() > 0,
+                "{stage}"
+            );
+        }
+        assert!(run_dir.join("summary.json").exists() && run_dir.join("timeseries.csv").exists());
+        assert!(run_dir.join("logs").join("octo-plant.jsonl").exists());
+        assert_namespace_gone(&run_dir);
+    }
+}
+
+/// Proves a real-time run completes with its timing section filled (tick lateness, per-stage
+/// percentiles, end-to-end latency) and leaves nothing behind. Deadline misses are counted,
+/// not asserted.
+#[test]
+fn a_realtime_run_completes_with_timing() {
+    let dir = scratch("realtime");
+    let out = dir.join("run");
+    let s = octo_json(&[
+        "run",
+        "-s",
+        scenario("total-loss").to_str().unwrap(),
+        "-m",
+        "sta",
+        "--mode",
+        "realtime",
+        "--duration-s",
+        "3",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(s["steps"], 3000);
+    assert_eq!(s["crashed"], false);
+    let t = &s["timing"];
+    assert_eq!(t["mode"], "realtime");
+    assert!(t["tick_lateness_us"]["count"].as_u64().unwrap() >= 2999);
+    assert!(t["end_to_end_us"]["p50_us"].as_f64().unwrap() > 0.0);
+    assert!(t["deadline_misses"].is_u64());
+    assert_namespace_gone(&out);
+}
+
+/// Proves two runs at the same time keep to their own namespaces: both give their in-process
+/// digests.
+#[test]
+fn two_runs_at_once_do_not_interfere() {
+    let dir = scratch("parallel");
+    let f = scenario("total-loss");
+    let start = |method: &str| {
+        Command::new(bin("octo"))
+            .args([
+                "run",
+                "-s",
+                f.to_str().unwrap(),
+                "-m",
+                method,
+                "--duration-s",
+                "80",
+                "--json",
+                "--out",
+            ])
+            .arg(dir.join(method))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let a = start("sta");
+    let b = start("aftc-online");
+    for (child, method) in [(a, "sta"), (b, "aftc-online")] {
+        let out = child.wait_with_output().unwrap();
+        assert!(out.status.success(), "{method}");
+        let run: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let sim = octo_json(&[
+            "sim",
+            "-s",
+            f.to_str().unwrap(),
+            "-m",
+            method,
+            "--duration-s",
+            "80",
+            "--json",
+            "--out",
+            dir.join(format!("sim-{method}")).to_str().unwrap(),
+        ]);
+        assert_eq!(digest_of(&run), digest_of(&sim), "{method}");
+        assert_namespace_gone(&dir.join(method));
+    }
+}
+
+/// Proves Ctrl-C (SIGINT) stops a real-time run cleanly: exit code 130, every service gone,
+/// nothing of the namespace left in /dev/shm or on disk.
+#[test]
+fn ctrl_c_stops_a_run_and_leaves_nothing_behind() {
+    let dir = scratch("sigint");
+    let out = dir.join("run");
+    let mut child = Command::new(bin("octo"))
+        .args([
+            "run",
+            "-s",
+            scenario("total-loss").to_str().unwrap(),
+            "--mode",
+            "realtime",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait (without a time bound on success) until the services are up: the plant's log says
+    // "started".
+    let plant_log = out.join("logs").join("octo-plant.jsonl");
+    for _ in 0..3000 {
+        if std::fs::read_to_string(&plant_log).is_ok_and(|t| t.contains("started")) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // SAFETY: sending SIGINT to our own child.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let status = child.wait().unwrap();
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut stderr).unwrap();
+    assert_eq!(status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted"), "{stderr}");
+    assert_namespace_gone(&out);
+}
+
+/// Proves a service started by hand exits with exit code 2 and a message naming the service
+/// and the cause.
+#[test]
+fn a_service_without_a_supervisor_says_so() {
+    for name in [
+        "octo-plant",
+        "octo-controller",
+        "octo-fdd",
+        "octo-allocator",
+    ] {
+        let out = Command::new(bin(name)).output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {stderr}");
+        assert!(
+            stderr.contains(name) && stderr.contains("no run to join"),
+            "{name}: {stderr}"
+        );
+    }
+}
+
+/// A message of another layout published under the state topic's name, as an older build
+/// would.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("octoftc::StateSample/v0")]
+#[repr(C)]
+struct OldStateSample {
+    frame: u64,
+    position_m: [f64; 3],
+}
+
+/// Proves a service meeting a message type of another version exits with exit code 2 and a
+/// message naming the service, the topic and the cause.
+#[test]
+fn a_service_meeting_another_message_version_says_so() {
+    use iceoryx2::prelude::*;
+    let dir = scratch("version");
+    let (run_id, namespace) = octo_supervisor_free_namespace();
+    let cfg = octo_runtime::bus::config(&namespace).unwrap();
+    let node = NodeBuilder::new()
+        .config(&cfg)
+        .create::<ipc::Service>()
+        .unwrap();
+    let _old = node
+        .service_builder(&ServiceName::new("octoftc/state").unwrap())
+        .publish_subscribe::<OldStateSample>()
+        .open_or_create()
+        .unwrap();
+    let spec = RunSpec {
+        run_id,
+        run_dir: dir.clone(),
+        namespace: namespace.clone(),
+        scenario: shared_types::scenario::Scenario::load(&scenario("fault-free")).unwrap(),
+        method: shared_types::scenario::Method::Sta,
+        mode: octo_runtime::spec::Mode::Lockstep,
+        wait: octo_runtime::spec::WaitStrategy::Block,
+        sched_fifo_priority: None,
+        supervisor_pid: std::process::id(),
+    };
+    spec.store().unwrap();
+    let out = Command::new(bin("octo-controller"))
+        .arg("--run")
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("octo-controller")
+            && stderr.contains("octoftc/state")
+            && stderr.contains("another message type"),
+        "{stderr}"
+    );
+    drop(_old);
+    drop(node);
+    octo_runtime::bus::remove_namespace(&namespace).unwrap();
+}
+
+fn octo_supervisor_free_namespace() -> (String, octo_runtime::spec::Namespace) {
+    let id = format!(
+        "t{}-{:x}",
+        std::process::id(),
+        octo_runtime::clock::monotonic_ns() & 0xffff_ffff
+    );
+    let ns = octo_runtime::spec::Namespace {
+        root_path: PathBuf::from("/tmp/octoftc").join(&id),
+        prefix: format!("octo_{}_", id.replace('-', "_")),
+    };
+    (id, ns)
+}
+
+/// Proves a NaN injected into the controller's output is refused by the allocator, counted in
+/// the summary, and never reaches the plant (the plant refuses nothing and the vehicle flies
+/// on).
+#[test]
+fn a_nan_sample_is_refused_counted_and_stopped() {
+    let dir = scratch("nan");
+    let f = write_scenario(
+        &dir,
+        "nan",
+        "name = \"nan\"\nduration_s = 6.0\n[trajectory]\nkind = \"helix\"\n[[stage_faults]]\nstage = \"controller\"\nframe = 2000\nkind = \"nan\"\n[[stage_faults]]\nstage = \"controller\"\nframe = 4000\nkind = \"nan\"\n",
+    );
+    let s = octo_json(&[
+        "run",
+        "-s",
+        f.to_str().unwrap(),
+        "--json",
+        "--out",
+        dir.join("run").to_str().unwrap(),
+    ]);
+    let stages = &s["timing"]["stages"];
+    assert_eq!(stages["allocator"]["rejected_samples"], 2, "{stages}");
+    assert_eq!(stages["plant"]["rejected_samples"], 0);
+    assert_eq!(s["timing"]["rejected_samples"], 2);
+    assert_eq!(s["crashed"], false);
+    assert!(
+        s["final_state"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v.as_f64().is_some_and(f64::is_finite))
+    );
+}
+
+/// Proves `octo run` refuses bad input before starting anything.
+#[test]
+fn octo_run_refuses_bad_input() {
+    let out = octo(&[
+        "run",
+        "-s",
+        scenario("fault-free").to_str().unwrap(),
+        "--sched-fifo",
+        "200",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = octo(&["run", "-s", "/nonexistent.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+}
