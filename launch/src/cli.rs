@@ -31,9 +31,21 @@ pub enum Command {
     /// Fly every method through the paper's four scenarios in-process (in parallel) and write
     /// the comparison table (Markdown and JSON) with each run's folder.
     Compare(CompareArgs),
+    /// Compare the trajectories of two run folders: largest position difference over the
+    /// frames both recorded (e.g. a real-time run against its lockstep twin).
+    Diff(DiffArgs),
     /// Regenerate the offline allocation table (all 256 failed-motor subsets) for the
     /// reference vehicle, or check that the stored one is current.
     AllocTable(AllocTableArgs),
+}
+
+/// Arguments of `octo diff`.
+#[derive(Debug, clap::Args)]
+pub struct DiffArgs {
+    /// First run folder (holds timeseries.csv).
+    pub a: PathBuf,
+    /// Second run folder.
+    pub b: PathBuf,
 }
 
 /// Arguments of `octo alloc-table`.
@@ -177,6 +189,23 @@ pub fn run(cli: Cli) -> i32 {
         Command::Run(args) => run_multi(args),
         Command::Compare(args) => run_compare(args),
         Command::AllocTable(args) => run_alloc_table(args),
+        Command::Diff(args) => run_diff(args),
+    }
+}
+
+fn run_diff(args: DiffArgs) -> i32 {
+    match crate::output::trajectory_difference(&args.a, &args.b) {
+        Ok(d) => {
+            println!(
+                "{} frames in common; largest position difference {:.6} m at t = {:.3} s; mean {:.6} m",
+                d.frames, d.max_m, d.max_at_s, d.mean_m
+            );
+            0
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            EXIT_BAD_INPUT
+        }
     }
 }
 

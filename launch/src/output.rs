@@ -143,3 +143,74 @@ pub fn render_summary(s: &Summary) -> String {
     let _ = write!(out, "trajectory digest {}", s.trajectory_digest);
     out
 }
+
+/// How far two recorded trajectories are apart.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrajectoryDifference {
+    /// Rows (frames) both time series hold.
+    pub frames: usize,
+    /// Largest ‖p_a − p_b‖, m.
+    pub max_m: f64,
+    /// Time of the largest difference, s.
+    pub max_at_s: f64,
+    /// Mean ‖p_a − p_b‖, m.
+    pub mean_m: f64,
+}
+
+fn read_positions(dir: &Path) -> anyhow::Result<std::collections::BTreeMap<u64, (f64, [f64; 3])>> {
+    let path = dir.join("timeseries.csv");
+    let mut reader =
+        csv::Reader::from_path(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let headers = reader.headers()?.clone();
+    let col = |name: &str| {
+        headers
+            .iter()
+            .position(|h| h == name)
+            .with_context(|| format!("{} has no column {name}", path.display()))
+    };
+    let (t, x, y, z, frame) = (
+        col("t_s")?,
+        col("x_m")?,
+        col("y_m")?,
+        col("z_m")?,
+        col("frame")?,
+    );
+    let mut out = std::collections::BTreeMap::new();
+    for row in reader.records() {
+        let row = row?;
+        let num =
+            |i: usize| -> anyhow::Result<f64> { Ok(row.get(i).unwrap_or("").parse::<f64>()?) };
+        out.insert(num(frame)? as u64, (num(t)?, [num(x)?, num(y)?, num(z)?]));
+    }
+    Ok(out)
+}
+
+/// Compares the time series of two run folders frame by frame.
+pub fn trajectory_difference(a: &Path, b: &Path) -> anyhow::Result<TrajectoryDifference> {
+    let (ra, rb) = (read_positions(a)?, read_positions(b)?);
+    let mut d = TrajectoryDifference {
+        frames: 0,
+        max_m: 0.0,
+        max_at_s: 0.0,
+        mean_m: 0.0,
+    };
+    for (frame, (t, pa)) in &ra {
+        if let Some((_, pb)) = rb.get(frame) {
+            let e = pa
+                .iter()
+                .zip(pb)
+                .map(|(x, y)| (x - y) * (x - y))
+                .sum::<f64>()
+                .sqrt();
+            d.frames += 1;
+            d.mean_m += e;
+            if e > d.max_m {
+                d.max_m = e;
+                d.max_at_s = *t;
+            }
+        }
+    }
+    anyhow::ensure!(d.frames > 0, "the two runs have no frame in common");
+    d.mean_m /= d.frames as f64;
+    Ok(d)
+}

@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# Throughput benchmark: in-process vs lockstep multi-process vs raw iceoryx2 ping-pong, in one
+# run. Set OCTO_README=README.md to rewrite the README's table.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+cargo build --release --quiet --bins
+cargo bench --quiet -p octo --bench throughput

@@ -1,0 +1,101 @@
+//! Throughput of the multi-process chain against the in-process simulator and a raw iceoryx2
+//! two-process ping-pong, measured in the same benchmark run.
+//!
+//! ```text
+//! launch/bench-throughput.sh                 # builds the binaries, prints the table
+//! OCTO_README=README.md launch/bench-throughput.sh   # and updates the README
+//! ```
+//!
+//! - in-process: `octo sim`'s loop on the 400 s total-loss scenario (method `sta`), timed
+//!   around the call (the time series is kept in memory, not written);
+//! - lockstep: the same scenario as five processes (`octo run --mode lockstep`), frames per
+//!   second as the plant measures it from frame 0 to its last frame;
+//! - raw hop: `octo-pingpong`, the same ports, notifications and wait loop with nothing else
+//!   to do; one hop is half a round trip.
+//!
+//! A lockstep frame crosses three serial hops (plant → controller and FDD in parallel →
+//! allocator → plant); the table compares the measured per-frame overhead with 3 × hop.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use octo_runtime::spec::Mode;
+use shared_types::scenario::{Method, Scenario};
+
+fn main() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let bin_dir = std::env::var_os("CARGO_TARGET_DIR")
+        .map_or_else(|| root.join("target"), PathBuf::from)
+        .join("release");
+    let scenario = Scenario::load(&root.join("launch/scenarios/total-loss.toml"))
+        .expect("total-loss scenario");
+    let frames = scenario.frames() as f64;
+
+    let t = Instant::now();
+    let sim = octo::sim::simulate(&scenario, Method::Sta).expect("simulation");
+    let in_process_fps = frames / t.elapsed().as_secs_f64();
+
+    let out_dir = std::env::temp_dir().join(format!("octo-bench-{}", std::process::id()));
+    let request = octo_supervisor::RunRequest {
+        scenario: scenario.clone(),
+        method: Method::Sta,
+        mode: Mode::Lockstep,
+        out_dir: out_dir.clone(),
+        bin_dir: Some(bin_dir.clone()),
+        wait: None,
+        sched_fifo_priority: None,
+    };
+    let outcome = octo_supervisor::run(&request, Arc::new(AtomicBool::new(false)))
+        .expect("lockstep run (build the binaries first: launch/bench-throughput.sh)");
+    let _ = std::fs::remove_dir_all(&out_dir);
+    assert_eq!(
+        outcome.summary.trajectory_digest, sim.summary.trajectory_digest,
+        "lockstep must equal in-process"
+    );
+    let lockstep_fps = outcome
+        .summary
+        .timing
+        .as_ref()
+        .map_or(0.0, |t| t.frames_per_s);
+
+    let pingpong = std::process::Command::new(bin_dir.join("octo-pingpong"))
+        .args(["--round-trips", "200000"])
+        .output()
+        .expect("octo-pingpong");
+    let pp: serde_json::Value = serde_json::from_slice(&pingpong.stdout).expect("ping-pong JSON");
+    let rtt_us = pp["rtt_mean_us"].as_f64().unwrap_or(0.0);
+    let hop_us = rtt_us / 2.0;
+
+    let frame_in_us = 1e6 / in_process_fps;
+    let frame_mp_us = 1e6 / lockstep_fps;
+    let overhead_us = frame_mp_us - frame_in_us;
+    let table = format!(
+        "| measurement | value |\n|---|---|\n\
+         | in-process, frames/s | {in_process_fps:.0} ({frame_in_us:.2} µs per frame) |\n\
+         | lockstep multi-process, frames/s | {lockstep_fps:.0} ({frame_mp_us:.2} µs per frame; the 400 s mission in {:.2} s) |\n\
+         | raw iceoryx2 ping-pong, round trip mean / p50 / p99 | {rtt_us:.2} / {:.2} / {:.2} µs (one hop {hop_us:.2} µs) |\n\
+         | multi-process overhead per frame | {overhead_us:.2} µs |\n\
+         | 3 serial hops × raw hop | {:.2} µs (overhead / hop budget = {:.1}) |\n",
+        frames / lockstep_fps,
+        pp["rtt_p50_us"].as_f64().unwrap_or(0.0),
+        pp["rtt_p99_us"].as_f64().unwrap_or(0.0),
+        3.0 * hop_us,
+        overhead_us / (3.0 * hop_us),
+    );
+    println!("{table}");
+    if let Ok(readme) = std::env::var("OCTO_README") {
+        let text = std::fs::read_to_string(&readme).expect("README readable");
+        let block = format!(
+            "Measured with `OCTO_README=README.md launch/bench-throughput.sh` (400 s total-loss, method sta, this machine, one run):\n\n{table}"
+        );
+        let updated = octo::compare::splice_between(&text, BEGIN, END, &block)
+            .expect("README has the throughput markers");
+        std::fs::write(&readme, updated).expect("README writable");
+        eprintln!("updated {readme}");
+    }
+}
+
+const BEGIN: &str = "<!-- bench throughput: begin (generated, do not edit) -->";
+const END: &str = "<!-- bench throughput: end -->";
