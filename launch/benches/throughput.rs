@@ -86,6 +86,9 @@ fn main() {
     );
     println!("{table}");
     if let Ok(readme) = std::env::var("OCTO_README") {
+        // Relative to the workspace root (cargo runs benches from the package folder).
+        let readme = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(readme);
+        let readme = readme.display().to_string();
         let text = std::fs::read_to_string(&readme).expect("README readable");
         let block = format!(
             "Measured with `OCTO_README=README.md launch/bench-throughput.sh` (400 s total-loss, method sta, this machine, one run):\n\n{table}"
