@@ -124,7 +124,9 @@ fn main() {
     println!("{table_md}");
     if let Ok(readme) = std::env::var("OCTO_README") {
         // Relative to the workspace root (cargo runs benches from the package folder).
-        let readme = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(readme);
+        let readme = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join(readme);
         let readme = readme.display().to_string();
         let text = std::fs::read_to_string(&readme).expect("README readable");
         let block = format!(
