@@ -5,21 +5,16 @@
 use octo::sim::{SimConfig, simulate, simulate_with};
 use octo_fdd::{DEFAULT_THRESHOLDS_RAD, DetectorConfig, ENVELOPE_RATE_RAD_S};
 use octo_tests::scenario;
-use shared_types::scenario::{FaultSpec, Method, Scenario};
+use shared_types::scenario::{Method, Scenario};
 
 const FDD_METHODS: [Method; 3] = [Method::AftcOnline, Method::AftcOffline, Method::Hybrid];
 
 fn helix_with_one_loss(motor: u8, t_s: f64) -> Scenario {
-    let mut s = Scenario::load(&scenario("fault-free")).unwrap();
-    s.name = format!("m{motor}-at-{t_s}");
-    s.duration_s = t_s + 3.0;
-    s.faults = vec![FaultSpec {
-        t_s,
+    octo::compare::single_loss(
+        &Scenario::load(&scenario("fault-free")).unwrap(),
         motor,
-        loss: Some(1.0),
-        noise_sigma_rad_s: None,
-    }];
-    s
+        t_s,
+    )
 }
 
 /// Proves that each of the 8 motors failing alone, at two different times on the helix, is

@@ -122,20 +122,13 @@ fn main() {
         table_md.push_str(&format!("| {name} | {median:.0} | {p99:.0} |\n"));
     }
     println!("{table_md}");
-    if let Ok(readme) = std::env::var("OCTO_README") {
-        // Relative to the workspace root (cargo runs benches from the package folder).
-        let readme = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join(readme);
-        let readme = readme.display().to_string();
-        let text = std::fs::read_to_string(&readme).expect("README readable");
-        let block = format!(
-            "Measured with `OCTO_README=README.md cargo bench -p octo --bench allocation` ({CALLS} calls per row, this machine):\n\n{table_md}"
-        );
-        let updated = octo::compare::splice_between(&text, BEGIN, END, &block)
-            .expect("README has the bench markers");
-        std::fs::write(&readme, updated).expect("README writable");
-        eprintln!("updated {readme}");
+    let block = format!(
+        "Measured with `OCTO_README=README.md cargo bench -p octo --bench allocation` ({CALLS} calls per row, this machine):\n\n{table_md}"
+    );
+    match octo::compare::update_readme_from_env(BEGIN, END, &block) {
+        Ok(Some(path)) => eprintln!("updated {}", path.display()),
+        Ok(None) => {}
+        Err(e) => eprintln!("cannot update the README: {e:#}"),
     }
 }
 

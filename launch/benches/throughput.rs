@@ -85,20 +85,13 @@ fn main() {
         overhead_us / (3.0 * hop_us),
     );
     println!("{table}");
-    if let Ok(readme) = std::env::var("OCTO_README") {
-        // Relative to the workspace root (cargo runs benches from the package folder).
-        let readme = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join(readme);
-        let readme = readme.display().to_string();
-        let text = std::fs::read_to_string(&readme).expect("README readable");
-        let block = format!(
-            "Measured with `OCTO_README=README.md launch/bench-throughput.sh` (400 s total-loss, method sta, this machine, one run):\n\n{table}"
-        );
-        let updated = octo::compare::splice_between(&text, BEGIN, END, &block)
-            .expect("README has the throughput markers");
-        std::fs::write(&readme, updated).expect("README writable");
-        eprintln!("updated {readme}");
+    let block = format!(
+        "Measured with `OCTO_README=README.md launch/bench-throughput.sh` (400 s total-loss, method sta, this machine, one run):\n\n{table}"
+    );
+    match octo::compare::update_readme_from_env(BEGIN, END, &block) {
+        Ok(Some(path)) => eprintln!("updated {}", path.display()),
+        Ok(None) => {}
+        Err(e) => eprintln!("cannot update the README: {e:#}"),
     }
 }
 

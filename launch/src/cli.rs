@@ -85,24 +85,11 @@ pub enum WaitArg {
 /// Arguments of `octo run`.
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
-    /// Scenario file (TOML), e.g. launch/scenarios/total-loss.toml.
-    #[arg(long, short = 's', value_name = "FILE")]
-    pub scenario: PathBuf,
-    /// Control method; overrides the scenario's `method`.
-    #[arg(long, short = 'm', value_enum)]
-    pub method: Option<MethodArg>,
+    #[command(flatten)]
+    pub common: ScenarioArgs,
     /// Lockstep (default) or real time at 1 kHz.
     #[arg(long, value_enum, default_value = "lockstep")]
     pub mode: ModeArg,
-    /// Print only the summary JSON on stdout (logs stay on stderr).
-    #[arg(long)]
-    pub json: bool,
-    /// Run folder to write (default: runs/<scenario>-<method>-<UTC time>/).
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
-    /// Override the scenario's duration, s.
-    #[arg(long, value_name = "S")]
-    pub duration_s: Option<f64>,
     /// How the stages wait for their inputs (default: spin in lockstep, block in real time).
     #[arg(long, value_enum)]
     pub wait: Option<WaitArg>,
@@ -165,6 +152,13 @@ impl From<MethodArg> for Method {
 /// Arguments of `octo sim`.
 #[derive(Debug, clap::Args)]
 pub struct SimArgs {
+    #[command(flatten)]
+    pub common: ScenarioArgs,
+}
+
+/// What `octo sim` and `octo run` share: the scenario, the method, the output.
+#[derive(Debug, clap::Args)]
+pub struct ScenarioArgs {
     /// Scenario file (TOML), e.g. launch/scenarios/total-loss.toml.
     #[arg(long, short = 's', value_name = "FILE")]
     pub scenario: PathBuf,
@@ -177,7 +171,7 @@ pub struct SimArgs {
     /// Run folder to write (default: runs/<scenario>-<method>-<UTC time>/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Override the scenario's duration, s (for quick looks and tests).
+    /// Override the scenario's duration, s (faults after it are dropped).
     #[arg(long, value_name = "S")]
     pub duration_s: Option<f64>,
 }
@@ -371,7 +365,7 @@ fn load_scenario(path: &std::path::Path, duration_s: Option<f64>) -> Result<Scen
 
 fn run_multi(args: RunArgs) -> i32 {
     use octo_runtime::spec::{Mode, WaitStrategy};
-    let mut scenario = match load_scenario(&args.scenario, args.duration_s) {
+    let mut scenario = match load_scenario(&args.common.scenario, args.common.duration_s) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
@@ -384,13 +378,14 @@ fn run_multi(args: RunArgs) -> i32 {
         eprintln!("error: --sched-fifo must be 1..=99, got {p}");
         return EXIT_BAD_INPUT;
     }
-    let method = args.method.map_or(scenario.method, Method::from);
+    let method = args.common.method.map_or(scenario.method, Method::from);
     scenario.method = method;
     let mode = match args.mode {
         ModeArg::Lockstep => Mode::Lockstep,
         ModeArg::Realtime => Mode::Realtime,
     };
     let out_dir = args
+        .common
         .out
         .unwrap_or_else(|| output::default_run_dir(&scenario.name, method.name()));
     let request = octo_supervisor::RunRequest {
@@ -415,7 +410,7 @@ fn run_multi(args: RunArgs) -> i32 {
             if !outcome.leftovers.is_empty() {
                 tracing::warn!(leftovers = ?outcome.leftovers, "files of the run's namespace were left behind");
             }
-            if args.json {
+            if args.common.json {
                 println!(
                     "{}",
                     serde_json::to_string_pretty(&outcome.summary).unwrap_or_default()
@@ -438,6 +433,7 @@ fn run_multi(args: RunArgs) -> i32 {
 }
 
 fn run_sim(args: SimArgs) -> i32 {
+    let args = args.common;
     let scenario = match load_scenario(&args.scenario, args.duration_s) {
         Ok(s) => s,
         Err(e) => {

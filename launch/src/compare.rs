@@ -185,6 +185,21 @@ pub fn run_all(
     Ok(entries)
 }
 
+/// The isolation campaign's flight: `helix` with one total loss of `motor` at `t_s`, flown
+/// 3 s past it.
+pub fn single_loss(helix: &Scenario, motor: u8, t_s: f64) -> Scenario {
+    let mut s = helix.clone();
+    s.name = format!("isolation-m{motor}-{t_s}");
+    s.duration_s = t_s + 3.0;
+    s.faults = vec![FaultSpec {
+        t_s,
+        motor,
+        loss: Some(1.0),
+        noise_sigma_rad_s: None,
+    }];
+    s
+}
+
 /// Fails each motor alone (total loss) at each of [`ISOLATION_TIMES_S`] on `helix` and flies
 /// 3 s past it, with every FDD method.
 pub fn isolation_campaign(helix: &Scenario, quiet: bool) -> anyhow::Result<Vec<IsolationRun>> {
@@ -197,15 +212,7 @@ pub fn isolation_campaign(helix: &Scenario, quiet: bool) -> anyhow::Result<Vec<I
     let runs = jobs
         .par_iter()
         .map(|&(method, motor, t_s)| -> anyhow::Result<IsolationRun> {
-            let mut s = helix.clone();
-            s.name = format!("isolation-m{motor}-{t_s}");
-            s.duration_s = t_s + 3.0;
-            s.faults = vec![FaultSpec {
-                t_s,
-                motor,
-                loss: Some(1.0),
-                noise_sigma_rad_s: None,
-            }];
+            let s = single_loss(helix, motor, t_s);
             let r = sim::simulate(&s, method)?.summary;
             bar.inc(1);
             Ok(IsolationRun {
@@ -493,6 +500,27 @@ pub fn splice_between(
         &text[..begin],
         &text[end..]
     ))
+}
+
+/// When the environment variable `OCTO_README` names a README (relative to the workspace
+/// root), replaces its block between `begin` and `end` with `block` — how the benchmarks put
+/// their measured tables into the README. Returns the file updated, if any.
+pub fn update_readme_from_env(
+    begin: &str,
+    end: &str,
+    block: &str,
+) -> anyhow::Result<Option<PathBuf>> {
+    let Ok(readme) = std::env::var("OCTO_README") else {
+        return Ok(None);
+    };
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join(readme);
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    std::fs::write(&path, splice_between(&text, begin, end, block)?)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(Some(path))
 }
 
 /// Loads the paper's scenarios from `dir`.

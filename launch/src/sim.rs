@@ -11,7 +11,7 @@ use octo_controller::gains::Gains;
 use octo_fdd::{DetectorConfig, FaultDetector};
 use octo_plant::recorder::FlightRecorder;
 use octo_plant::timeseries::Timeseries;
-use octo_plant::{Plant, PlantError, PlantState};
+use octo_plant::{Plant, PlantError};
 use shared_types::FRAME_PERIOD_S;
 use shared_types::messages::FaultEstimate;
 use shared_types::metrics::{ComputeCost, Detection, Summary};
@@ -72,19 +72,7 @@ pub fn simulate_with(
     config: &SimConfig,
 ) -> Result<SimResult, SimError> {
     let params = scenario.vehicle;
-    let start = PlantState::at_rest_in_hover(
-        &params,
-        octo_controller::reference::Trajectory::new(scenario.trajectory)
-            .at(0.0)
-            .position_m,
-    );
-    let mut plant = Plant::new(
-        params,
-        start,
-        &scenario.faults,
-        scenario.sensors,
-        scenario.seed,
-    )?;
+    let mut plant = Plant::for_scenario(scenario)?;
     let mut controller =
         FlightController::with_gains(method, params, scenario.trajectory, config.gains);
     let mut fdd = method

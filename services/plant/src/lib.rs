@@ -232,6 +232,22 @@ impl Plant {
         })
     }
 
+    /// The plant of a scenario: at rest in hover on the reference's first point (what every
+    /// run starts from), with the scenario's faults, sensor noise and seed.
+    pub fn for_scenario(scenario: &shared_types::scenario::Scenario) -> Result<Self, PlantError> {
+        let params = scenario.vehicle;
+        let start = octo_controller::reference::Trajectory::new(scenario.trajectory)
+            .at(0.0)
+            .position_m;
+        Self::new(
+            params,
+            PlantState::at_rest_in_hover(&params, start),
+            &scenario.faults,
+            scenario.sensors,
+            scenario.seed,
+        )
+    }
+
     /// The frame the plant is at.
     pub fn frame(&self) -> u64 {
         self.frame

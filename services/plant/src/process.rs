@@ -1,7 +1,7 @@
 //! The plant's process loop over the runtime (see `main.rs`).
 
+use octo_plant::Plant;
 use octo_plant::recorder::FlightRecorder;
-use octo_plant::{Plant, PlantState};
 use octo_runtime::bus::{Inbox, Outbox};
 use octo_runtime::clock::{monotonic_ns, sleep_until_ns};
 use octo_runtime::service::{ServiceContext, ServiceError};
@@ -136,23 +136,9 @@ impl Flight {
 pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let spec = ctx.spec.clone();
     let scenario = &spec.scenario;
-    let params = scenario.vehicle;
-    let start = PlantState::at_rest_in_hover(
-        &params,
-        octo_controller::reference::Trajectory::new(scenario.trajectory)
-            .at(0.0)
-            .position_m,
-    );
-    let plant = Plant::new(
-        params,
-        start,
-        &scenario.faults,
-        scenario.sensors,
-        scenario.seed,
-    )
-    .map_err(|e| ServiceError::Stage(e.to_string()))?;
+    let plant = Plant::for_scenario(scenario).map_err(|e| ServiceError::Stage(e.to_string()))?;
     let mut flight = Flight {
-        hold: start.rotor_speed_rad_s,
+        hold: plant.state().rotor_speed_rad_s,
         plant,
         recorder: FlightRecorder::new(scenario),
         state_out: ctx.bus.outbox(names::STATE)?,

@@ -198,7 +198,6 @@ impl Bus {
             .map_err(|e| {
                 let message = format!("{e:?}");
                 if message.contains("IncompatibleTypes") {
-                    // SAFETY-free: type_name() is a plain accessor of the derived trait.
                     BusError::IncompatibleType {
                         topic: topic.to_string(),
                         type_name: type_name_of::<T>(),

@@ -14,6 +14,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use shared_types::messages::{Framed, Header, STATUS_FINISHED, Validate};
 use shared_types::scenario::{StageFaultKind, StageFaultSpec, StageName};
 
+use crate::bus::{BusError, Outbox};
 use crate::clock::{monotonic_ns, yield_now};
 use crate::service::{ServiceContext, ServiceError};
 use crate::spec::Mode;
@@ -114,11 +115,35 @@ impl<T: Framed + Validate> Guard<T> {
     }
 }
 
-fn stamp<O: Framed>(out: &mut O, input: &Header) {
+/// Stamps `out` with the frame of `input`, poisons it when a test asked for it, publishes it,
+/// and records the frame's execution time (since `t0`) and latency (since the state of the
+/// frame was published).
+fn publish<O>(
+    ctx: &mut ServiceContext,
+    output: &Outbox<O>,
+    mut out: O,
+    input: &Header,
+    poison: bool,
+    t0: u64,
+) -> Result<(), BusError>
+where
+    O: Framed + std::fmt::Debug + ZeroCopySend + 'static,
+{
     *out.header_mut() = Header {
         publish_stamp_ns: monotonic_ns(),
         ..*input
     };
+    if poison {
+        out.poison();
+    }
+    output.send(out)?;
+    let t1 = monotonic_ns();
+    ctx.timing.exec.record_ns(t1 - t0);
+    ctx.timing
+        .latency
+        .record_ns(t1.saturating_sub(input.origin_stamp_ns));
+    ctx.tick(input.frame);
+    Ok(())
 }
 
 /// Runs a one-input stage: for every new `I` (newest first when several queued), `step`
@@ -163,22 +188,14 @@ where
         let Some(value) = guard.admit(sample, &mut ctx.timing.rejected_samples) else {
             return Flow::Worked;
         };
-        let mut out = step(&value);
-        stamp(&mut out, sample.header());
-        if poison {
-            out.poison();
+        let out = step(&value);
+        match publish(ctx, &output, out, sample.header(), poison, t0) {
+            Ok(()) => Flow::Worked,
+            Err(e) => {
+                failure = Some(e);
+                Flow::Stop
+            }
         }
-        if let Err(e) = output.send(out) {
-            failure = Some(e);
-            return Flow::Stop;
-        }
-        let t1 = monotonic_ns();
-        ctx.timing.exec.record_ns(t1 - t0);
-        ctx.timing
-            .latency
-            .record_ns(t1.saturating_sub(sample.header().origin_stamp_ns));
-        ctx.tick(frame);
-        Flow::Worked
     })?;
     if let Some(e) = failure {
         return Err(e.into());
@@ -267,22 +284,14 @@ where
                 .unwrap_or_default(),
             _ => b_guard.last().copied().unwrap_or_default(),
         };
-        let mut out = step(&a_value, &b_value);
-        stamp(&mut out, a.header());
-        if poison {
-            out.poison();
+        let out = step(&a_value, &b_value);
+        match publish(ctx, &output, out, a.header(), poison, t0) {
+            Ok(()) => Flow::Worked,
+            Err(e) => {
+                failure = Some(e);
+                Flow::Stop
+            }
         }
-        if let Err(e) = output.send(out) {
-            failure = Some(e);
-            return Flow::Stop;
-        }
-        let t1 = monotonic_ns();
-        ctx.timing.exec.record_ns(t1 - t0);
-        ctx.timing
-            .latency
-            .record_ns(t1.saturating_sub(a.header().origin_stamp_ns));
-        ctx.tick(frame);
-        Flow::Worked
     })?;
     if let Some(e) = failure {
         return Err(e.into());
