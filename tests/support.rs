@@ -76,3 +76,40 @@ pub fn octo_json(args: &[&str]) -> serde_json::Value {
     );
     serde_json::from_slice(&out.stdout).expect("stdout is JSON")
 }
+
+/// Process ids of the running processes whose command line holds `binary` and `arg`.
+pub fn pids_of(binary: &str, arg: &str) -> Vec<i32> {
+    let mut pids = Vec::new();
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return pids;
+    };
+    for e in entries.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmdline) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let parts: Vec<String> = cmdline
+            .split(|b| *b == 0)
+            .map(|p| String::from_utf8_lossy(p).to_string())
+            .collect();
+        if parts.first().is_some_and(|p| p.ends_with(binary)) && parts.iter().any(|p| p == arg) {
+            pids.push(pid);
+        }
+    }
+    pids
+}
+
+/// Waits (without a time bound on success, giving up after a minute) until the service's
+/// log in `run_dir` says `started`.
+pub fn wait_until_started(run_dir: &Path, service: &str) {
+    let log = run_dir.join("logs").join(format!("{service}.jsonl"));
+    for _ in 0..6000 {
+        if std::fs::read_to_string(&log).is_ok_and(|t| t.contains("started")) {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    panic!("{service} never started (see {})", log.display());
+}

@@ -164,6 +164,9 @@ pub struct Telemetry {
     pub rejected_samples: u64,
     /// Plant in real-time mode: ticks that started more than one period late.
     pub overruns: u64,
+    /// Plant in real-time mode: the deadline misses it attributed to each stage (index =
+    /// [`Stage`] as u32; the plant's own entry counts frames it started too late itself).
+    pub attributed_misses: [u64; 4],
     /// 1 in the last telemetry a service publishes.
     pub final_report: u32,
     pub reserved: u32,

@@ -198,6 +198,30 @@ pub struct Summary {
     /// Multi-process runs only: timing, deadline misses, refused samples, process ids.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timing: Option<Timing>,
+    /// Multi-process runs only: every service failure the supervisor handled.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub incidents: Vec<Incident>,
+}
+
+/// A service failure and what the supervisor did about it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Incident {
+    /// Simulation time when the supervisor noticed, s (the plant's frame / 1 kHz).
+    pub t_s: f64,
+    /// The plant's frame at that moment.
+    pub frame: u64,
+    /// The service (`octo-controller`, …).
+    pub service: String,
+    /// `exited` (ended by itself), `killed` (by a signal), `hung` (no output for too many
+    /// frames; the supervisor killed it).
+    pub kind: String,
+    /// Exit status or the reason, readable.
+    pub detail: String,
+    /// `restarted`, `gave-up` (restart limit reached) or `fail-stop` (the plant: the run ends).
+    pub action: String,
+    /// Frames between the service's last output before the failure and its first output
+    /// after the restart (null when it never came back).
+    pub outage_frames: Option<u64>,
 }
 
 /// Timing of one stage of a multi-process run.
@@ -213,7 +237,8 @@ pub struct StageTiming {
     pub period_us: crate::messages::Percentiles,
     /// State published → this stage's output published (plant: → motor command received).
     pub latency_us: crate::messages::Percentiles,
-    /// Frames whose input came too late (last good value used).
+    /// Real time: frames whose output this stage did not publish by its deadline (the plant:
+    /// frames it started too late itself), as attributed by the plant.
     pub deadline_misses: u64,
     /// Incoming samples refused for NaN or infinity (last good value used).
     pub rejected_samples: u64,
@@ -234,8 +259,12 @@ pub struct Timing {
     pub tick_lateness_us: Option<crate::messages::Percentiles>,
     /// Real-time mode: plant ticks more than one period late.
     pub overruns: u64,
-    /// Sum of every stage's deadline misses.
+    /// Sum of every stage's deadline misses (real time; 0 in lockstep).
     pub deadline_misses: u64,
+    /// Real time: frames the plant flew with the previous motor command because the frame's
+    /// own had not arrived by the tick.
+    #[serde(default)]
+    pub commands_held: u64,
     /// Sum of every stage's refused samples.
     pub rejected_samples: u64,
     /// Per stage: `plant`, `controller`, `fdd`, `allocator`.

@@ -266,6 +266,55 @@ pub struct StageFaultSpec {
     pub duration_ms: f64,
 }
 
+/// Per-stage deadlines of real-time runs, µs after the frame's state was published. A stage
+/// whose output of frame k is not published by its deadline is charged a deadline miss; the
+/// allocator only when its inputs were on time (its lateness then is its own).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DeadlinesConfig {
+    /// Controller's virtual input. Default 400.
+    pub controller_us: f64,
+    /// FDD's fault estimate. Default 400.
+    pub fdd_us: f64,
+    /// Allocator's motor command. Default 800 (the plant needs it before the next 1 ms tick).
+    pub allocator_us: f64,
+}
+
+impl Default for DeadlinesConfig {
+    fn default() -> Self {
+        Self {
+            controller_us: 400.0,
+            fdd_us: 400.0,
+            allocator_us: 800.0,
+        }
+    }
+}
+
+/// How the supervisor treats failing services in multi-process runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SupervisionConfig {
+    /// Restarts allowed per service (the plant is never restarted: it is fail-stop).
+    /// Default 3.
+    pub max_restarts: u32,
+    /// Wait before the first restart, ms; doubled for each further restart of the same
+    /// service. Default 20.
+    pub restart_backoff_ms: f64,
+    /// A service whose output lags the plant by more than this many frames is taken as hung,
+    /// killed and restarted. Default 250.
+    pub hang_frames: u64,
+}
+
+impl Default for SupervisionConfig {
+    fn default() -> Self {
+        Self {
+            max_restarts: 3,
+            restart_backoff_ms: 20.0,
+            hang_frames: 250,
+        }
+    }
+}
+
 /// A complete scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -297,6 +346,12 @@ pub struct Scenario {
     /// Output settings.
     #[serde(default)]
     pub output: OutputConfig,
+    /// Supervision of multi-process runs.
+    #[serde(default)]
+    pub supervision: SupervisionConfig,
+    /// Per-stage deadlines of real-time runs.
+    #[serde(default)]
+    pub deadlines: DeadlinesConfig,
     /// Faults injected into the multi-process runtime's stages (tests only).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stage_faults: Vec<StageFaultSpec>,
@@ -524,6 +579,36 @@ impl Scenario {
                     ),
                 ));
             }
+        }
+        if !(self.supervision.restart_backoff_ms.is_finite()
+            && (0.0..=10_000.0).contains(&self.supervision.restart_backoff_ms))
+        {
+            return Err(invalid(
+                "supervision.restart_backoff_ms",
+                format!(
+                    "must be within 0..=10000, got {}",
+                    self.supervision.restart_backoff_ms
+                ),
+            ));
+        }
+        let d = &self.deadlines;
+        for (name, v) in [
+            ("deadlines.controller_us", d.controller_us),
+            ("deadlines.fdd_us", d.fdd_us),
+            ("deadlines.allocator_us", d.allocator_us),
+        ] {
+            if !(v.is_finite() && v > 0.0 && v <= 1000.0) {
+                return Err(invalid(
+                    name,
+                    format!("must be within the 1 ms frame, 0 < value <= 1000 µs, got {v}"),
+                ));
+            }
+        }
+        if self.supervision.hang_frames < 10 {
+            return Err(invalid(
+                "supervision.hang_frames",
+                format!("must be at least 10, got {}", self.supervision.hang_frames),
+            ));
         }
         if self.output.timeseries_every_frames == 0 {
             return Err(invalid(

@@ -4,6 +4,7 @@ use octo_plant::Plant;
 use octo_plant::recorder::FlightRecorder;
 use octo_runtime::bus::{Inbox, Outbox};
 use octo_runtime::clock::{monotonic_ns, sleep_until_ns};
+use octo_runtime::deadline::{attribute, delivery};
 use octo_runtime::service::{ServiceContext, ServiceError};
 use octo_runtime::spec::Mode;
 use octo_runtime::stage::{Guard, Injections};
@@ -20,6 +21,9 @@ use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
 /// File the plant writes into the run folder at the end: its summary (without timing) and the
 /// FDD decisions. The supervisor completes it into `summary.json`.
 pub const RECORD_FILE: &str = "plant-record.json";
+
+/// Lockstep: how long the plant waits for a frame's command before publishing its state again.
+const REPUBLISH_AFTER_NS: u64 = 50_000_000;
 
 /// What the plant leaves for the supervisor.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -79,6 +83,7 @@ struct Flight {
     hold: [f64; ROTOR_COUNT],
     injections: Injections,
     published_ns: u64,
+    last_state: StateSample,
     frames: u64,
     done: bool,
 }
@@ -98,8 +103,21 @@ impl Flight {
         y.header.origin_stamp_ns = now;
         y.header.publish_stamp_ns = now;
         self.published_ns = now;
+        self.last_state = y;
         self.state_out.send(y)?;
         ctx.tick(self.plant.frame());
+        Ok(())
+    }
+
+    /// Lockstep: publishes the current frame's state again when its command is overdue by
+    /// [`REPUBLISH_AFTER_NS`], so a restarted stage (which only sees samples sent after it
+    /// subscribed) can pick the frame up. Stages that handled the frame ignore the copy.
+    fn republish_if_stuck(&mut self) -> Result<(), ServiceError> {
+        let now = monotonic_ns();
+        if now.saturating_sub(self.published_ns) >= REPUBLISH_AFTER_NS {
+            self.published_ns = now;
+            self.state_out.send(self.last_state)?;
+        }
         Ok(())
     }
 
@@ -124,6 +142,20 @@ impl Flight {
             None => ctx.timing.deadline_misses += u64::from(cmd.is_none()),
         }
         inputs.catch_up(k)?;
+        if ctx.spec.mode == Mode::Realtime {
+            let charged = attribute(
+                k,
+                self.published_ns,
+                t0,
+                delivery(&inputs.last_u),
+                delivery(&inputs.last_e),
+                cmd.as_ref().and_then(delivery),
+                &ctx.spec.scenario.deadlines,
+            );
+            for (count, c) in ctx.timing.attributed_misses.iter_mut().zip(charged) {
+                *count += u64::from(c);
+            }
+        }
         self.recorder
             .record(&self.plant, &inputs.last_u, &inputs.last_e, &self.hold);
         self.plant.step(&self.hold);
@@ -145,6 +177,7 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         guard: Guard::default(),
         injections: Injections::of(ctx),
         published_ns: 0,
+        last_state: StateSample::default(),
         frames: scenario.frames(),
         done: false,
     };
@@ -218,6 +251,7 @@ fn lockstep(
         let mut step = || -> Result<bool, ServiceError> {
             let k = flight.plant.frame();
             let Some(cmd) = inputs.command_for(k)? else {
+                flight.republish_if_stuck()?;
                 return Ok(false);
             };
             flight.end(ctx, inputs, Some(cmd))?;

@@ -146,6 +146,7 @@ impl FlightRecorder {
             final_state: plant.state().summary_vector().to_vec(),
             trajectory_digest: self.digest.hex(),
             timing: None,
+            incidents: Vec::new(),
         };
         FlightRecord {
             summary,

@@ -27,6 +27,7 @@
 
 pub mod bus;
 pub mod clock;
+pub mod deadline;
 pub mod logging;
 pub mod realtime;
 pub mod service;

@@ -64,6 +64,8 @@ pub struct LoopTiming {
     pub deadline_misses: u64,
     pub rejected_samples: u64,
     pub overruns: u64,
+    /// Plant: deadline misses attributed per stage (see [`Telemetry::attributed_misses`]).
+    pub attributed_misses: [u64; 4],
     last_start_ns: Option<u64>,
 }
 
@@ -90,6 +92,7 @@ impl LoopTiming {
             deadline_misses: self.deadline_misses,
             rejected_samples: self.rejected_samples,
             overruns: self.overruns,
+            attributed_misses: self.attributed_misses,
             final_report: u32::from(final_report),
             reserved: 0,
         }

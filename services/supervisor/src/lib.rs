@@ -20,10 +20,11 @@ use octo_runtime::clock::monotonic_ns;
 use octo_runtime::spec::{Mode, Namespace, RunSpec, WaitStrategy};
 use serde::Deserialize;
 use shared_types::messages::{
-    CONTROL_START, CONTROL_STOP, Control, STATUS_FAILED, STATUS_FINISHED, STATUS_READY, Stage,
-    Status, Telemetry, service_names as names,
+    CONTROL_START, CONTROL_STOP, Control, FaultEstimate, MotorCommand, STATUS_FAILED,
+    STATUS_FINISHED, STATUS_READY, STATUS_RUNNING, Stage, StateSample, Status, Telemetry,
+    VirtualInput, service_names as names,
 };
-use shared_types::metrics::{Detection, StageTiming, Summary, Timing};
+use shared_types::metrics::{Detection, Incident, StageTiming, Summary, Timing};
 use shared_types::scenario::{Method, Scenario};
 
 /// How long services get to report ready.
@@ -75,10 +76,18 @@ pub enum SupervisorError {
     },
     #[error("{service} did not report ready within {seconds} s")]
     NotReady { service: &'static str, seconds: u64 },
-    #[error("{service} died during the run ({status}) at frame {frame}")]
-    Died {
+    #[error(
+        "{service} died during the run ({status}) at frame {frame}; the plant is fail-stop, so the run ends here"
+    )]
+    PlantDied {
         service: &'static str,
         status: String,
+        frame: u64,
+    },
+    #[error("{service} failed {restarts} times; gave up restarting it at frame {frame}")]
+    GaveUp {
+        service: &'static str,
+        restarts: u32,
         frame: u64,
     },
     #[error("{service} reported a failure at frame {frame}; see its log in the run folder")]
@@ -116,24 +125,75 @@ pub fn fresh_namespace() -> (String, Namespace) {
     (id, Namespace { root_path, prefix })
 }
 
+/// One supervised service process.
+struct Service {
+    stage: Stage,
+    path: PathBuf,
+    child: Option<Child>,
+    restarts: u32,
+    /// When a restart is due.
+    restart_at: Option<Instant>,
+    /// Set when the supervisor killed it for hanging.
+    hung: bool,
+    /// Index of the incident whose outage is still open, with the last frame output before.
+    open_outage: Option<(usize, u64)>,
+}
+
 /// The spawned services; kills whatever is still running when dropped.
 struct Children {
-    procs: Vec<(Stage, Child)>,
+    procs: Vec<Service>,
+    run_dir: PathBuf,
 }
 
 impl Children {
+    fn spawn(path: &Path, run_dir: &Path, stage: Stage) -> Result<Child, SupervisorError> {
+        Command::new(path)
+            .arg("--run")
+            .arg(run_dir)
+            .stdin(Stdio::null())
+            .spawn()
+            .map_err(|source| SupervisorError::Spawn {
+                service: stage.binary(),
+                source,
+            })
+    }
+
+    fn start_all(binaries: &[(Stage, PathBuf)], run_dir: &Path) -> Result<Self, SupervisorError> {
+        let mut children = Children {
+            procs: Vec::new(),
+            run_dir: run_dir.to_path_buf(),
+        };
+        for (stage, path) in binaries {
+            let child = Self::spawn(path, run_dir, *stage)?;
+            children.procs.push(Service {
+                stage: *stage,
+                path: path.clone(),
+                child: Some(child),
+                restarts: 0,
+                restart_at: None,
+                hung: false,
+                open_outage: None,
+            });
+        }
+        Ok(children)
+    }
+
     fn pid(&self, stage: Stage) -> u32 {
         self.procs
             .iter()
-            .find(|(s, _)| *s == stage)
-            .map_or(0, |(_, c)| c.id())
+            .find(|s| s.stage == stage)
+            .and_then(|s| s.child.as_ref())
+            .map_or(0, Child::id)
     }
 
-    /// The first child that has exited, with its status.
-    fn exited(&mut self) -> Option<(Stage, String)> {
-        for (stage, child) in &mut self.procs {
-            if let Ok(Some(status)) = child.try_wait() {
-                return Some((*stage, status.to_string()));
+    /// The first running child that has exited, with its status (the child is taken).
+    fn exited(&mut self) -> Option<(Stage, std::process::ExitStatus)> {
+        for s in &mut self.procs {
+            if let Some(child) = s.child.as_mut()
+                && let Ok(Some(status)) = child.try_wait()
+            {
+                s.child = None;
+                return Some((s.stage, status));
             }
         }
         None
@@ -142,7 +202,10 @@ impl Children {
     /// Waits up to `timeout` for all to exit, then kills the rest.
     fn reap(&mut self, timeout: Duration) {
         let deadline = Instant::now() + timeout;
-        for (_, child) in &mut self.procs {
+        for s in &mut self.procs {
+            let Some(child) = s.child.as_mut() else {
+                continue;
+            };
             loop {
                 match child.try_wait() {
                     Ok(Some(_)) | Err(_) => break,
@@ -160,9 +223,11 @@ impl Children {
 
 impl Drop for Children {
     fn drop(&mut self) {
-        for (_, child) in &mut self.procs {
-            let _ = child.kill();
-            let _ = child.wait();
+        for s in &mut self.procs {
+            if let Some(child) = s.child.as_mut() {
+                let _ = child.kill();
+                let _ = child.wait();
+            }
         }
     }
 }
@@ -172,9 +237,42 @@ struct Link {
     control: Outbox<Control>,
     status: Inbox<Status>,
     telemetry: Inbox<Telemetry>,
+    outputs: Outputs,
     seq: u64,
     last_status: BTreeMap<u32, Status>,
     last_telemetry: BTreeMap<u32, Telemetry>,
+    /// Telemetry of service instances that died (their counts still belong to the run).
+    lost_telemetry: Vec<Telemetry>,
+}
+
+/// The supervisor's view of each stage's output: the last frame it published.
+struct Outputs {
+    state: Inbox<StateSample>,
+    virtual_input: Inbox<VirtualInput>,
+    fault_estimate: Inbox<FaultEstimate>,
+    motor_command: Inbox<MotorCommand>,
+    last_frame: [Option<u64>; 4],
+}
+
+impl Outputs {
+    fn drain(&mut self) -> Result<(), BusError> {
+        let frames = [
+            self.state.latest()?.map(|s| s.header.frame),
+            self.virtual_input.latest()?.map(|s| s.header.frame),
+            self.fault_estimate.latest()?.map(|s| s.header.frame),
+            self.motor_command.latest()?.map(|s| s.header.frame),
+        ];
+        for (last, new) in self.last_frame.iter_mut().zip(frames) {
+            if let Some(f) = new {
+                *last = Some(last.map_or(f, |l| l.max(f)));
+            }
+        }
+        Ok(())
+    }
+
+    fn frame(&self, stage: Stage) -> Option<u64> {
+        self.last_frame[stage as usize]
+    }
 }
 
 impl Link {
@@ -195,7 +293,15 @@ impl Link {
         while let Some(t) = self.telemetry.next()? {
             self.last_telemetry.insert(t.stage, t);
         }
-        Ok(())
+        self.outputs.drain()
+    }
+
+    /// Keeps the counts of a dead instance of `stage` and forgets its status.
+    fn forget(&mut self, stage: Stage) {
+        if let Some(t) = self.last_telemetry.remove(&(stage as u32)) {
+            self.lost_telemetry.push(t);
+        }
+        self.last_status.remove(&(stage as u32));
     }
 
     fn state_of(&self, stage: Stage) -> u32 {
@@ -289,23 +395,19 @@ fn supervise(
         control: bus.outbox(names::CONTROL)?,
         status: bus.inbox(names::STATUS)?,
         telemetry: bus.inbox(names::TELEMETRY)?,
+        outputs: Outputs {
+            state: bus.inbox(names::STATE)?,
+            virtual_input: bus.inbox(names::VIRTUAL_INPUT)?,
+            fault_estimate: bus.inbox(names::FAULT_ESTIMATE)?,
+            motor_command: bus.inbox(names::MOTOR_COMMAND)?,
+            last_frame: [None; 4],
+        },
         seq: 0,
         last_status: BTreeMap::new(),
         last_telemetry: BTreeMap::new(),
+        lost_telemetry: Vec::new(),
     };
-    let mut children = Children { procs: Vec::new() };
-    for (stage, path) in binaries {
-        let child = Command::new(path)
-            .arg("--run")
-            .arg(&spec.run_dir)
-            .stdin(Stdio::null())
-            .spawn()
-            .map_err(|source| SupervisorError::Spawn {
-                service: stage.binary(),
-                source,
-            })?;
-        children.procs.push((*stage, child));
-    }
+    let mut children = Children::start_all(binaries, &spec.run_dir)?;
     tracing::info!(run = %spec.run_id, "spawned the four services");
 
     // Ready.
@@ -315,7 +417,7 @@ fn supervise(
         if let Some((stage, status)) = children.exited() {
             return Err(SupervisorError::ExitedEarly {
                 service: stage.binary(),
-                status,
+                status: status.to_string(),
             });
         }
         if let Some(stage) = Stage::ALL
@@ -353,8 +455,15 @@ fn supervise(
     let start_ns = monotonic_ns() + 20_000_000;
     link.command(CONTROL_START, start_ns)?;
     tracing::info!(mode = spec.mode.name(), "started the run");
+    let mut incidents: Vec<Incident> = Vec::new();
+    let policy = spec.scenario.supervision;
+    let mut last_progress = (0u64, Instant::now());
     let outcome = loop {
         link.drain()?;
+        let plant_frame = link.outputs.frame(Stage::Plant).unwrap_or(0);
+        if plant_frame != last_progress.0 {
+            last_progress = (plant_frame, Instant::now());
+        }
         if link.state_of(Stage::Plant) == STATUS_FINISHED {
             break Ok(());
         }
@@ -367,25 +476,141 @@ fn supervise(
                 frame: link.frame_of(*stage),
             });
         }
-        if let Some((stage, status)) = children.exited() {
-            break Err(SupervisorError::Died {
-                service: stage.binary(),
-                status,
-                frame: link.frame_of(Stage::Plant),
-            });
-        }
         if interrupt.load(Ordering::Relaxed) {
-            break Err(SupervisorError::Interrupted {
-                frame: link.frame_of(Stage::Plant),
-            });
+            break Err(SupervisorError::Interrupted { frame: plant_frame });
         }
-        std::thread::sleep(Duration::from_millis(2));
+        // A service that exited or was killed.
+        if let Some((stage, status)) = children.exited() {
+            let service = children
+                .procs
+                .iter_mut()
+                .find(|s| s.stage == stage)
+                .ok_or_else(|| SupervisorError::Failed {
+                    service: stage.binary(),
+                    frame: plant_frame,
+                })?;
+            let kind = if service.hung {
+                "hung"
+            } else if status.code().is_none() {
+                "killed"
+            } else {
+                "exited"
+            };
+            service.hung = false;
+            let fail_stop = stage == Stage::Plant;
+            let give_up = !fail_stop && service.restarts >= policy.max_restarts;
+            let action = if fail_stop {
+                "fail-stop"
+            } else if give_up {
+                "gave-up"
+            } else {
+                "restarted"
+            };
+            tracing::warn!(service = stage.binary(), %status, kind, action, frame = plant_frame, "service failure");
+            incidents.push(Incident {
+                t_s: plant_frame as f64 * shared_types::FRAME_PERIOD_S,
+                frame: plant_frame,
+                service: stage.binary().to_string(),
+                kind: kind.to_string(),
+                detail: status.to_string(),
+                action: action.to_string(),
+                outage_frames: None,
+            });
+            // Remove what the dead process left in shared memory.
+            let cleanup = bus.node().try_cleanup_dead_nodes();
+            tracing::debug!(?cleanup, "cleaned up dead nodes");
+            link.forget(stage);
+            if fail_stop {
+                break Err(SupervisorError::PlantDied {
+                    service: stage.binary(),
+                    status: status.to_string(),
+                    frame: plant_frame,
+                });
+            }
+            if give_up {
+                break Err(SupervisorError::GaveUp {
+                    service: stage.binary(),
+                    restarts: service.restarts,
+                    frame: plant_frame,
+                });
+            }
+            let backoff = policy.restart_backoff_ms * f64::from(1u32 << service.restarts.min(10));
+            service.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff / 1000.0));
+            service.open_outage =
+                Some((incidents.len() - 1, link.outputs.frame(stage).unwrap_or(0)));
+        }
+        // Restarts that are due; a restarted service needs the start command again.
+        for service in &mut children.procs {
+            if service.restart_at.is_some_and(|t| Instant::now() >= t) {
+                service.restart_at = None;
+                service.restarts += 1;
+                service.child = Some(Children::spawn(
+                    &service.path,
+                    &children.run_dir,
+                    service.stage,
+                )?);
+                tracing::info!(
+                    service = service.stage.binary(),
+                    restarts = service.restarts,
+                    "restarted"
+                );
+            }
+        }
+        if Stage::ALL.iter().any(|s| link.state_of(*s) == STATUS_READY) {
+            link.command(CONTROL_START, start_ns)?;
+        }
+        // Outages end with the first output after a restart.
+        for service in &mut children.procs {
+            if let Some((incident, before)) = service.open_outage
+                && link.state_of(service.stage) == STATUS_RUNNING
+                && let Some(now_frame) = link.outputs.frame(service.stage).filter(|f| *f > before)
+            {
+                incidents[incident].outage_frames = Some(now_frame - before);
+                service.open_outage = None;
+            }
+        }
+        // Hangs: the earliest stage in the chain whose output lags the plant too far (real
+        // time), or that holds the chain up with no progress for as long (lockstep).
+        let stalled_ms = last_progress.1.elapsed().as_secs_f64() * 1000.0;
+        let lag_limit = policy.hang_frames;
+        for stage in [Stage::Controller, Stage::Fdd, Stage::Allocator] {
+            let lag = plant_frame.saturating_sub(link.outputs.frame(stage).unwrap_or(0));
+            let hung = match spec.mode {
+                Mode::Realtime => lag > lag_limit,
+                Mode::Lockstep => lag >= 1 && stalled_ms > lag_limit as f64,
+            };
+            let Some(service) = children.procs.iter_mut().find(|s| s.stage == stage) else {
+                continue;
+            };
+            if hung
+                && link.state_of(stage) == STATUS_RUNNING
+                && service.child.is_some()
+                && !service.hung
+            {
+                tracing::warn!(
+                    service = stage.binary(),
+                    lag,
+                    "no output for too long: killing it"
+                );
+                service.hung = true;
+                if let Some(child) = service.child.as_mut() {
+                    let _ = child.kill();
+                }
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(1));
     };
     link.command(CONTROL_STOP, 0)?;
     children.reap(STOP_TIMEOUT);
     link.drain()?;
     if let Err(e) = outcome {
         tracing::error!("{e}");
+        let report = serde_json::json!({ "error": e.to_string(), "incidents": incidents });
+        let _ = std::fs::write(
+            spec.run_dir.join("failure.json"),
+            serde_json::to_string_pretty(&report).unwrap_or_default() + "\n",
+        );
         return Err(e);
     }
 
@@ -400,6 +625,7 @@ fn supervise(
     })?;
     let mut summary = record.summary;
     summary.timing = Some(timing(spec, &link, &children, record.wall_s, summary.steps));
+    summary.incidents = incidents;
     let _ = std::fs::remove_file(&path);
     let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
     std::fs::write(spec.run_dir.join("summary.json"), json + "\n").map_err(|source| {
@@ -412,8 +638,12 @@ fn supervise(
 }
 
 fn timing(spec: &RunSpec, link: &Link, children: &Children, wall_s: f64, steps: u64) -> Timing {
+    let plant = link
+        .last_telemetry
+        .get(&(Stage::Plant as u32))
+        .copied()
+        .unwrap_or_default();
     let mut stages = BTreeMap::new();
-    let mut misses = 0;
     let mut rejected = 0;
     for stage in Stage::ALL {
         let t = link
@@ -421,8 +651,14 @@ fn timing(spec: &RunSpec, link: &Link, children: &Children, wall_s: f64, steps: 
             .get(&(stage as u32))
             .copied()
             .unwrap_or_default();
-        misses += t.deadline_misses;
-        rejected += t.rejected_samples;
+        // Refusals of instances that died still belong to the run.
+        let lost: u64 = link
+            .lost_telemetry
+            .iter()
+            .filter(|l| l.stage == stage as u32)
+            .map(|l| l.rejected_samples)
+            .sum();
+        rejected += t.rejected_samples + lost;
         stages.insert(
             stage.name().to_string(),
             StageTiming {
@@ -431,16 +667,11 @@ fn timing(spec: &RunSpec, link: &Link, children: &Children, wall_s: f64, steps: 
                 exec_us: t.exec,
                 period_us: t.period,
                 latency_us: t.latency,
-                deadline_misses: t.deadline_misses,
-                rejected_samples: t.rejected_samples,
+                deadline_misses: plant.attributed_misses[stage as usize],
+                rejected_samples: t.rejected_samples + lost,
             },
         );
     }
-    let plant = link
-        .last_telemetry
-        .get(&(Stage::Plant as u32))
-        .copied()
-        .unwrap_or_default();
     Timing {
         mode: spec.mode.name().to_string(),
         wall_s,
@@ -452,7 +683,8 @@ fn timing(spec: &RunSpec, link: &Link, children: &Children, wall_s: f64, steps: 
         end_to_end_us: plant.latency,
         tick_lateness_us: (spec.mode == Mode::Realtime).then_some(plant.lateness),
         overruns: plant.overruns,
-        deadline_misses: misses,
+        deadline_misses: plant.attributed_misses.iter().sum(),
+        commands_held: plant.deadline_misses,
         rejected_samples: rejected,
         stages,
     }

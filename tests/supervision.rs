@@ -1,0 +1,234 @@
+//! The supervisor's fault handling: services killed or hung mid-run are detected and
+//! restarted, the plant is fail-stop, every incident is recorded, nothing is left behind.
+//! Behaviour only: no wall-clock bound is asserted (the delays below only place the kills
+//! inside the run).
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use octo_runtime::spec::RunSpec;
+use octo_tests::{bin, pids_of, scenario, scratch, wait_until_started};
+
+fn sigkill(pid: i32) {
+    // SAFETY: plain kill(2) on a child of the run under test.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::kill(pid, libc::SIGKILL);
+    }
+}
+
+fn assert_namespace_gone(run_dir: &Path) {
+    let spec = RunSpec::load(run_dir).unwrap();
+    let left = octo_runtime::bus::namespace_leftovers(&spec.namespace);
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+fn start_run(out: &Path, extra: &[&str]) -> std::process::Child {
+    Command::new(bin("octo"))
+        .args([
+            "run",
+            "-s",
+            scenario("total-loss").to_str().unwrap(),
+            "--json",
+            "--out",
+        ])
+        .arg(out)
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Proves SIGKILL of the controller, then the FDD, then the allocator in a real-time run is
+/// detected each time, the service is restarted, the run completes, the vehicle does not crash,
+/// and each incident is in the summary with its outage.
+#[test]
+fn killed_stages_are_restarted_and_recorded_in_real_time() {
+    let dir = scratch("kill-rt");
+    let out = dir.join("run");
+    let child = start_run(
+        &out,
+        &["-m", "sta", "--mode", "realtime", "--duration-s", "6"],
+    );
+    wait_until_started(&out, "octo-plant");
+    let run_arg = out.canonicalize().unwrap().display().to_string();
+    for name in ["octo-controller", "octo-fdd", "octo-allocator"] {
+        std::thread::sleep(Duration::from_millis(1000));
+        let pids = pids_of(name, &run_arg);
+        assert_eq!(pids.len(), 1, "{name}: {pids:?}");
+        sigkill(pids[0]);
+    }
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(s["crashed"], false);
+    assert_eq!(s["steps"], 6000, "the run completed");
+    let incidents = s["incidents"].as_array().unwrap();
+    let services: Vec<&str> = incidents
+        .iter()
+        .map(|i| i["service"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        services,
+        ["octo-controller", "octo-fdd", "octo-allocator"],
+        "{incidents:?}"
+    );
+    for i in incidents {
+        assert_eq!(i["kind"], "killed", "{i}");
+        assert_eq!(i["action"], "restarted", "{i}");
+        assert!(
+            i["outage_frames"].as_u64().is_some(),
+            "the service came back: {i}"
+        );
+    }
+    assert_namespace_gone(&out);
+}
+
+/// Proves a killed controller in lockstep is restarted and the chain resumes (the plant
+/// republishes the pending frame for the new process).
+#[test]
+fn a_killed_controller_is_restarted_in_lockstep() {
+    let dir = scratch("kill-ls");
+    let out = dir.join("run");
+    let child = start_run(
+        &out,
+        &["-m", "hybrid", "--wait", "block", "--duration-s", "100"],
+    );
+    wait_until_started(&out, "octo-plant");
+    std::thread::sleep(Duration::from_millis(500));
+    let run_arg = out.canonicalize().unwrap().display().to_string();
+    let pids = pids_of("octo-controller", &run_arg);
+    assert_eq!(pids.len(), 1);
+    sigkill(pids[0]);
+    let output = child.wait_with_output().unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(s["steps"], 100_000);
+    assert_eq!(s["crashed"], false);
+    assert_eq!(s["incidents"][0]["service"], "octo-controller");
+    assert_eq!(s["incidents"][0]["action"], "restarted");
+    assert_namespace_gone(&out);
+}
+
+/// Proves killing the plant ends the run with a fail-stop report (exit code 1, the reason on
+/// stderr and in failure.json) and leaves nothing behind.
+#[test]
+fn killing_the_plant_is_fail_stop() {
+    let dir = scratch("kill-plant");
+    let out = dir.join("run");
+    let child = start_run(&out, &["--mode", "realtime", "--duration-s", "30"]);
+    wait_until_started(&out, "octo-plant");
+    std::thread::sleep(Duration::from_millis(500));
+    let run_arg = out.canonicalize().unwrap().display().to_string();
+    let pids = pids_of("octo-plant", &run_arg);
+    assert_eq!(pids.len(), 1);
+    sigkill(pids[0]);
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("octo-plant") && stderr.contains("fail-stop"),
+        "{stderr}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("failure.json")).unwrap()).unwrap();
+    assert_eq!(report["incidents"][0]["service"], "octo-plant");
+    assert_eq!(report["incidents"][0]["action"], "fail-stop");
+    assert!(
+        pids_of("octo-controller", &run_arg).is_empty() && pids_of("octo-fdd", &run_arg).is_empty()
+    );
+    assert_namespace_gone(&out);
+}
+
+/// Proves a stage that stops producing output (an injected 5 s stall of the FDD) is taken as
+/// hung, killed and restarted, and the incident says so.
+#[test]
+fn a_hung_stage_is_killed_and_restarted() {
+    let dir = scratch("hang");
+    let f = dir.join("hang.toml");
+    std::fs::write(
+        &f,
+        "name = \"hang\"\nduration_s = 4.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[supervision]\nhang_frames = 100\n[[stage_faults]]\nstage = \"fdd\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 5000.0\n",
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let output = Command::new(bin("octo"))
+        .args([
+            "run",
+            "-s",
+            f.to_str().unwrap(),
+            "--mode",
+            "realtime",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let i = &s["incidents"][0];
+    assert_eq!(i["service"], "octo-fdd", "{s}");
+    assert_eq!(i["kind"], "hung");
+    assert_eq!(i["action"], "restarted");
+    assert!(i["frame"].as_u64().unwrap() > 1000, "{i}");
+    assert_namespace_gone(&out);
+}
+
+/// Proves the plant's tick-lateness histogram reflects a known delay: a 30 ms stall injected
+/// into the plant at frame 1000 makes the ticks after it late by up to 30 ms — the histogram's
+/// maximum is at least that, and at least 25 ticks run more than a period late while the
+/// plant catches up on its absolute schedule. (Lower bounds only: the machine can only add
+/// lateness.)
+#[test]
+fn tick_lateness_reflects_an_injected_plant_delay() {
+    let dir = scratch("lateness");
+    let f = dir.join("late.toml");
+    std::fs::write(
+        &f,
+        "name = \"late\"\nduration_s = 2.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[[stage_faults]]\nstage = \"plant\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 30.0\n",
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let output = Command::new(bin("octo"))
+        .args([
+            "run",
+            "-s",
+            f.to_str().unwrap(),
+            "--mode",
+            "realtime",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let t = &s["timing"];
+    assert!(
+        t["tick_lateness_us"]["max_us"].as_f64().unwrap() >= 29_000.0,
+        "{t}"
+    );
+    assert!(t["overruns"].as_u64().unwrap() >= 25, "{t}");
+    assert!(
+        t["stages"]["plant"]["deadline_misses"].as_u64().unwrap() >= 1,
+        "the plant charges its own late frames: {t}"
+    );
+    assert_namespace_gone(&out);
+}
