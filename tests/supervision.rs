@@ -232,3 +232,90 @@ fn tick_lateness_reflects_an_injected_plant_delay() {
     );
     assert_namespace_gone(&out);
 }
+
+/// Proves deadline misses are counted and attributed exactly: a 40 ms stall injected into the
+/// controller at frame 1000 of a real-time run charges each of the frames 1000..1040 to the
+/// controller — or to the plant for a frame the plant itself started too late (a stall of the
+/// whole machine) — and charges the allocator, whose input was missing, for none of them. The
+/// count in the window is exact; misses elsewhere in the run are the machine's and are not
+/// asserted.
+#[test]
+fn a_controller_stall_is_charged_to_the_controller_frame_by_frame() {
+    const STALL_FRAMES: u64 = 40;
+    let dir = scratch("stall");
+    let f = dir.join("stall.toml");
+    std::fs::write(
+        &f,
+        "name = \"stall\"\nduration_s = 3.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[[stage_faults]]\nstage = \"controller\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 40.0\n",
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let output = Command::new(bin("octo"))
+        .args([
+            "run",
+            "-s",
+            f.to_str().unwrap(),
+            "--mode",
+            "realtime",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let ledger = std::fs::read_to_string(out.join("deadline-misses.csv")).unwrap();
+    let mut charged: std::collections::BTreeMap<u64, Vec<String>> = Default::default();
+    for line in ledger.lines().skip(1) {
+        let (frame, stage) = line.split_once(',').unwrap();
+        charged
+            .entry(frame.parse().unwrap())
+            .or_default()
+            .push(stage.to_string());
+    }
+    let window = 1000..1000 + STALL_FRAMES;
+    let explained = window
+        .clone()
+        .filter(|f| {
+            charged
+                .get(f)
+                .is_some_and(|s| s.iter().any(|x| x == "controller" || x == "plant"))
+        })
+        .count() as u64;
+    assert_eq!(
+        explained, STALL_FRAMES,
+        "frames of the stall not charged to the controller: {charged:?}"
+    );
+    let controller_in_window = window
+        .clone()
+        .filter(|f| {
+            charged
+                .get(f)
+                .is_some_and(|s| s.iter().any(|x| x == "controller"))
+        })
+        .count() as u64;
+    assert!(
+        controller_in_window >= STALL_FRAMES / 2,
+        "the stall was the controller's: {charged:?}"
+    );
+    let allocator_in_window = window
+        .filter(|f| {
+            charged
+                .get(f)
+                .is_some_and(|s| s.iter().any(|x| x == "allocator"))
+        })
+        .count();
+    assert_eq!(allocator_in_window, 0, "{charged:?}");
+    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert!(
+        s["timing"]["stages"]["controller"]["deadline_misses"]
+            .as_u64()
+            .unwrap()
+            >= 1
+    );
+    assert_namespace_gone(&out);
+}

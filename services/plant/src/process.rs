@@ -10,11 +10,11 @@ use octo_runtime::spec::Mode;
 use octo_runtime::stage::{Guard, Injections};
 use octo_runtime::wait::Flow;
 use serde::{Deserialize, Serialize};
-use shared_types::messages::Validate;
 use shared_types::messages::{
     FaultEstimate, Framed, MotorCommand, STATUS_FINISHED, StateSample, VirtualInput,
     service_names as names,
 };
+use shared_types::messages::{Stage, Validate};
 use shared_types::metrics::{ComputeCost, Detection, Summary};
 use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
 
@@ -86,7 +86,12 @@ struct Flight {
     last_state: StateSample,
     frames: u64,
     done: bool,
+    /// Real time: (frame, stage) of every deadline miss, up to [`LEDGER_CAPACITY`].
+    ledger: Vec<(u64, u8)>,
 }
+
+/// Deadline misses listed individually in `deadline-misses.csv` (counts are never capped).
+const LEDGER_CAPACITY: usize = 100_000;
 
 impl Flight {
     /// Starts frame k: hashes it, checks for a crash, publishes its state.
@@ -152,8 +157,18 @@ impl Flight {
                 cmd.as_ref().and_then(delivery),
                 &ctx.spec.scenario.deadlines,
             );
-            for (count, c) in ctx.timing.attributed_misses.iter_mut().zip(charged) {
-                *count += u64::from(c);
+            for (stage, c) in charged.iter().enumerate() {
+                if *c {
+                    ctx.timing.attributed_misses[stage] += 1;
+                    let total: u64 = ctx.timing.attributed_misses.iter().sum();
+                    if self.ledger.len() < self.ledger.capacity() {
+                        self.ledger.push((k, stage as u8));
+                    }
+                    if total <= 5 || total.is_power_of_two() {
+                        let name = Stage::from_id(stage as u32).map_or("?", Stage::name);
+                        tracing::warn!(frame = k, stage = name, misses = total, "deadline miss");
+                    }
+                }
             }
         }
         self.recorder
@@ -178,6 +193,11 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         injections: Injections::of(ctx),
         published_ns: 0,
         last_state: StateSample::default(),
+        ledger: Vec::with_capacity(if spec.mode == Mode::Realtime {
+            LEDGER_CAPACITY
+        } else {
+            0
+        }),
         frames: scenario.frames(),
         done: false,
     };
@@ -217,6 +237,15 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         .timeseries
         .write_csv(std::io::BufWriter::new(file))
         .map_err(|e| ServiceError::Stage(format!("cannot write timeseries.csv: {e}")))?;
+    if spec.mode == Mode::Realtime {
+        let mut text = String::from("frame,stage\n");
+        for (frame, stage) in &flight.ledger {
+            let name = Stage::from_id(u32::from(*stage)).map_or("?", Stage::name);
+            text.push_str(&format!("{frame},{name}\n"));
+        }
+        std::fs::write(spec.run_dir.join("deadline-misses.csv"), text)
+            .map_err(|e| ServiceError::Stage(format!("cannot write deadline-misses.csv: {e}")))?;
+    }
     let out = PlantRecord {
         summary: record.summary,
         detections: record.detections,
