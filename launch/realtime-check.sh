@@ -21,7 +21,7 @@ block="$work/block.md"
   echo "Measured with \`OCTO_README=README.md launch/realtime-check.sh $duration\` (total-loss, hybrid, ${duration} s at 1 kHz, then the same in lockstep):"
   echo
   echo '```'
-  grep -E '^(realtime|plant tick|  )' "$work/rt.txt"
+  grep -E '^(realtime|plant tick|plant wake|  )' "$work/rt.txt"
   echo "against lockstep: $diff_line"
   echo '```'
 } > "$block"

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use iceoryx2::prelude::ZeroCopySend;
 use octo_runtime::spec::RunSpec;
-use octo_tests::{bin, octo, octo_json, scenario, scratch};
+use octo_tests::{bin, octo, octo_json, one_run_at_a_time, scenario, scratch};
 
 fn write_scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(format!("{name}.toml"));
@@ -30,6 +30,7 @@ fn assert_namespace_gone(run_dir: &Path) {
 /// scenarios and methods (one with FDD and reallocation, one with motor and sensor noise).
 #[test]
 fn lockstep_equals_in_process_bit_for_bit() {
+    let _serial = one_run_at_a_time();
     let dir = scratch("lockstep-digest");
     let noisy = write_scenario(
         &dir,
@@ -91,6 +92,7 @@ fn lockstep_equals_in_process_bit_for_bit() {
 /// not asserted.
 #[test]
 fn a_realtime_run_completes_with_timing() {
+    let _serial = one_run_at_a_time();
     let dir = scratch("realtime");
     let out = dir.join("run");
     let s = octo_json(&[
@@ -121,6 +123,7 @@ fn a_realtime_run_completes_with_timing() {
 /// digests.
 #[test]
 fn two_runs_at_once_do_not_interfere() {
+    let _serial = one_run_at_a_time();
     let dir = scratch("parallel");
     let f = scenario("total-loss");
     let start = |method: &str| {
@@ -169,6 +172,7 @@ fn two_runs_at_once_do_not_interfere() {
 /// nothing of the namespace left in /dev/shm or on disk.
 #[test]
 fn ctrl_c_stops_a_run_and_leaves_nothing_behind() {
+    let _serial = one_run_at_a_time();
     let dir = scratch("sigint");
     let out = dir.join("run");
     let mut child = Command::new(bin("octo"))
@@ -211,6 +215,7 @@ fn ctrl_c_stops_a_run_and_leaves_nothing_behind() {
 /// and the cause.
 #[test]
 fn a_service_without_a_supervisor_says_so() {
+    let _serial = one_run_at_a_time();
     for name in [
         "octo-plant",
         "octo-controller",
@@ -241,6 +246,7 @@ struct OldStateSample {
 /// message naming the service, the topic and the cause.
 #[test]
 fn a_service_meeting_another_message_version_says_so() {
+    let _serial = one_run_at_a_time();
     use iceoryx2::prelude::*;
     let dir = scratch("version");
     let (run_id, namespace) = octo_supervisor_free_namespace();
@@ -302,6 +308,7 @@ fn octo_supervisor_free_namespace() -> (String, octo_runtime::spec::Namespace) {
 /// on).
 #[test]
 fn a_nan_sample_is_refused_counted_and_stopped() {
+    let _serial = one_run_at_a_time();
     let dir = scratch("nan");
     let f = write_scenario(
         &dir,
@@ -333,6 +340,7 @@ fn a_nan_sample_is_refused_counted_and_stopped() {
 /// Proves `octo run` refuses bad input before starting anything.
 #[test]
 fn octo_run_refuses_bad_input() {
+    let _serial = one_run_at_a_time();
     let out = octo(&[
         "run",
         "-s",

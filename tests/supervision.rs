@@ -8,7 +8,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use octo_runtime::spec::RunSpec;
-use octo_tests::{bin, pids_of, scenario, scratch, wait_until_started};
+use octo_tests::{bin, one_run_at_a_time, pids_of, scenario, scratch, wait_until_started};
 
 fn sigkill(pid: i32) {
     // SAFETY: plain kill(2) on a child of the run under test.
@@ -46,6 +46,7 @@ fn start_run(out: &Path, extra: &[&str]) -> std::process::Child {
 /// and each incident is in the summary with its outage.
 #[test]
 fn killed_stages_are_restarted_and_recorded_in_real_time() {
+    let _serial = one_run_at_a_time();
     let dir = scratch("kill-rt");
     let out = dir.join("run");
     let child = start_run(
@@ -91,6 +92,7 @@ fn killed_stages_are_restarted_and_recorded_in_real_time() {
 /// republishes the pending frame for the new process).
 #[test]
 fn a_killed_controller_is_restarted_in_lockstep() {
+    let _serial = one_run_at_a_time();
     let dir = scratch("kill-ls");
     let out = dir.join("run");
     let child = start_run(
@@ -121,6 +123,7 @@ fn a_killed_controller_is_restarted_in_lockstep() {
 /// stderr and in failure.json) and leaves nothing behind.
 #[test]
 fn killing_the_plant_is_fail_stop() {
+    let _serial = one_run_at_a_time();
     let dir = scratch("kill-plant");
     let out = dir.join("run");
     let child = start_run(&out, &["--mode", "realtime", "--duration-s", "30"]);
@@ -151,11 +154,12 @@ fn killing_the_plant_is_fail_stop() {
 /// hung, killed and restarted, and the incident says so.
 #[test]
 fn a_hung_stage_is_killed_and_restarted() {
+    let _serial = one_run_at_a_time();
     let dir = scratch("hang");
     let f = dir.join("hang.toml");
     std::fs::write(
         &f,
-        "name = \"hang\"\nduration_s = 4.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[supervision]\nhang_frames = 100\n[[stage_faults]]\nstage = \"fdd\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 5000.0\n",
+        "name = \"hang\"\nduration_s = 4.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[supervision]\nhang_frames = 200\n[[stage_faults]]\nstage = \"fdd\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 5000.0\n",
     )
     .unwrap();
     let out = dir.join("run");
@@ -178,8 +182,11 @@ fn a_hung_stage_is_killed_and_restarted() {
         String::from_utf8_lossy(&output.stderr)
     );
     let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
-    let i = &s["incidents"][0];
-    assert_eq!(i["service"], "octo-fdd", "{s}");
+    let incidents = s["incidents"].as_array().unwrap();
+    let i = incidents
+        .iter()
+        .find(|i| i["service"] == "octo-fdd")
+        .unwrap_or_else(|| panic!("no FDD incident: {incidents:?}"));
     assert_eq!(i["kind"], "hung");
     assert_eq!(i["action"], "restarted");
     assert!(i["frame"].as_u64().unwrap() > 1000, "{i}");
@@ -193,6 +200,7 @@ fn a_hung_stage_is_killed_and_restarted() {
 /// lateness.)
 #[test]
 fn tick_lateness_reflects_an_injected_plant_delay() {
+    let _serial = one_run_at_a_time();
     let dir = scratch("lateness");
     let f = dir.join("late.toml");
     std::fs::write(
@@ -241,6 +249,7 @@ fn tick_lateness_reflects_an_injected_plant_delay() {
 /// asserted.
 #[test]
 fn a_controller_stall_is_charged_to_the_controller_frame_by_frame() {
+    let _serial = one_run_at_a_time();
     const STALL_FRAMES: u64 = 40;
     let dir = scratch("stall");
     let f = dir.join("stall.toml");

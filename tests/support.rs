@@ -113,3 +113,10 @@ pub fn wait_until_started(run_dir: &Path, service: &str) {
     }
     panic!("{service} never started (see {})", log.display());
 }
+
+/// Serialises the tests of one binary that fly real-time runs: each run is five processes on a
+/// two-core machine, and several at once would turn the machine's load into the subject.
+pub fn one_run_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}

@@ -118,10 +118,17 @@ pub fn render_summary(s: &Summary) -> String {
                 t.deadline_misses,
                 t.rejected_samples
             );
+            if let Some(w) = &t.wakeup_lateness_us {
+                let _ = writeln!(
+                    out,
+                    "plant wake-up lateness p50 {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.0} µs",
+                    w.p50_us, w.p99_us, w.p999_us, w.max_us
+                );
+            }
             if let Some(l) = &t.tick_lateness_us {
                 let _ = writeln!(
                     out,
-                    "plant tick lateness p50 {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.0} µs; overruns {}",
+                    "plant tick lateness (catch-up included) p50 {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.0} µs; overruns {}",
                     l.p50_us, l.p99_us, l.p999_us, l.max_us, t.overruns
                 );
             }

@@ -141,7 +141,7 @@ pub struct Percentiles {
 
 /// A service's loop timing and counters, published periodically and at the end of the run.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("octoftc::Telemetry/v1")]
+#[type_name("octoftc::Telemetry/v2")]
 #[repr(C)]
 pub struct Telemetry {
     /// [`Stage`] as u32.
@@ -156,13 +156,18 @@ pub struct Telemetry {
     /// Plant: state published → motor command received (end to end). Others: state published
     /// → this stage's output published.
     pub latency: Percentiles,
-    /// Plant in real-time mode: wake-up lateness against the scheduled tick.
+    /// Plant in real-time mode: lateness of every tick against its schedule (catch-up ticks
+    /// after a stall included).
     pub lateness: Percentiles,
+    /// Plant in real-time mode: lateness of the ticks it actually slept for (what cyclictest
+    /// measures).
+    pub wakeup: Percentiles,
     /// Frames whose input did not arrive in time (the last good value was used).
     pub deadline_misses: u64,
     /// Incoming samples refused (NaN or infinity); the last good value was used.
     pub rejected_samples: u64,
-    /// Plant in real-time mode: ticks that started more than one period late.
+    /// Plant in real-time mode: ticks whose time had already passed when the plant got to
+    /// them (run back to back to catch up after a stall).
     pub overruns: u64,
     /// Plant in real-time mode: the deadline misses it attributed to each stage (index =
     /// [`Stage`] as u32; the plant's own entry counts frames it started too late itself).

@@ -255,9 +255,14 @@ pub struct Timing {
     pub frames_per_s: f64,
     /// State published → motor command received by the plant.
     pub end_to_end_us: crate::messages::Percentiles,
-    /// Real-time mode: plant wake-up lateness against the scheduled 1 ms tick.
+    /// Real-time mode: lateness of every plant tick against its 1 ms schedule, catch-up
+    /// ticks after a stall included.
     pub tick_lateness_us: Option<crate::messages::Percentiles>,
-    /// Real-time mode: plant ticks more than one period late.
+    /// Real-time mode: lateness of the plant ticks it slept for — cyclictest's measure.
+    #[serde(default)]
+    pub wakeup_lateness_us: Option<crate::messages::Percentiles>,
+    /// Real-time mode: ticks whose time had passed before the plant got to them (caught up
+    /// back to back after a stall).
     pub overruns: u64,
     /// Sum of every stage's deadline misses (real time; 0 in lockstep).
     pub deadline_misses: u64,

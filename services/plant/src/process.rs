@@ -318,10 +318,14 @@ fn realtime(
         }
         let k = flight.plant.frame();
         let deadline = start_ns + (k + 1) * period_ns;
+        let sleeps = monotonic_ns() < deadline;
         sleep_until_ns(deadline);
         let woke = monotonic_ns();
-        ctx.timing.lateness.record_ns(woke.saturating_sub(deadline));
-        if woke.saturating_sub(deadline) > period_ns {
+        let late = woke.saturating_sub(deadline);
+        ctx.timing.lateness.record_ns(late);
+        if sleeps {
+            ctx.timing.wakeup.record_ns(late);
+        } else {
             ctx.timing.overruns += 1;
         }
         ctx.timing.start_frame(woke);

@@ -682,6 +682,7 @@ fn timing(spec: &RunSpec, link: &Link, children: &Children, wall_s: f64, steps: 
         },
         end_to_end_us: plant.latency,
         tick_lateness_us: (spec.mode == Mode::Realtime).then_some(plant.lateness),
+        wakeup_lateness_us: (spec.mode == Mode::Realtime).then_some(plant.wakeup),
         overruns: plant.overruns,
         deadline_misses: plant.attributed_misses.iter().sum(),
         commands_held: plant.deadline_misses,

@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# Real-time benchmark: a real-time run of the total-loss scenario (method hybrid) with
+# cyclictest (Debian's rt-tests) measuring the same machine at the same time, at the same
+# 1 ms interval and the same (normal) scheduling policy. Prints the plant's tick lateness next
+# to cyclictest's wake-up latency (and their ratio), the end-to-end state→command latency, and
+# the CPU use of each service. OCTO_README=README.md also rewrites the README's block.
+#
+#   launch/bench.sh [SECONDS]      # default 60
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+duration="${1:-60}"
+if ! command -v cyclictest >/dev/null; then
+  echo "cyclictest not found: installing Debian's rt-tests" >&2
+  apt-get install -y -q rt-tests >/dev/null 2>&1 || { apt-get update -q >/dev/null && apt-get install -y -q rt-tests >/dev/null; }
+fi
+cargo build --release --quiet --bins
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+cyclictest -q -t1 -i1000 -D"${duration}" -h200000 --histfile="$work/cyclictest.hist" > "$work/cyclictest.txt" 2>&1 &
+ct=$!
+"$root/target/release/octo" run -s "$root/launch/scenarios/total-loss.toml" -m hybrid --mode realtime \
+  --duration-s "$duration" --json --out "$work/run" > "$work/summary.json" 2>/dev/null &
+run=$!
+# CPU of each service: cumulative utime+stime ticks, sampled until the run ends.
+: > "$work/cpu.txt"
+while kill -0 "$run" 2>/dev/null; do
+  for svc in octo-plant octo-controller octo-fdd octo-allocator; do
+    for pid in $(pgrep -f "$svc --run $work/run" || true); do
+      read -r -a st < "/proc/$pid/stat" 2>/dev/null || continue
+      echo "$svc ${st[13]} ${st[14]}" >> "$work/cpu.txt"
+    done
+  done
+  sleep 1
+done
+wait "$run"
+wait "$ct" || true
+python3 - "$work" "$duration" "$(getconf CLK_TCK)" <<'PY' | tee "$work/block.md"
+import json, sys
+work, duration, hz = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+s = json.load(open(f"{work}/summary.json"))
+t = s["timing"]
+# cyclictest histogram: "<latency µs> <count>" lines, comments start with #.
+hist = []
+for line in open(f"{work}/cyclictest.hist"):
+    if line.startswith("#") or not line.strip():
+        continue
+    parts = line.split()
+    if len(parts) >= 2 and parts[0].isdigit():
+        hist.append((int(parts[0]), int(parts[1])))
+total = sum(c for _, c in hist)
+def pct(q):
+    acc = 0
+    for us, c in hist:
+        acc += c
+        if acc >= q * total:
+            return float(us)
+    return float(hist[-1][0]) if hist else 0.0
+ct_max = max((us for us, c in hist if c > 0), default=0)
+overflow = 0
+for line in open(f"{work}/cyclictest.hist"):
+    if "Histogram Overflows" in line:
+        overflow = int(line.split(":")[1].split()[0])
+lat = t["wakeup_lateness_us"]
+rows = [("p50", lat["p50_us"], pct(0.5)), ("p99", lat["p99_us"], pct(0.99)), ("p99.9", lat["p999_us"], pct(0.999)), ("max", lat["max_us"], float(ct_max))]
+print(f"Measured with `OCTO_README=README.md launch/bench.sh {duration:.0f}` ({duration:.0f} s real-time total-loss run, method hybrid, cyclictest -t1 -i1000 at the same time, both at normal scheduling priority, this 2-core VM):")
+print()
+print("| wake-up lateness | plant (µs) | cyclictest (µs) | ratio |")
+print("|---|---|---|---|")
+for name, plant, ct in rows:
+    ratio = plant / ct if ct > 0 else float("nan")
+    print(f"| {name} | {plant:.1f} | {ct:.1f} | {ratio:.2f} |")
+print()
+e = t["end_to_end_us"]
+print(f"Plant wake-ups counted: {lat['count']} (ticks it slept for; {t['overruns']} more ticks ran back to back catching up after stalls, with lateness up to {t['tick_lateness_us']['max_us']:.0f} µs); cyclictest: {total} wake-ups, {overflow} beyond its 200 ms histogram. End-to-end state→motor command: p50 {e['p50_us']:.1f} µs, p99 {e['p99_us']:.1f} µs, p99.9 {e['p999_us']:.1f} µs, max {e['max_us']:.0f} µs. Deadline misses {t['deadline_misses']} (" + ", ".join(f"{k} {v['deadline_misses']}" for k, v in t["stages"].items()) + f"), commands held {t['commands_held']}, overruns {t['overruns']}.")
+print()
+last = {}
+for line in open(f"{work}/cpu.txt"):
+    svc, ut, stt = line.split()
+    last[svc] = (int(ut) + int(stt)) / hz
+print("| service | CPU (s) | CPU (% of one core) |")
+print("|---|---|---|")
+for svc in ["octo-plant", "octo-controller", "octo-fdd", "octo-allocator"]:
+    cpu = last.get(svc, 0.0)
+    print(f"| {svc} | {cpu:.2f} | {100 * cpu / duration:.1f} |")
+PY
+if [ -n "${OCTO_README:-}" ]; then
+  readme="$root/$OCTO_README"
+  awk -v blockfile="$work/block.md" '
+    /<!-- bench realtime: begin -->/ { print; while ((getline line < blockfile) > 0) print line; skip = 1; next }
+    /<!-- bench realtime: end -->/ { skip = 0 }
+    !skip { print }
+  ' "$readme" > "$work/readme" && cp "$work/readme" "$readme"
+  echo "updated $readme" >&2
+fi
