@@ -367,6 +367,26 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
     }
 }
 
+/// The names of the namespace's nodes whose process is gone (iceoryx2 sees the dead owner's
+/// file lock released), after removing what they left in shared memory.
+pub fn reap_dead_nodes(ns: &Namespace) -> Result<Vec<String>, BusError> {
+    use iceoryx2::node::NodeView;
+    let cfg = config(ns)?;
+    let mut dead = Vec::new();
+    let _ = Node::<ipc::Service>::list(&cfg, |state| {
+        if let NodeState::Dead(view) = state {
+            let name = view
+                .details()
+                .as_ref()
+                .map_or_else(|| "?".to_string(), |d| d.name().to_string());
+            let _ = view.try_remove_stale_resources();
+            dead.push(name);
+        }
+        CallbackProgression::Continue
+    });
+    Ok(dead)
+}
+
 /// Removes every file of a namespace: its /dev/shm segments (by prefix) and its root folder.
 /// Call only when no process of the run is left.
 pub fn remove_namespace(ns: &Namespace) -> std::io::Result<usize> {

@@ -15,7 +15,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use octo_runtime::bus::{Bus, BusError, Inbox, Outbox, namespace_leftovers, remove_namespace};
+use octo_runtime::bus::{
+    Bus, BusError, Inbox, Outbox, namespace_leftovers, reap_dead_nodes, remove_namespace,
+};
 use octo_runtime::clock::monotonic_ns;
 use octo_runtime::spec::{Mode, Namespace, RunSpec, WaitStrategy};
 use serde::Deserialize;
@@ -458,6 +460,7 @@ fn supervise(
     let mut incidents: Vec<Incident> = Vec::new();
     let policy = spec.scenario.supervision;
     let mut last_progress = (0u64, Instant::now());
+    let mut last_dead_check = Instant::now();
     let outcome = loop {
         link.drain()?;
         let plant_frame = link.outputs.frame(Stage::Plant).unwrap_or(0);
@@ -516,9 +519,12 @@ fn supervise(
                 action: action.to_string(),
                 outage_frames: None,
             });
-            // Remove what the dead process left in shared memory.
-            let cleanup = bus.node().try_cleanup_dead_nodes();
-            tracing::debug!(?cleanup, "cleaned up dead nodes");
+            // Remove what the dead process left in shared memory: iceoryx2 sees its node dead
+            // (the owner's lock is gone) and removes its ports and segments.
+            match reap_dead_nodes(&spec.namespace) {
+                Ok(dead) => tracing::debug!(?dead, "removed the resources of dead nodes"),
+                Err(e) => tracing::warn!("cannot list dead nodes: {e}"),
+            }
             link.forget(stage);
             if fail_stop {
                 break Err(SupervisorError::PlantDied {
@@ -538,6 +544,16 @@ fn supervise(
             service.restart_at = Some(Instant::now() + Duration::from_secs_f64(backoff / 1000.0));
             service.open_outage =
                 Some((incidents.len() - 1, link.outputs.frame(stage).unwrap_or(0)));
+        }
+        // Dead iceoryx2 nodes that are not our children (a monitor, a tool): clean up after
+        // them too, every 100 ms.
+        if last_dead_check.elapsed() >= Duration::from_millis(100) {
+            last_dead_check = Instant::now();
+            if let Ok(dead) = reap_dead_nodes(&spec.namespace)
+                && !dead.is_empty()
+            {
+                tracing::info!(?dead, "removed the resources of dead nodes");
+            }
         }
         // Restarts that are due; a restarted service needs the start command again.
         for service in &mut children.procs {
