@@ -7,7 +7,9 @@ use std::time::Duration;
 
 use iceoryx2::prelude::ZeroCopySend;
 use octo_runtime::spec::RunSpec;
-use octo_tests::{bin, octo, octo_json, one_run_at_a_time, scenario, scratch};
+use octo_tests::{
+    assert_namespace_gone, bin, octo, octo_json, one_run_at_a_time, scenario, scratch,
+};
 
 fn write_scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
     let p = dir.join(format!("{name}.toml"));
@@ -17,13 +19,6 @@ fn write_scenario(dir: &Path, name: &str, text: &str) -> PathBuf {
 
 fn digest_of(v: &serde_json::Value) -> String {
     v["trajectory_digest"].as_str().unwrap().to_string()
-}
-
-/// Nothing of the run's namespace (read from its run.json) is left in /dev/shm or on disk.
-fn assert_namespace_gone(run_dir: &Path) {
-    let spec = RunSpec::load(run_dir).unwrap();
-    let left = octo_runtime::bus::namespace_leftovers(&spec.namespace);
-    assert!(left.is_empty(), "left behind: {left:?}");
 }
 
 /// Proves lockstep multi-process runs equal the in-process simulator bit for bit, for two

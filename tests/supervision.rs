@@ -7,8 +7,10 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use octo_runtime::spec::RunSpec;
-use octo_tests::{bin, one_run_at_a_time, pids_of, scenario, scratch, wait_until_started};
+use octo_tests::{
+    assert_namespace_gone, bin, one_run_at_a_time, pids_of, run_realtime_scenario, scenario,
+    scratch, wait_until_started,
+};
 
 fn sigkill(pid: i32) {
     // SAFETY: plain kill(2) on a child of the run under test.
@@ -16,12 +18,6 @@ fn sigkill(pid: i32) {
     unsafe {
         libc::kill(pid, libc::SIGKILL);
     }
-}
-
-fn assert_namespace_gone(run_dir: &Path) {
-    let spec = RunSpec::load(run_dir).unwrap();
-    let left = octo_runtime::bus::namespace_leftovers(&spec.namespace);
-    assert!(left.is_empty(), "left behind: {left:?}");
 }
 
 fn start_run(out: &Path, extra: &[&str]) -> std::process::Child {
@@ -156,32 +152,10 @@ fn killing_the_plant_is_fail_stop() {
 fn a_hung_stage_is_killed_and_restarted() {
     let _serial = one_run_at_a_time();
     let dir = scratch("hang");
-    let f = dir.join("hang.toml");
-    std::fs::write(
-        &f,
+    let (s, out) = run_realtime_scenario(
+        &dir,
         "name = \"hang\"\nduration_s = 4.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[supervision]\nhang_frames = 200\n[[stage_faults]]\nstage = \"fdd\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 5000.0\n",
-    )
-    .unwrap();
-    let out = dir.join("run");
-    let output = Command::new(bin("octo"))
-        .args([
-            "run",
-            "-s",
-            f.to_str().unwrap(),
-            "--mode",
-            "realtime",
-            "--json",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
     );
-    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     let incidents = s["incidents"].as_array().unwrap();
     let i = incidents
         .iter()
@@ -202,32 +176,10 @@ fn a_hung_stage_is_killed_and_restarted() {
 fn tick_lateness_reflects_an_injected_plant_delay() {
     let _serial = one_run_at_a_time();
     let dir = scratch("lateness");
-    let f = dir.join("late.toml");
-    std::fs::write(
-        &f,
+    let (s, out) = run_realtime_scenario(
+        &dir,
         "name = \"late\"\nduration_s = 2.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[[stage_faults]]\nstage = \"plant\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 30.0\n",
-    )
-    .unwrap();
-    let out = dir.join("run");
-    let output = Command::new(bin("octo"))
-        .args([
-            "run",
-            "-s",
-            f.to_str().unwrap(),
-            "--mode",
-            "realtime",
-            "--json",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
     );
-    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     let t = &s["timing"];
     assert!(
         t["tick_lateness_us"]["max_us"].as_f64().unwrap() >= 29_000.0,
@@ -252,30 +204,9 @@ fn a_controller_stall_is_charged_to_the_controller_frame_by_frame() {
     let _serial = one_run_at_a_time();
     const STALL_FRAMES: u64 = 40;
     let dir = scratch("stall");
-    let f = dir.join("stall.toml");
-    std::fs::write(
-        &f,
+    let (s, out) = run_realtime_scenario(
+        &dir,
         "name = \"stall\"\nduration_s = 3.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[[stage_faults]]\nstage = \"controller\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 40.0\n",
-    )
-    .unwrap();
-    let out = dir.join("run");
-    let output = Command::new(bin("octo"))
-        .args([
-            "run",
-            "-s",
-            f.to_str().unwrap(),
-            "--mode",
-            "realtime",
-            "--json",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
     );
     let ledger = std::fs::read_to_string(out.join("deadline-misses.csv")).unwrap();
     let mut charged: std::collections::BTreeMap<u64, Vec<String>> = Default::default();
@@ -319,7 +250,6 @@ fn a_controller_stall_is_charged_to_the_controller_frame_by_frame() {
         })
         .count();
     assert_eq!(allocator_in_window, 0, "{charged:?}");
-    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     assert!(
         s["timing"]["stages"]["controller"]["deadline_misses"]
             .as_u64()

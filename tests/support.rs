@@ -120,3 +120,40 @@ pub fn one_run_at_a_time() -> std::sync::MutexGuard<'static, ()> {
     static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
     LOCK.lock().unwrap_or_else(|e| e.into_inner())
 }
+
+/// Nothing of the run's namespace (read from its run.json) is left in /dev/shm or on disk.
+pub fn assert_namespace_gone(run_dir: &Path) {
+    let spec = octo_runtime::spec::RunSpec::load(run_dir).expect("run.json");
+    let left = octo_runtime::bus::namespace_leftovers(&spec.namespace);
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+/// Writes `toml` as a scenario into `dir` and flies it with `octo run --mode realtime --json`
+/// into `dir/run`; returns the summary and the run folder. Panics with stderr on failure.
+pub fn run_realtime_scenario(dir: &Path, toml: &str) -> (serde_json::Value, PathBuf) {
+    let file = dir.join("scenario.toml");
+    std::fs::write(&file, toml).expect("scenario written");
+    let out = dir.join("run");
+    let output = Command::new(bin("octo"))
+        .args([
+            "run",
+            "-s",
+            file.to_str().expect("UTF-8 path"),
+            "--mode",
+            "realtime",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("octo can be started");
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    (
+        serde_json::from_slice(&output.stdout).expect("summary JSON"),
+        out,
+    )
+}
