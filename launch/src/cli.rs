@@ -31,12 +31,39 @@ pub enum Command {
     /// Fly every method through the paper's four scenarios in-process (in parallel) and write
     /// the comparison table (Markdown and JSON) with each run's folder.
     Compare(CompareArgs),
+    /// Inject an actuator fault into a running run (`octo run`, lockstep or real time): the
+    /// plant applies it at a frame boundary and records it in the summary's `injections`.
+    Inject(InjectArgs),
     /// Compare the trajectories of two run folders: largest position difference over the
     /// frames both recorded (e.g. a real-time run against its lockstep twin).
     Diff(DiffArgs),
     /// Regenerate the offline allocation table (all 256 failed-motor subsets) for the
     /// reference vehicle, or check that the stored one is current.
     AllocTable(AllocTableArgs),
+}
+
+/// Arguments of `octo inject`.
+#[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("fault").required(true).args(["loss", "noise_sigma", "clear"])))]
+pub struct InjectArgs {
+    /// Motor 1..=8 (numbering of the README).
+    #[arg(long)]
+    pub motor: u8,
+    /// Effectiveness loss, 0..=1 (1 = the rotor gives nothing).
+    #[arg(long, value_name = "X")]
+    pub loss: Option<f64>,
+    /// Gaussian noise on the rotor's speed, σ in rad/s.
+    #[arg(long, value_name = "S")]
+    pub noise_sigma: Option<f64>,
+    /// Clear every fault of the motor.
+    #[arg(long)]
+    pub clear: bool,
+    /// Simulation time at which to apply it, s (default: the next frame).
+    #[arg(long, value_name = "T")]
+    pub at_s: Option<f64>,
+    /// The run (its id, as listed when several are live).
+    #[arg(long, value_name = "ID")]
+    pub run: Option<String>,
 }
 
 /// Arguments of `octo diff`.
@@ -184,6 +211,96 @@ pub fn run(cli: Cli) -> i32 {
         Command::Compare(args) => run_compare(args),
         Command::AllocTable(args) => run_alloc_table(args),
         Command::Diff(args) => run_diff(args),
+        Command::Inject(args) => run_inject(args),
+    }
+}
+
+fn run_inject(args: InjectArgs) -> i32 {
+    use shared_types::messages::{
+        INJECT_CLEAR, INJECT_LOSS, INJECT_NOISE, INJECT_NOW, Injection, service_names,
+    };
+    let bad = |msg: String| {
+        eprintln!("error: {msg}; nothing was injected");
+        EXIT_BAD_INPUT
+    };
+    if !(1..=8).contains(&args.motor) {
+        return bad(format!("--motor must be 1..=8, got {}", args.motor));
+    }
+    if let Some(l) = args.loss
+        && !(l.is_finite() && (0.0..=1.0).contains(&l))
+    {
+        return bad(format!("--loss must be within 0..=1, got {l}"));
+    }
+    if let Some(n) = args.noise_sigma
+        && !(n.is_finite() && n >= 0.0)
+    {
+        return bad(format!("--noise-sigma must be >= 0, got {n}"));
+    }
+    if let Some(t) = args.at_s
+        && !(t.is_finite() && t >= 0.0)
+    {
+        return bad(format!("--at-s must be >= 0, got {t}"));
+    }
+    let runs = octo_supervisor::live_runs();
+    let run = match (&args.run, runs.len()) {
+        (Some(id), _) => match runs.iter().find(|r| &r.run_id == id) {
+            Some(r) => r.clone(),
+            None => return bad(format!("no live run {id}")),
+        },
+        (None, 0) => {
+            return bad("no live run to inject into (start one with `octo run`)".to_string());
+        }
+        (None, 1) => runs[0].clone(),
+        (None, _) => {
+            let list: Vec<String> = runs
+                .iter()
+                .map(|r| format!("  {}  {} {} {}", r.run_id, r.scenario, r.method, r.mode))
+                .collect();
+            return bad(format!(
+                "several live runs; pick one with --run ID:\n{}",
+                list.join("\n")
+            ));
+        }
+    };
+    let (kind, value) = match (args.loss, args.noise_sigma, args.clear) {
+        (Some(l), _, _) => (INJECT_LOSS, l),
+        (_, Some(n), _) => (INJECT_NOISE, n),
+        _ => (INJECT_CLEAR, 0.0),
+    };
+    let at_frame = args
+        .at_s
+        .map_or(INJECT_NOW, shared_types::scenario::frame_at_or_after);
+    let send = || -> anyhow::Result<()> {
+        octo_runtime::bus::quiet_iceoryx2_logs();
+        let bus = octo_runtime::bus::Bus::join(&run.namespace, "octo-inject")?;
+        let out = bus.outbox::<Injection>(service_names::INJECTION)?;
+        out.send(Injection {
+            seq: octo_runtime::clock::monotonic_ns(),
+            motor: u32::from(args.motor),
+            kind,
+            value,
+            at_frame,
+        })?;
+        // The sample lives in this publisher's memory: stay until the plant has taken it (it
+        // polls every frame).
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        Ok(())
+    };
+    match send() {
+        Ok(()) => {
+            let when = args
+                .at_s
+                .map_or("at the next frame".to_string(), |t| format!("at t = {t} s"));
+            println!(
+                "injected into run {} ({} {}): motor {} {}",
+                run.run_id, run.scenario, run.method, args.motor, when
+            );
+            0
+        }
+        Err(e) => {
+            eprintln!("error: cannot reach run {}: {e:#}", run.run_id);
+            EXIT_FAILURE
+        }
     }
 }
 

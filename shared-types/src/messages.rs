@@ -30,6 +30,8 @@ pub mod service_names {
     pub const STATUS: &str = "octoftc/status";
     /// Services → supervisor and monitors: loop timing and counters.
     pub const TELEMETRY: &str = "octoftc/telemetry";
+    /// `octo inject` → plant: actuator faults injected into a running run.
+    pub const INJECTION: &str = "octoftc/injection";
 }
 
 /// The four hard-rate stages, as carried in [`Status::stage`] and [`Telemetry::stage`].
@@ -305,6 +307,32 @@ framed!(StateSample, |s| s.position_m[0] = f64::NAN);
 framed!(VirtualInput, |s| s.thrust_n = f64::NAN);
 framed!(MotorCommand, |s| s.rotor_speed_cmd_rad_s[0] = f64::NAN);
 framed!(FaultEstimate, |s| s.residual_rad[0] = f64::NAN);
+
+/// [`Injection::kind`]: effectiveness loss `value` (0..1).
+pub const INJECT_LOSS: u32 = 0;
+/// [`Injection::kind`]: Gaussian noise of σ = `value` rad/s on the rotor speed.
+pub const INJECT_NOISE: u32 = 1;
+/// [`Injection::kind`]: clear every fault of the motor.
+pub const INJECT_CLEAR: u32 = 2;
+/// [`Injection::at_frame`] for "at the next frame boundary".
+pub const INJECT_NOW: u64 = u64::MAX;
+
+/// An actuator fault injected into a running run; the plant applies it at a frame boundary.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("octoftc::Injection/v1")]
+#[repr(C)]
+pub struct Injection {
+    /// Distinguishes requests.
+    pub seq: u64,
+    /// Motor 1..=8.
+    pub motor: u32,
+    /// `INJECT_LOSS`, `INJECT_NOISE` or `INJECT_CLEAR`.
+    pub kind: u32,
+    /// Loss fraction or noise σ, rad/s.
+    pub value: f64,
+    /// First frame at which it applies, or [`INJECT_NOW`].
+    pub at_frame: u64,
+}
 
 /// Why a sample was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]

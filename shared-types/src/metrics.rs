@@ -201,6 +201,24 @@ pub struct Summary {
     /// Multi-process runs only: every service failure the supervisor handled.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub incidents: Vec<Incident>,
+    /// Multi-process runs only: faults injected with `octo inject`, as applied.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub injections: Vec<InjectionRecord>,
+}
+
+/// A fault injected into a running run and when the plant applied it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InjectionRecord {
+    /// Simulation time asked for (`--at-s`), s; null for "now".
+    pub requested_t_s: Option<f64>,
+    /// Frame at which the plant applied it.
+    pub applied_frame: u64,
+    /// Motor 1..=8.
+    pub motor: u8,
+    /// `loss`, `noise` or `clear`.
+    pub kind: String,
+    /// Loss fraction or noise σ (rad/s); 0 for `clear`.
+    pub value: f64,
 }
 
 /// A service failure and what the supervisor did about it.

@@ -307,6 +307,31 @@ impl Plant {
         sample
     }
 
+    /// Changes motor `motor`'s (1..=8) faults from now on: a new effectiveness loss, a new
+    /// speed-noise σ, or (`None`, `None`) to clear both. Takes effect with the next step.
+    pub fn inject(&mut self, motor: u8, loss: Option<f64>, noise_sigma_rad_s: Option<f64>) {
+        let Some(i) = usize::from(motor)
+            .checked_sub(1)
+            .filter(|i| *i < ROTOR_COUNT)
+        else {
+            return;
+        };
+        match (loss, noise_sigma_rad_s) {
+            (None, None) => {
+                self.condition.effectiveness[i] = 1.0;
+                self.noise_sigma_rad_s[i] = 0.0;
+            }
+            (l, n) => {
+                if let Some(l) = l {
+                    self.condition.effectiveness[i] = 1.0 - l.clamp(0.0, 1.0);
+                }
+                if let Some(n) = n {
+                    self.noise_sigma_rad_s[i] = n.max(0.0);
+                }
+            }
+        }
+    }
+
     /// Applies `rotor_speed_cmd_rad_s` (clamped to the motor limits) over one frame and
     /// advances to the next frame. Faults whose start frame has come are applied first.
     pub fn step(&mut self, rotor_speed_cmd_rad_s: &[f64; ROTOR_COUNT]) {

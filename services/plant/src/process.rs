@@ -14,8 +14,10 @@ use shared_types::messages::{
     FaultEstimate, Framed, MotorCommand, STATUS_FINISHED, StateSample, VirtualInput,
     service_names as names,
 };
-use shared_types::messages::{Stage, Validate};
+use shared_types::messages::{INJECT_LOSS, INJECT_NOISE, INJECT_NOW, Injection, Stage, Validate};
+use shared_types::metrics::InjectionRecord;
 use shared_types::metrics::{ComputeCost, Detection, Summary};
+use shared_types::scenario::FaultSpec;
 use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
 
 /// File the plant writes into the run folder at the end: its summary (without timing) and the
@@ -45,6 +47,9 @@ struct Inputs {
     last_u: VirtualInput,
     last_e: FaultEstimate,
     pending_cmd: Option<MotorCommand>,
+    injections: Inbox<Injection>,
+    /// Injections waiting for their frame.
+    pending_injections: Vec<Injection>,
 }
 
 impl Inputs {
@@ -88,7 +93,12 @@ struct Flight {
     done: bool,
     /// Real time: (frame, stage) of every deadline miss, up to [`LEDGER_CAPACITY`].
     ledger: Vec<(u64, u8)>,
+    /// Injections applied, up to [`MAX_INJECTIONS`].
+    injected: Vec<InjectionRecord>,
 }
+
+/// Most injections one run takes.
+const MAX_INJECTIONS: usize = 64;
 
 /// Deadline misses listed individually in `deadline-misses.csv` (counts are never capped).
 const LEDGER_CAPACITY: usize = 100_000;
@@ -111,6 +121,51 @@ impl Flight {
         self.last_state = y;
         self.state_out.send(y)?;
         ctx.tick(self.plant.frame());
+        Ok(())
+    }
+
+    /// Applies the injections due at this frame boundary (the step from k to k+1 flies with
+    /// them) and records them.
+    fn apply_injections(&mut self, inputs: &mut Inputs) -> Result<(), ServiceError> {
+        while let Some(i) = inputs.injections.next()? {
+            if inputs.pending_injections.len() < MAX_INJECTIONS {
+                inputs.pending_injections.push(i);
+            }
+        }
+        let k = self.plant.frame();
+        let mut idx = 0;
+        while idx < inputs.pending_injections.len() {
+            let i = inputs.pending_injections[idx];
+            if i.at_frame != INJECT_NOW && i.at_frame > k {
+                idx += 1;
+                continue;
+            }
+            inputs.pending_injections.swap_remove(idx);
+            let motor = i.motor as u8;
+            let (loss, noise, kind) = match i.kind {
+                INJECT_LOSS => (Some(i.value), None, "loss"),
+                INJECT_NOISE => (None, Some(i.value), "noise"),
+                _ => (None, None, "clear"),
+            };
+            self.plant.inject(motor, loss, noise);
+            tracing::info!(
+                frame = k,
+                motor,
+                kind,
+                value = i.value,
+                "applied an injected fault"
+            );
+            if self.injected.len() < MAX_INJECTIONS {
+                self.injected.push(InjectionRecord {
+                    requested_t_s: (i.at_frame != INJECT_NOW)
+                        .then_some(i.at_frame as f64 * FRAME_PERIOD_S),
+                    applied_frame: k,
+                    motor,
+                    kind: kind.to_string(),
+                    value: if kind == "clear" { 0.0 } else { i.value },
+                });
+            }
+        }
         Ok(())
     }
 
@@ -147,6 +202,7 @@ impl Flight {
             None => ctx.timing.deadline_misses += u64::from(cmd.is_none()),
         }
         inputs.catch_up(k)?;
+        self.apply_injections(inputs)?;
         if ctx.spec.mode == Mode::Realtime {
             let charged = attribute(
                 k,
@@ -198,6 +254,7 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         } else {
             0
         }),
+        injected: Vec::with_capacity(MAX_INJECTIONS),
         frames: scenario.frames(),
         done: false,
     };
@@ -208,6 +265,8 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         last_u: VirtualInput::default(),
         last_e: FaultEstimate::default(),
         pending_cmd: None,
+        injections: ctx.bus.inbox(names::INJECTION)?,
+        pending_injections: Vec::with_capacity(MAX_INJECTIONS),
     };
     let Some(start_ns) = ctx.wait_for_start()? else {
         ctx.finish(STATUS_FINISHED);
@@ -227,10 +286,25 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
             "stopped before the end of the run"
         );
     }
-    let record =
-        flight
-            .recorder
-            .finish(scenario, spec.method, &flight.plant, ComputeCost::default());
+    let injected_faults: Vec<FaultSpec> = flight
+        .injected
+        .iter()
+        .filter(|i| i.kind != "clear")
+        .map(|i| FaultSpec {
+            t_s: i.applied_frame as f64 * FRAME_PERIOD_S,
+            motor: i.motor,
+            loss: (i.kind == "loss").then_some(i.value),
+            noise_sigma_rad_s: (i.kind == "noise").then_some(i.value),
+        })
+        .collect();
+    let mut record = flight.recorder.finish_with(
+        scenario,
+        spec.method,
+        &flight.plant,
+        ComputeCost::default(),
+        &injected_faults,
+    );
+    record.summary.injections = flight.injected.clone();
     let file = std::fs::File::create(spec.run_dir.join("timeseries.csv"))
         .map_err(|e| ServiceError::Stage(format!("cannot write timeseries.csv: {e}")))?;
     record

@@ -113,11 +113,24 @@ impl FlightRecorder {
     /// Ends the run: the final state goes into the digest (unless the run ended in a crash)
     /// and the summary is built.
     pub fn finish(
+        self,
+        scenario: &Scenario,
+        method: Method,
+        plant: &Plant,
+        compute: ComputeCost,
+    ) -> FlightRecord {
+        self.finish_with(scenario, method, plant, compute, &[])
+    }
+
+    /// [`FlightRecorder::finish`] with faults injected during the run: they get fault reports
+    /// like the scenario's own, so the FDD's detections of them are attributed.
+    pub fn finish_with(
         mut self,
         scenario: &Scenario,
         method: Method,
         plant: &Plant,
         compute: ComputeCost,
+        injected: &[shared_types::scenario::FaultSpec],
     ) -> FlightRecord {
         let steps = plant.frame();
         if self.crash_t_s.is_none() {
@@ -127,7 +140,9 @@ impl FlightRecorder {
                 self.crash_t_s = Some(steps as f64 * FRAME_PERIOD_S);
             }
         }
-        let mut faults = self.metrics.fault_reports(&scenario.faults);
+        let mut all_faults = scenario.faults.clone();
+        all_faults.extend_from_slice(injected);
+        let mut faults = self.metrics.fault_reports(&all_faults);
         let false_alarms = attribute_detections(&mut faults, &self.detections);
         let summary = Summary {
             scenario: scenario.name.clone(),
@@ -147,6 +162,7 @@ impl FlightRecorder {
             trajectory_digest: self.digest.hex(),
             timing: None,
             incidents: Vec::new(),
+            injections: Vec::new(),
         };
         FlightRecord {
             summary,

@@ -117,6 +117,40 @@ struct PlantRecord {
     wall_s: f64,
 }
 
+/// File of a live run's discovery record, inside its namespace root (removed with it).
+pub const DISCOVERY_FILE: &str = "octo-run.json";
+
+/// What tools (`octo inject`, monitors) find of a live run.
+#[derive(Debug, Clone, serde::Serialize, Deserialize)]
+pub struct LiveRun {
+    pub run_id: String,
+    pub run_dir: PathBuf,
+    pub namespace: Namespace,
+    pub scenario: String,
+    pub method: String,
+    pub mode: String,
+    pub supervisor_pid: u32,
+}
+
+/// The runs alive on this machine (their supervisor still running), oldest first.
+pub fn live_runs() -> Vec<LiveRun> {
+    let mut runs: Vec<LiveRun> = std::fs::read_dir("/tmp/octoftc")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| std::fs::read_to_string(e.path().join(DISCOVERY_FILE)).ok())
+        .filter_map(|text| serde_json::from_str::<LiveRun>(&text).ok())
+        .filter(|r| {
+            // SAFETY: kill with signal 0 only checks that the process exists.
+            #[allow(unsafe_code)]
+            let alive = unsafe { libc::kill(r.supervisor_pid as i32, 0) } == 0;
+            alive
+        })
+        .collect();
+    runs.sort_by(|a, b| a.run_id.cmp(&b.run_id));
+    runs
+}
+
 /// A fresh namespace for one run: a unique prefix (pid and clock) and its own root folder
 /// under /tmp/octoftc. Kept short on purpose: iceoryx2 places unix sockets in the root
 /// folder, and a socket path may not exceed 107 bytes.
@@ -393,6 +427,19 @@ fn supervise(
     interrupt: &AtomicBool,
 ) -> Result<(Summary, Vec<Detection>), SupervisorError> {
     let bus = Bus::join(&spec.namespace, "octo-supervisor")?;
+    let live = LiveRun {
+        run_id: spec.run_id.clone(),
+        run_dir: spec.run_dir.clone(),
+        namespace: spec.namespace.clone(),
+        scenario: spec.scenario.name.clone(),
+        method: spec.method.name().to_string(),
+        mode: spec.mode.name().to_string(),
+        supervisor_pid: std::process::id(),
+    };
+    let _ = std::fs::write(
+        spec.namespace.root_path.join(DISCOVERY_FILE),
+        serde_json::to_string_pretty(&live).unwrap_or_default(),
+    );
     let mut link = Link {
         control: bus.outbox(names::CONTROL)?,
         status: bus.inbox(names::STATUS)?,
