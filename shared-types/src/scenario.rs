@@ -300,8 +300,8 @@ pub struct SupervisionConfig {
     /// Wait before the first restart, ms; doubled for each further restart of the same
     /// service. Default 20.
     pub restart_backoff_ms: f64,
-    /// A service whose output lags the plant by more than this many frames is taken as hung,
-    /// killed and restarted. Default 250.
+    /// A service that is behind the plant and has published nothing for this long (ms, i.e.
+    /// frames of wall-clock time) is taken as hung, killed and restarted. Default 250.
     pub hang_frames: u64,
 }
 

@@ -506,14 +506,11 @@ fn supervise(
     tracing::info!(mode = spec.mode.name(), "started the run");
     let mut incidents: Vec<Incident> = Vec::new();
     let policy = spec.scenario.supervision;
-    let mut last_progress = (0u64, Instant::now());
+    let mut last_output: [(Option<u64>, Instant); 4] = [(None, Instant::now()); 4];
     let mut last_dead_check = Instant::now();
     let outcome = loop {
         link.drain()?;
         let plant_frame = link.outputs.frame(Stage::Plant).unwrap_or(0);
-        if plant_frame != last_progress.0 {
-            last_progress = (plant_frame, Instant::now());
-        }
         if link.state_of(Stage::Plant) == STATUS_FINISHED {
             break Ok(());
         }
@@ -612,6 +609,7 @@ fn supervise(
                     &children.run_dir,
                     service.stage,
                 )?);
+                last_output[service.stage as usize].1 = Instant::now();
                 tracing::info!(
                     service = service.stage.binary(),
                     restarts = service.restarts,
@@ -632,16 +630,24 @@ fn supervise(
                 service.open_outage = None;
             }
         }
-        // Hangs: the earliest stage in the chain whose output lags the plant too far (real
-        // time), or that holds the chain up with no progress for as long (lockstep).
-        let stalled_ms = last_progress.1.elapsed().as_secs_f64() * 1000.0;
+        // Hangs: the earliest stage in the chain that is behind the plant and has published
+        // nothing for `hang_frames` ms of wall time. Wall time, not frames: after a stall of
+        // the whole machine the plant runs ahead catching up while the stages are healthy.
+        let now = Instant::now();
+        for stage in Stage::ALL {
+            let frame = link.outputs.frame(stage);
+            if frame != last_output[stage as usize].0 {
+                last_output[stage as usize] = (frame, now);
+            }
+        }
         let lag_limit = policy.hang_frames;
         for stage in [Stage::Controller, Stage::Fdd, Stage::Allocator] {
             let lag = plant_frame.saturating_sub(link.outputs.frame(stage).unwrap_or(0));
-            let hung = match spec.mode {
-                Mode::Realtime => lag > lag_limit,
-                Mode::Lockstep => lag >= 1 && stalled_ms > lag_limit as f64,
-            };
+            let silent_ms = now
+                .duration_since(last_output[stage as usize].1)
+                .as_secs_f64()
+                * 1000.0;
+            let hung = lag >= 1 && silent_ms > lag_limit as f64;
             let Some(service) = children.procs.iter_mut().find(|s| s.stage == stage) else {
                 continue;
             };
