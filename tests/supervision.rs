@@ -195,66 +195,59 @@ fn tick_lateness_reflects_an_injected_plant_delay() {
 
 /// Proves deadline misses are counted and attributed exactly: a 40 ms stall injected into the
 /// controller at frame 1000 of a real-time run charges each of the frames 1000..1040 to the
-/// controller — or to the plant for a frame the plant itself started too late (a stall of the
-/// whole machine) — and charges the allocator, whose input was missing, for none of them. The
-/// count in the window is exact; misses elsewhere in the run are the machine's and are not
-/// asserted.
+/// controller, and none of them to the allocator (whose input was missing) or the FDD alone.
+///
+/// The exact count needs the plant itself on schedule around the stall: when the plant charges
+/// itself for a frame near the window (the whole machine stalled), the measurement says so and
+/// the run is repeated, up to five times — the precondition is read from the data, never
+/// assumed. Misses elsewhere in the run are the machine's and are not asserted.
 #[test]
 fn a_controller_stall_is_charged_to_the_controller_frame_by_frame() {
     let _serial = one_run_at_a_time();
     const STALL_FRAMES: u64 = 40;
-    let dir = scratch("stall");
-    let (s, out) = run_realtime_scenario(
-        &dir,
-        "name = \"stall\"\nduration_s = 3.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[[stage_faults]]\nstage = \"controller\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 40.0\n",
-    );
-    let ledger = std::fs::read_to_string(out.join("deadline-misses.csv")).unwrap();
-    let mut charged: std::collections::BTreeMap<u64, Vec<String>> = Default::default();
-    for line in ledger.lines().skip(1) {
-        let (frame, stage) = line.split_once(',').unwrap();
-        charged
-            .entry(frame.parse().unwrap())
-            .or_default()
-            .push(stage.to_string());
-    }
+    const TOML: &str = "name = \"stall\"\nduration_s = 3.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[[stage_faults]]\nstage = \"controller\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 40.0\n";
     let window = 1000..1000 + STALL_FRAMES;
-    let explained = window
-        .clone()
-        .filter(|f| {
+    let mut disturbed = Vec::new();
+    for attempt in 0..5 {
+        let dir = scratch(&format!("stall-{attempt}"));
+        let (s, out) = run_realtime_scenario(&dir, TOML);
+        assert_namespace_gone(&out);
+        let ledger = std::fs::read_to_string(out.join("deadline-misses.csv")).unwrap();
+        let mut charged: std::collections::BTreeMap<u64, Vec<String>> = Default::default();
+        for line in ledger.lines().skip(1) {
+            let (frame, stage) = line.split_once(',').unwrap();
             charged
-                .get(f)
-                .is_some_and(|s| s.iter().any(|x| x == "controller" || x == "plant"))
-        })
-        .count() as u64;
-    assert_eq!(
-        explained, STALL_FRAMES,
-        "frames of the stall not charged to the controller: {charged:?}"
+                .entry(frame.parse().unwrap())
+                .or_default()
+                .push(stage.to_string());
+        }
+        let is = |f: &u64, who: &str| charged.get(f).is_some_and(|s| s.iter().any(|x| x == who));
+        let plant_late = (window.start - 5..window.end + 5)
+            .filter(|f| is(f, "plant"))
+            .count();
+        if plant_late > 0 {
+            disturbed.push(plant_late);
+            continue;
+        }
+        let controller: Vec<u64> = window.clone().filter(|f| is(f, "controller")).collect();
+        assert_eq!(
+            controller.len() as u64,
+            STALL_FRAMES,
+            "frames of the stall not charged to the controller: {charged:?}"
+        );
+        assert!(
+            window.clone().all(|f| !is(&f, "allocator")),
+            "the allocator was charged for its missing input: {charged:?}"
+        );
+        assert!(
+            s["timing"]["stages"]["controller"]["deadline_misses"]
+                .as_u64()
+                .unwrap()
+                >= STALL_FRAMES
+        );
+        return;
+    }
+    panic!(
+        "the plant itself ran late around the stall in every attempt (late frames per attempt: {disturbed:?})"
     );
-    let controller_in_window = window
-        .clone()
-        .filter(|f| {
-            charged
-                .get(f)
-                .is_some_and(|s| s.iter().any(|x| x == "controller"))
-        })
-        .count() as u64;
-    assert!(
-        controller_in_window >= STALL_FRAMES / 2,
-        "the stall was the controller's: {charged:?}"
-    );
-    let allocator_in_window = window
-        .filter(|f| {
-            charged
-                .get(f)
-                .is_some_and(|s| s.iter().any(|x| x == "allocator"))
-        })
-        .count();
-    assert_eq!(allocator_in_window, 0, "{charged:?}");
-    assert!(
-        s["timing"]["stages"]["controller"]["deadline_misses"]
-            .as_u64()
-            .unwrap()
-            >= 1
-    );
-    assert_namespace_gone(&out);
 }

@@ -31,6 +31,9 @@ pub enum Command {
     /// Fly every method through the paper's four scenarios in-process (in parallel) and write
     /// the comparison table (Markdown and JSON) with each run's folder.
     Compare(CompareArgs),
+    /// Attach read-only to a live run: every stage's health and the vehicle's state, as text
+    /// or JSON, once or following the run.
+    Monitor(MonitorArgs),
     /// Inject an actuator fault into a running run (`octo run`, lockstep or real time): the
     /// plant applies it at a frame boundary and records it in the summary's `injections`.
     Inject(InjectArgs),
@@ -40,6 +43,26 @@ pub enum Command {
     /// Regenerate the offline allocation table (all 256 failed-motor subsets) for the
     /// reference vehicle, or check that the stored one is current.
     AllocTable(AllocTableArgs),
+}
+
+/// Arguments of `octo monitor`.
+#[derive(Debug, clap::Args)]
+pub struct MonitorArgs {
+    /// The run (its id, as listed when several are live).
+    #[arg(long, value_name = "ID")]
+    pub run: Option<String>,
+    /// Print one snapshot and exit.
+    #[arg(long, conflicts_with = "follow")]
+    pub once: bool,
+    /// Print a snapshot every interval until the run ends (the default).
+    #[arg(long)]
+    pub follow: bool,
+    /// JSON (one object per snapshot, one line each with --follow) instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Interval between snapshots, ms.
+    #[arg(long, value_name = "MS", default_value_t = 500)]
+    pub interval_ms: u64,
 }
 
 /// Arguments of `octo inject`.
@@ -212,6 +235,113 @@ pub fn run(cli: Cli) -> i32 {
         Command::AllocTable(args) => run_alloc_table(args),
         Command::Diff(args) => run_diff(args),
         Command::Inject(args) => run_inject(args),
+        Command::Monitor(args) => run_monitor(args),
+    }
+}
+
+/// The live run named by `id`, or the only one; else an error message listing them.
+fn pick_run(id: Option<&String>) -> Result<octo_supervisor::LiveRun, String> {
+    let runs = octo_supervisor::live_runs();
+    match (id, runs.len()) {
+        (Some(id), _) => runs
+            .into_iter()
+            .find(|r| &r.run_id == id)
+            .ok_or_else(|| format!("no live run {id}")),
+        (None, 0) => Err("no live run (start one with `octo run`)".to_string()),
+        (None, 1) => runs
+            .into_iter()
+            .next()
+            .ok_or_else(|| "no live run".to_string()),
+        (None, _) => {
+            let list: Vec<String> = runs
+                .iter()
+                .map(|r| format!("  {}  {} {} {}", r.run_id, r.scenario, r.method, r.mode))
+                .collect();
+            Err(format!(
+                "several live runs; pick one with --run ID:\n{}",
+                list.join("\n")
+            ))
+        }
+    }
+}
+
+fn run_monitor(args: MonitorArgs) -> i32 {
+    use crate::monitor::{MonitorState, render_text};
+    use shared_types::messages::{
+        FaultEstimate, MotorCommand, StateSample, Status, Telemetry, VirtualInput,
+        service_names as n,
+    };
+    let run = match pick_run(args.run.as_ref()) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return EXIT_FAILURE;
+        }
+    };
+    let interrupt = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        let _ = signal_hook::flag::register(sig, std::sync::Arc::clone(&interrupt));
+    }
+    let attach = || -> anyhow::Result<()> {
+        octo_runtime::bus::quiet_iceoryx2_logs();
+        let bus = octo_runtime::bus::Bus::join(&run.namespace, "octo-monitor")?;
+        let status = bus.inbox::<Status>(n::STATUS)?;
+        let telemetry = bus.inbox::<Telemetry>(n::TELEMETRY)?;
+        let state = bus.inbox::<StateSample>(n::STATE)?;
+        let u = bus.inbox::<VirtualInput>(n::VIRTUAL_INPUT)?;
+        let e = bus.inbox::<FaultEstimate>(n::FAULT_ESTIMATE)?;
+        let c = bus.inbox::<MotorCommand>(n::MOTOR_COMMAND)?;
+        let mut m = MonitorState::new(&run.run_id, &run.scenario, &run.method, &run.mode);
+        let interval = std::time::Duration::from_millis(args.interval_ms.max(50));
+        // Heartbeats come every 100 ms: gather a few before the first snapshot.
+        let mut next_print = std::time::Instant::now()
+            + std::time::Duration::from_millis(350).max(if args.once {
+                std::time::Duration::ZERO
+            } else {
+                interval
+            });
+        loop {
+            m.set_time(octo_runtime::clock::monotonic_ns());
+            while let Some(s) = status.next()? {
+                m.status(&s);
+            }
+            while let Some(t) = telemetry.next()? {
+                m.telemetry(&t);
+            }
+            if let Some(s) = state.latest()? {
+                m.state(&s);
+            }
+            if let Some(x) = u.latest()? {
+                m.virtual_input(&x);
+            }
+            if let Some(x) = e.latest()? {
+                m.fault_estimate(&x);
+            }
+            if let Some(x) = c.latest()? {
+                m.motor_command(&x);
+            }
+            let done = m.finished() || interrupt.load(std::sync::atomic::Ordering::Relaxed);
+            if std::time::Instant::now() >= next_print || done {
+                next_print += interval;
+                let snap = m.snapshot();
+                if args.json {
+                    println!("{}", serde_json::to_string(&snap)?);
+                } else {
+                    println!("{}", render_text(&snap));
+                }
+                if args.once || done {
+                    return Ok(());
+                }
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+    };
+    match attach() {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: cannot follow run {}: {e:#}", run.run_id);
+            EXIT_FAILURE
+        }
     }
 }
 
@@ -241,26 +371,9 @@ fn run_inject(args: InjectArgs) -> i32 {
     {
         return bad(format!("--at-s must be >= 0, got {t}"));
     }
-    let runs = octo_supervisor::live_runs();
-    let run = match (&args.run, runs.len()) {
-        (Some(id), _) => match runs.iter().find(|r| &r.run_id == id) {
-            Some(r) => r.clone(),
-            None => return bad(format!("no live run {id}")),
-        },
-        (None, 0) => {
-            return bad("no live run to inject into (start one with `octo run`)".to_string());
-        }
-        (None, 1) => runs[0].clone(),
-        (None, _) => {
-            let list: Vec<String> = runs
-                .iter()
-                .map(|r| format!("  {}  {} {} {}", r.run_id, r.scenario, r.method, r.mode))
-                .collect();
-            return bad(format!(
-                "several live runs; pick one with --run ID:\n{}",
-                list.join("\n")
-            ));
-        }
+    let run = match pick_run(args.run.as_ref()) {
+        Ok(r) => r,
+        Err(e) => return bad(e),
     };
     let (kind, value) = match (args.loss, args.noise_sigma, args.clear) {
         (Some(l), _, _) => (INJECT_LOSS, l),

@@ -7,6 +7,7 @@
 //! - [`timeseries`]: the per-run time series (re-exported from the plant crate).
 //! - [`compare`]: every method over the paper's scenarios and the comparison table.
 //! - [`figures`]: SVG figures of a run (trajectory, errors, rotors, torques, residuals).
+//! - [`monitor`]: `octo monitor`'s app state (pure) and its renderings.
 //! - [`output`]: run folders (`summary.json`, `timeseries.csv`) and the readable summary.
 //!
 //! The algorithms live in `services/*` (pure libraries); the definitions shared by every run
@@ -15,6 +16,7 @@
 pub mod cli;
 pub mod compare;
 pub mod figures;
+pub mod monitor;
 pub mod output;
 pub mod sim;
 

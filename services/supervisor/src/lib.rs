@@ -507,6 +507,7 @@ fn supervise(
     let mut incidents: Vec<Incident> = Vec::new();
     let policy = spec.scenario.supervision;
     let mut last_output: [(Option<u64>, Instant); 4] = [(None, Instant::now()); 4];
+    let mut last_loop = Instant::now();
     let mut last_dead_check = Instant::now();
     let outcome = loop {
         link.drain()?;
@@ -634,9 +635,13 @@ fn supervise(
         // nothing for `hang_frames` ms of wall time. Wall time, not frames: after a stall of
         // the whole machine the plant runs ahead catching up while the stages are healthy.
         let now = Instant::now();
+        // If this loop itself was held up (the machine stalled), nobody's silence can be
+        // judged: start every clock afresh.
+        let own_gap = now.duration_since(last_loop);
+        last_loop = now;
         for stage in Stage::ALL {
             let frame = link.outputs.frame(stage);
-            if frame != last_output[stage as usize].0 {
+            if frame != last_output[stage as usize].0 || own_gap > Duration::from_millis(50) {
                 last_output[stage as usize] = (frame, now);
             }
         }
