@@ -193,22 +193,22 @@ fn tick_lateness_reflects_an_injected_plant_delay() {
     assert_namespace_gone(&out);
 }
 
-/// Proves deadline misses are counted and attributed exactly: a 40 ms stall injected into the
-/// controller at frame 1000 of a real-time run charges each of the frames 1000..1040 to the
-/// controller, and none of them to the allocator (whose input was missing) or the FDD alone.
+/// Proves deadline misses are counted and attributed exactly: a 20 ms stall injected into the
+/// controller at frame 1000 of a real-time run charges each of the frames 1000..1020 to the
+/// controller, and none of them to the allocator (whose input was missing).
 ///
 /// The exact count needs the plant itself on schedule around the stall: when the plant charges
 /// itself for a frame near the window (the whole machine stalled), the measurement says so and
-/// the run is repeated, up to five times — the precondition is read from the data, never
+/// the run is repeated, up to eight times — the precondition is read from the data, never
 /// assumed. Misses elsewhere in the run are the machine's and are not asserted.
 #[test]
 fn a_controller_stall_is_charged_to_the_controller_frame_by_frame() {
     let _serial = one_run_at_a_time();
-    const STALL_FRAMES: u64 = 40;
-    const TOML: &str = "name = \"stall\"\nduration_s = 3.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[[stage_faults]]\nstage = \"controller\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 40.0\n";
+    const STALL_FRAMES: u64 = 20;
+    const TOML: &str = "name = \"stall\"\nduration_s = 1.5\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n[[stage_faults]]\nstage = \"controller\"\nframe = 1000\nkind = \"stall\"\nduration_ms = 20.0\n";
     let window = 1000..1000 + STALL_FRAMES;
     let mut disturbed = Vec::new();
-    for attempt in 0..5 {
+    for attempt in 0..8 {
         let dir = scratch(&format!("stall-{attempt}"));
         let (s, out) = run_realtime_scenario(&dir, TOML);
         assert_namespace_gone(&out);

@@ -635,14 +635,18 @@ fn supervise(
         // nothing for `hang_frames` ms of wall time. Wall time, not frames: after a stall of
         // the whole machine the plant runs ahead catching up while the stages are healthy.
         let now = Instant::now();
-        // If this loop itself was held up (the machine stalled), nobody's silence can be
-        // judged: start every clock afresh.
+        // Silence only counts while the supervisor was watching: when this loop itself was
+        // held up (the machine stalled), the gap is taken off every stage's silence.
         let own_gap = now.duration_since(last_loop);
         last_loop = now;
+        let unseen = own_gap.saturating_sub(Duration::from_millis(5));
         for stage in Stage::ALL {
             let frame = link.outputs.frame(stage);
-            if frame != last_output[stage as usize].0 || own_gap > Duration::from_millis(50) {
-                last_output[stage as usize] = (frame, now);
+            let entry = &mut last_output[stage as usize];
+            if frame != entry.0 {
+                *entry = (frame, now);
+            } else {
+                entry.1 = (entry.1 + unseen).min(now);
             }
         }
         let lag_limit = policy.hang_frames;
