@@ -15,6 +15,7 @@ use shared_types::messages::{
     FaultEstimate, MotorCommand, STATUS_FAILED, STATUS_FINISHED, STATUS_READY, STATUS_RUNNING,
     Stage, StateSample, Status, Telemetry, VirtualInput,
 };
+use shared_types::metrics::distance;
 
 /// One stage as the monitor sees it.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -238,14 +239,6 @@ impl MonitorState {
             .get(&(Stage::Plant as u32))
             .is_some_and(|t| t.view.state == "finished" || t.view.state == "failed")
     }
-}
-
-fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y) * (x - y))
-        .sum::<f64>()
-        .sqrt()
 }
 
 /// The snapshot as readable text.

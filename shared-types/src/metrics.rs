@@ -455,7 +455,8 @@ impl MetricsRecorder {
     }
 }
 
-fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+/// ‖a − b‖: the tracking error of a position against its reference, m.
+pub fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     a.iter()
         .zip(b)
         .map(|(x, y)| (x - y) * (x - y))
