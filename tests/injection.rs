@@ -1,24 +1,23 @@
 //! `octo inject`: faults injected into a live run are applied by the plant at a frame
 //! boundary, recorded, and handled by the FDD like the scenario's own; bad requests change
-//! nothing.
-
-use std::process::{Command, Stdio};
-use std::time::Duration;
+//! nothing. (The real-time injection, watched with `octo monitor`, is in `monitor.rs`.)
 
 use octo_tests::{
-    assert_namespace_gone, bin, octo, one_run_at_a_time, scratch, wait_until_started,
+    assert_namespace_gone, bin, octo, octo_json, one_run_at_a_time, scratch, wait_until_started,
 };
+use std::process::{Command, Stdio};
 
-/// Proves a total loss of motor 3 injected into a real-time `hybrid` run is applied, recorded
-/// in `injections`, reported as a fault, and isolated as motor 3 by the FDD with no false
-/// alarm.
-#[test]
-fn an_injected_total_loss_is_applied_recorded_and_isolated() {
-    let _serial = one_run_at_a_time();
-    let dir = scratch("inject");
+const HOVER_600_S: &str = "name = \"hover\"\nduration_s = 600.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n";
+
+/// One lockstep `hybrid` hover of 600 s with a total loss of motor 5 injected by `octo inject
+/// --at-s 500` right after the start; its summary, or `None` when the injection reached the
+/// plant only after frame 500 000 (the machine stalled for seconds: a precondition, not a
+/// result).
+fn lockstep_run_with_injection(dir: &std::path::Path) -> Option<serde_json::Value> {
     let f = dir.join("hover.toml");
-    std::fs::write(&f, "name = \"hover\"\nduration_s = 5.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n").unwrap();
+    std::fs::write(&f, HOVER_600_S).unwrap();
     let out = dir.join("run");
+    let _ = std::fs::remove_dir_all(&out);
     let child = Command::new(bin("octo"))
         .args([
             "run",
@@ -26,8 +25,6 @@ fn an_injected_total_loss_is_applied_recorded_and_isolated() {
             f.to_str().unwrap(),
             "-m",
             "hybrid",
-            "--mode",
-            "realtime",
             "--json",
             "--out",
         ])
@@ -37,14 +34,15 @@ fn an_injected_total_loss_is_applied_recorded_and_isolated() {
         .spawn()
         .unwrap();
     wait_until_started(&out, "octo-plant");
-    std::thread::sleep(Duration::from_millis(1000));
     let spec = octo_runtime::spec::RunSpec::load(&out).unwrap();
     let inject = octo(&[
         "inject",
         "--motor",
-        "3",
+        "5",
         "--loss",
         "1",
+        "--at-s",
+        "500",
         "--run",
         &spec.run_id,
     ]);
@@ -55,17 +53,49 @@ fn an_injected_total_loss_is_applied_recorded_and_isolated() {
     );
     let output = child.wait_with_output().unwrap();
     assert!(output.status.success());
-    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
-    let i = &s["injections"][0];
-    assert_eq!(i["motor"], 3);
-    assert_eq!(i["kind"], "loss");
-    assert!(i["applied_frame"].as_u64().unwrap() > 0);
-    let fault = &s["faults"][0];
-    assert_eq!(fault["motor"], 3);
-    assert_eq!(fault["isolated_motor"], 3, "{s}");
-    assert_eq!(s["false_alarms"], 0);
-    assert_eq!(s["crashed"], false);
     assert_namespace_gone(&out);
+    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    (s["injections"][0]["applied_frame"] == 500_000).then_some(s)
+}
+
+/// Proves an injection in lockstep is applied exactly at the frame boundary asked for and is
+/// indistinguishable from the same fault written in the scenario: the trajectory digest equals
+/// the in-process simulator's with `[[faults]] t_s = 500, motor = 5, loss = 1`. It is recorded
+/// in `injections`, reported as a fault and isolated as motor 5.
+#[test]
+fn an_injection_in_lockstep_equals_the_scenario_fault() {
+    let _serial = one_run_at_a_time();
+    let dir = scratch("inject-lockstep");
+    let s = (0..3)
+        .find_map(|_| lockstep_run_with_injection(&dir))
+        .expect("three runs in a row reached frame 500 000 before the injection arrived");
+    let i = &s["injections"][0];
+    assert_eq!(i["motor"], 5);
+    assert_eq!(i["kind"], "loss");
+    assert_eq!(i["requested_t_s"], 500.0);
+    let fault = &s["faults"][0];
+    assert_eq!(fault["t_s"], 500.0);
+    assert_eq!(fault["isolated_motor"], 5, "{s}");
+    assert_eq!(s["false_alarms"], 0);
+
+    let planned = dir.join("hover-fault.toml");
+    std::fs::write(
+        &planned,
+        format!("{HOVER_600_S}[[faults]]\nt_s = 500.0\nmotor = 5\nloss = 1.0\n"),
+    )
+    .unwrap();
+    let sim = octo_json(&[
+        "sim",
+        "-s",
+        planned.to_str().unwrap(),
+        "-m",
+        "hybrid",
+        "--json",
+        "--out",
+        dir.join("sim").to_str().unwrap(),
+    ]);
+    assert_eq!(s["trajectory_digest"], sim["trajectory_digest"]);
+    assert_eq!(s["faults"][0]["detected_s"], sim["faults"][0]["detected_s"]);
 }
 
 /// Proves bad requests are refused with exit code 2 and a clear message, before anything is

@@ -3,7 +3,10 @@
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use octo_tests::{bin, octo, octo_json, one_run_at_a_time, scenario, scratch, wait_until_started};
+use octo_tests::{
+    assert_namespace_gone, bin, octo, octo_json, one_run_at_a_time, scenario, scratch,
+    wait_until_started,
+};
 
 fn snapshot(run_id: &str) -> serde_json::Value {
     let out = octo(&["monitor", "--once", "--json", "--run", run_id]);
@@ -15,36 +18,44 @@ fn snapshot(run_id: &str) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-/// Proves two `--once --json` snapshots of a real-time run show all four stages running with
-/// their frame counts increasing, and the vehicle's state.
+/// Proves the end-to-end story on a real-time `hybrid` run: two `--once --json`
+/// snapshots show all four stages running with their frame counts increasing; a total loss of
+/// motor 3 injected with `octo inject` shows up in the monitor (the injection event, then the
+/// FDD's isolation and motor 3 among the failed motors); the summary records the injection and
+/// motor 3 isolated, with no false alarm.
 #[test]
-fn snapshots_show_four_running_stages_advancing() {
+fn watch_inject_and_see_motor_3_isolated() {
     let _serial = one_run_at_a_time();
     let dir = scratch("monitor");
+    let f = dir.join("hover.toml");
+    std::fs::write(
+        &f,
+        "name = \"hover\"\nduration_s = 6.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n",
+    )
+    .unwrap();
     let out = dir.join("run");
     let child = Command::new(bin("octo"))
         .args([
             "run",
             "-s",
-            scenario("total-loss").to_str().unwrap(),
+            f.to_str().unwrap(),
             "-m",
             "hybrid",
             "--mode",
             "realtime",
-            "--duration-s",
-            "6",
+            "--json",
             "--out",
         ])
         .arg(&out)
-        .stdout(Stdio::null())
+        .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
     wait_until_started(&out, "octo-plant");
-    std::thread::sleep(Duration::from_millis(500));
+    std::thread::sleep(Duration::from_millis(300));
     let id = octo_runtime::spec::RunSpec::load(&out).unwrap().run_id;
     let a = snapshot(&id);
-    std::thread::sleep(Duration::from_millis(1000));
+    std::thread::sleep(Duration::from_millis(700));
     let b = snapshot(&id);
     for (name, i) in [
         ("plant", 0),
@@ -62,10 +73,72 @@ fn snapshots_show_four_running_stages_advancing() {
     }
     assert!(b["vehicle"]["frame"].as_u64().unwrap() > a["vehicle"]["frame"].as_u64().unwrap());
     assert!(
-        b["vehicle"]["position_m"][0].as_f64().unwrap() > 1.0,
-        "on the helix: {b}"
+        (b["vehicle"]["position_m"][2].as_f64().unwrap() - 5.0).abs() < 0.1,
+        "hovering at 5 m: {b}"
     );
-    let _ = child.wait_with_output().unwrap();
+    assert_eq!(b["vehicle"]["failed_motors"], serde_json::json!([]));
+
+    let inject = octo(&["inject", "--motor", "3", "--loss", "1", "--run", &id]);
+    assert!(
+        inject.status.success(),
+        "{}",
+        String::from_utf8_lossy(&inject.stderr)
+    );
+    // Snapshots until the monitor shows the injection and the isolation (or the run is over:
+    // then it failed). A monitor attaching later gets the events from the topic's history,
+    // which the plant hands out every 100 frames: a snapshot may come before that.
+    let mut seen = None;
+    while octo_supervisor::live_runs().iter().any(|r| r.run_id == id) {
+        let out = octo(&["monitor", "--once", "--json", "--run", &id]);
+        if !out.status.success() {
+            break; // the run ended between the check and the attach
+        }
+        let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let has = |kind: &str| {
+            s["events"]
+                .as_array()
+                .is_some_and(|e| e.iter().any(|e| e["kind"] == kind))
+        };
+        if s["vehicle"]["failed_motors"] == serde_json::json!([3])
+            && has("injection")
+            && has("isolation")
+        {
+            seen = Some(s);
+            break;
+        }
+    }
+    let s = seen.expect("the monitor never showed the injection and motor 3 failed");
+    let events = s["events"].as_array().unwrap();
+    let injection = events
+        .iter()
+        .find(|e| e["kind"] == "injection")
+        .unwrap_or_else(|| panic!("no injection event: {s}"));
+    assert_eq!(injection["motor"], 3);
+    assert_eq!(injection["text"], "motor 3 loss 1.00 (injected)");
+    assert!(
+        events
+            .iter()
+            .any(|e| e["kind"] == "isolation" && e["motor"] == 3),
+        "{s}"
+    );
+
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success());
+    let summary: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let i = &summary["injections"][0];
+    assert_eq!(i["motor"], 3);
+    assert_eq!(i["kind"], "loss");
+    assert_eq!(i["value"], 1.0);
+    assert_eq!(
+        i["applied_frame"], injection["frame"],
+        "the monitor saw the frame the plant applied it at"
+    );
+    let fault = &summary["faults"][0];
+    assert_eq!(fault["motor"], 3);
+    assert_eq!(fault["isolated_motor"], 3, "{summary}");
+    assert_eq!(summary["false_alarms"], 0);
+    assert_eq!(summary["crashed"], false);
+    assert_namespace_gone(&out);
 }
 
 /// Proves attaching and detaching a monitor does not change a lockstep run: same digest as

@@ -46,6 +46,10 @@ pub enum Command {
 }
 
 /// Arguments of `octo monitor`.
+///
+/// On a terminal it opens a full-screen view (keys: q quit, p pause/resume) refreshed every
+/// interval; with --once, --follow or --json, or when stdout is not a terminal, it prints
+/// snapshots instead (fields: see the README, "Watching a run").
 #[derive(Debug, clap::Args)]
 pub struct MonitorArgs {
     /// The run (its id, as listed when several are live).
@@ -54,14 +58,14 @@ pub struct MonitorArgs {
     /// Print one snapshot and exit.
     #[arg(long, conflicts_with = "follow")]
     pub once: bool,
-    /// Print a snapshot every interval until the run ends (the default).
+    /// Print a snapshot every interval until the run ends (instead of the full-screen view).
     #[arg(long)]
     pub follow: bool,
     /// JSON (one object per snapshot, one line each with --follow) instead of text.
     #[arg(long)]
     pub json: bool,
-    /// Interval between snapshots, ms.
-    #[arg(long, value_name = "MS", default_value_t = 500)]
+    /// Interval between snapshots or screen refreshes, ms (at least 50).
+    #[arg(long, value_name = "MS", default_value_t = 250)]
     pub interval_ms: u64,
 }
 
@@ -266,11 +270,7 @@ fn pick_run(id: Option<&String>) -> Result<octo_supervisor::LiveRun, String> {
 }
 
 fn run_monitor(args: MonitorArgs) -> i32 {
-    use crate::monitor::{MonitorState, render_text};
-    use shared_types::messages::{
-        FaultEstimate, MotorCommand, StateSample, Status, Telemetry, VirtualInput,
-        service_names as n,
-    };
+    use std::io::IsTerminal as _;
     let run = match pick_run(args.run.as_ref()) {
         Ok(r) => r,
         Err(e) => {
@@ -282,61 +282,14 @@ fn run_monitor(args: MonitorArgs) -> i32 {
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         let _ = signal_hook::flag::register(sig, std::sync::Arc::clone(&interrupt));
     }
-    let attach = || -> anyhow::Result<()> {
-        octo_runtime::bus::quiet_iceoryx2_logs();
-        let bus = octo_runtime::bus::Bus::join(&run.namespace, "octo-monitor")?;
-        let status = bus.inbox::<Status>(n::STATUS)?;
-        let telemetry = bus.inbox::<Telemetry>(n::TELEMETRY)?;
-        let state = bus.inbox::<StateSample>(n::STATE)?;
-        let u = bus.inbox::<VirtualInput>(n::VIRTUAL_INPUT)?;
-        let e = bus.inbox::<FaultEstimate>(n::FAULT_ESTIMATE)?;
-        let c = bus.inbox::<MotorCommand>(n::MOTOR_COMMAND)?;
-        let mut m = MonitorState::new(&run.run_id, &run.scenario, &run.method, &run.mode);
-        let interval = std::time::Duration::from_millis(args.interval_ms.max(50));
-        // Heartbeats come every 100 ms: gather a few before the first snapshot.
-        let mut next_print = std::time::Instant::now()
-            + std::time::Duration::from_millis(350).max(if args.once {
-                std::time::Duration::ZERO
-            } else {
-                interval
-            });
-        loop {
-            m.set_time(octo_runtime::clock::monotonic_ns());
-            while let Some(s) = status.next()? {
-                m.status(&s);
-            }
-            while let Some(t) = telemetry.next()? {
-                m.telemetry(&t);
-            }
-            if let Some(s) = state.latest()? {
-                m.state(&s);
-            }
-            if let Some(x) = u.latest()? {
-                m.virtual_input(&x);
-            }
-            if let Some(x) = e.latest()? {
-                m.fault_estimate(&x);
-            }
-            if let Some(x) = c.latest()? {
-                m.motor_command(&x);
-            }
-            let done = m.finished() || interrupt.load(std::sync::atomic::Ordering::Relaxed);
-            if std::time::Instant::now() >= next_print || done {
-                next_print += interval;
-                let snap = m.snapshot();
-                if args.json {
-                    println!("{}", serde_json::to_string(&snap)?);
-                } else {
-                    println!("{}", render_text(&snap));
-                }
-                if args.once || done {
-                    return Ok(());
-                }
-            }
-            std::thread::sleep(std::time::Duration::from_millis(10));
-        }
+    let interval = std::time::Duration::from_millis(args.interval_ms.max(50));
+    let scripted = args.once || args.follow || args.json || !std::io::stdout().is_terminal();
+    let result = if scripted {
+        crate::monitor::attach::print(&run, args.once, args.json, interval, &interrupt)
+    } else {
+        crate::monitor::attach::tui(&run, interval, &interrupt)
     };
-    match attach() {
+    match result {
         Ok(()) => 0,
         Err(e) => {
             eprintln!("error: cannot follow run {}: {e:#}", run.run_id);

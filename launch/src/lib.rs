@@ -7,7 +7,7 @@
 //! - [`timeseries`]: the per-run time series (re-exported from the plant crate).
 //! - [`compare`]: every method over the paper's scenarios and the comparison table.
 //! - [`figures`]: SVG figures of a run (trajectory, errors, rotors, torques, residuals).
-//! - [`monitor`]: `octo monitor`'s app state (pure) and its renderings.
+//! - [`monitor`]: `octo monitor`: app state (pure), the TUI (ratatui) and the attach loops.
 //! - [`output`]: run folders (`summary.json`, `timeseries.csv`) and the readable summary.
 //!
 //! The algorithms live in `services/*` (pure libraries); the definitions shared by every run

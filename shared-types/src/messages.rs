@@ -32,6 +32,9 @@ pub mod service_names {
     pub const TELEMETRY: &str = "octoftc/telemetry";
     /// `octo inject` → plant: actuator faults injected into a running run.
     pub const INJECTION: &str = "octoftc/injection";
+    /// Plant, supervisor → monitors: what happened to the run (injections applied, service
+    /// failures, restarts); the last few are kept for monitors that attach later.
+    pub const EVENTS: &str = "octoftc/events";
 }
 
 /// The four hard-rate stages, as carried in [`Status::stage`] and [`Telemetry::stage`].
@@ -334,6 +337,98 @@ pub struct Injection {
     pub at_frame: u64,
 }
 
+/// [`Event::kind`]: the plant applied an injected fault (`motor`, `code` = `INJECT_*`, `value`).
+pub const EVENT_INJECTION: u32 = 1;
+/// [`Event::kind`]: a service failed (`stage`, `pid` of the dead process, `code` =
+/// `ACTION_*`, `text` = what happened).
+pub const EVENT_INCIDENT: u32 = 2;
+/// [`Event::kind`]: the supervisor restarted a service (`stage`, `pid` of the new process,
+/// `count` = its restarts so far).
+pub const EVENT_RESTART: u32 = 3;
+/// [`Event::kind`]: one of the scenario's planned faults began (`motor`, `code` = `INJECT_*`,
+/// `value`).
+pub const EVENT_FAULT: u32 = 4;
+/// [`Event::code`] of an incident: the service will be restarted.
+pub const ACTION_RESTART: u32 = 1;
+/// [`Event::code`] of an incident: the restart limit is reached; the run ends.
+pub const ACTION_GAVE_UP: u32 = 2;
+/// [`Event::code`] of an incident: the plant failed; the run ends (fail-stop).
+pub const ACTION_FAIL_STOP: u32 = 3;
+
+/// Bytes of [`Event::text`].
+pub const EVENT_TEXT_BYTES: usize = 96;
+
+/// Something that happened to a run, for monitors. Not part of the frame chain: published when
+/// it happens, with a short history for late subscribers.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("octoftc::Event/v1")]
+#[repr(C)]
+pub struct Event {
+    /// Increases with every event of one publisher.
+    pub seq: u64,
+    /// `EVENT_*`.
+    pub kind: u32,
+    /// The [`Stage`] concerned, as u32.
+    pub stage: u32,
+    /// The plant's frame when it happened.
+    pub frame: u64,
+    /// Motor 1..=8 (injections), 0 otherwise.
+    pub motor: u32,
+    /// `INJECT_*` (injections) or `ACTION_*` (incidents).
+    pub code: u32,
+    /// Loss fraction or noise σ (rad/s) of an injection.
+    pub value: f64,
+    /// Process id concerned: the failed process (incidents), the new one (restarts).
+    pub pid: u32,
+    /// Restarts of the service so far (restarts).
+    pub count: u32,
+    /// Readable detail, UTF-8, zero-padded (see [`Event::text`]).
+    pub text_bytes: [u8; EVENT_TEXT_BYTES],
+}
+
+impl Default for Event {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            kind: 0,
+            stage: 0,
+            frame: 0,
+            motor: 0,
+            code: 0,
+            value: 0.0,
+            pid: 0,
+            count: 0,
+            text_bytes: [0; EVENT_TEXT_BYTES],
+        }
+    }
+}
+
+impl Event {
+    /// Sets the detail text, cut at a character boundary to fit [`EVENT_TEXT_BYTES`].
+    pub fn with_text(mut self, text: &str) -> Self {
+        let mut end = text.len().min(EVENT_TEXT_BYTES);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        self.text_bytes = [0; EVENT_TEXT_BYTES];
+        self.text_bytes[..end].copy_from_slice(&text.as_bytes()[..end]);
+        self
+    }
+
+    /// The detail text (up to the first zero byte; invalid UTF-8 is cut off).
+    pub fn text(&self) -> &str {
+        let len = self
+            .text_bytes
+            .iter()
+            .position(|b| *b == 0)
+            .unwrap_or(EVENT_TEXT_BYTES);
+        match std::str::from_utf8(&self.text_bytes[..len]) {
+            Ok(s) => s,
+            Err(e) => std::str::from_utf8(&self.text_bytes[..e.valid_up_to()]).unwrap_or(""),
+        }
+    }
+}
+
 /// Why a sample was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum SampleError {
@@ -384,6 +479,12 @@ impl Validate for MotorCommand {
     }
 }
 
+impl Validate for Event {
+    fn validate(&self) -> Result<(), SampleError> {
+        finite("value", &[self.value])
+    }
+}
+
 impl Validate for FaultEstimate {
     fn validate(&self) -> Result<(), SampleError> {
         finite("residual_rad", &self.residual_rad)?;
@@ -413,10 +514,29 @@ mod tests {
     }
 
     #[test]
+    fn event_text_round_trips_and_is_cut_at_a_character_boundary() {
+        let e = Event::default().with_text("killed: signal 9 (SIGKILL)");
+        assert_eq!(e.text(), "killed: signal 9 (SIGKILL)");
+        let long = "é".repeat(EVENT_TEXT_BYTES); // 2 bytes each
+        let e = Event::default().with_text(&long);
+        assert_eq!(e.text().len(), EVENT_TEXT_BYTES);
+        assert!(e.text().chars().all(|c| c == 'é'));
+        let odd = format!("x{long}");
+        assert_eq!(
+            Event::default().with_text(&odd).text().len(),
+            EVENT_TEXT_BYTES - 1
+        );
+        let mut bad = Event::default();
+        bad.text_bytes[..3].copy_from_slice(&[b'o', b'k', 0xff]);
+        assert_eq!(bad.text(), "ok");
+    }
+
+    #[test]
     fn messages_have_fixed_sizes() {
         // Layout changes must bump the `type_name` version; this pins the current sizes.
         assert_eq!(core::mem::size_of::<Header>(), 32);
         assert_eq!(core::mem::size_of::<StateSample>(), 32 + 8 * 23);
         assert_eq!(core::mem::size_of::<MotorCommand>(), 32 + 8 * 8);
+        assert_eq!(core::mem::size_of::<Event>(), 48 + EVENT_TEXT_BYTES);
     }
 }

@@ -11,10 +11,13 @@ use octo_runtime::stage::{Guard, Injections};
 use octo_runtime::wait::Flow;
 use serde::{Deserialize, Serialize};
 use shared_types::messages::{
+    EVENT_FAULT, EVENT_INJECTION, Event, INJECT_LOSS, INJECT_NOISE, INJECT_NOW, Injection, Stage,
+    Validate,
+};
+use shared_types::messages::{
     FaultEstimate, Framed, MotorCommand, STATUS_FINISHED, StateSample, VirtualInput,
     service_names as names,
 };
-use shared_types::messages::{INJECT_LOSS, INJECT_NOISE, INJECT_NOW, Injection, Stage, Validate};
 use shared_types::metrics::InjectionRecord;
 use shared_types::metrics::{ComputeCost, Detection, Summary};
 use shared_types::scenario::FaultSpec;
@@ -95,6 +98,48 @@ struct Flight {
     ledger: Vec<(u64, u8)>,
     /// Injections applied, up to [`MAX_INJECTIONS`].
     injected: Vec<InjectionRecord>,
+    /// Events for monitors: injections applied and the scenario's faults as they begin.
+    events: Outbox<Event>,
+    events_sent: u64,
+    /// The scenario's faults as events, by start frame; the next one to announce.
+    scheduled: Vec<(u64, Event)>,
+    next_scheduled: usize,
+}
+
+/// The scenario's faults as `EVENT_FAULT` events, ordered by start frame.
+fn scheduled_events(faults: &[FaultSpec]) -> Vec<(u64, Event)> {
+    let mut out = Vec::new();
+    for f in faults {
+        let base = Event {
+            kind: EVENT_FAULT,
+            stage: Stage::Plant as u32,
+            frame: f.start_frame(),
+            motor: u32::from(f.motor),
+            ..Event::default()
+        };
+        if let Some(l) = f.loss {
+            out.push((
+                f.start_frame(),
+                Event {
+                    code: INJECT_LOSS,
+                    value: l,
+                    ..base
+                },
+            ));
+        }
+        if let Some(n) = f.noise_sigma_rad_s {
+            out.push((
+                f.start_frame(),
+                Event {
+                    code: INJECT_NOISE,
+                    value: n,
+                    ..base
+                },
+            ));
+        }
+    }
+    out.sort_by_key(|(frame, _)| *frame);
+    out
 }
 
 /// Most injections one run takes.
@@ -110,6 +155,17 @@ impl Flight {
             self.done = true;
             return Ok(());
         }
+        let k = self.plant.frame();
+        while let Some((start, e)) = self.scheduled.get(self.next_scheduled).copied()
+            && start <= k
+        {
+            self.next_scheduled += 1;
+            self.publish_event(e)?;
+        }
+        // Hand the event history to monitors that attached since (every 100 ms of run time).
+        if k.is_multiple_of(100) {
+            self.events.update_connections()?;
+        }
         let mut y = self.plant.measure();
         if self.injections.apply(self.plant.frame()) {
             y.poison();
@@ -121,6 +177,14 @@ impl Flight {
         self.last_state = y;
         self.state_out.send(y)?;
         ctx.tick(self.plant.frame());
+        Ok(())
+    }
+
+    /// Publishes a monitor event, numbered.
+    fn publish_event(&mut self, mut e: Event) -> Result<(), ServiceError> {
+        self.events_sent += 1;
+        e.seq = self.events_sent;
+        self.events.send(e)?;
         Ok(())
     }
 
@@ -148,6 +212,15 @@ impl Flight {
                 _ => (None, None, "clear"),
             };
             self.plant.inject(motor, loss, noise);
+            self.publish_event(Event {
+                kind: EVENT_INJECTION,
+                stage: Stage::Plant as u32,
+                frame: k,
+                motor: u32::from(motor),
+                code: i.kind,
+                value: i.value,
+                ..Event::default()
+            })?;
             tracing::info!(
                 frame = k,
                 motor,
@@ -255,6 +328,10 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
             0
         }),
         injected: Vec::with_capacity(MAX_INJECTIONS),
+        events: ctx.bus.outbox(names::EVENTS)?,
+        events_sent: 0,
+        scheduled: scheduled_events(&scenario.faults),
+        next_scheduled: 0,
         frames: scenario.frames(),
         done: false,
     };

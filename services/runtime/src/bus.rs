@@ -73,6 +73,13 @@ pub fn topic_settings(topic: &str) -> TopicSettings {
             history: 0,
             buffer: 256,
         },
+        // Plant and supervisor publish; late monitors get the last 16.
+        names::EVENTS => TopicSettings {
+            max_publishers: 4,
+            max_subscribers: 8,
+            history: 16,
+            buffer: 16,
+        },
         names::CONTROL => TopicSettings {
             max_publishers: 2,
             max_subscribers: 16,
@@ -325,6 +332,18 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
             })?;
         }
         Ok(())
+    }
+
+    /// Connects subscribers that appeared since the last send and hands them the topic's
+    /// history (iceoryx2 does this only on a send or here). Cheap when nothing changed.
+    pub fn update_connections(&self) -> Result<(), BusError> {
+        use iceoryx2::port::update_connections::UpdateConnections as _;
+        self.publisher
+            .update_connections()
+            .map_err(|e| BusError::Send {
+                topic: self.topic.clone(),
+                message: format!("{e:?}"),
+            })
     }
 
     /// The topic's name.

@@ -22,7 +22,8 @@ use octo_runtime::clock::monotonic_ns;
 use octo_runtime::spec::{Mode, Namespace, RunSpec, WaitStrategy};
 use serde::Deserialize;
 use shared_types::messages::{
-    CONTROL_START, CONTROL_STOP, Control, FaultEstimate, MotorCommand, STATUS_FAILED,
+    ACTION_FAIL_STOP, ACTION_GAVE_UP, ACTION_RESTART, CONTROL_START, CONTROL_STOP, Control,
+    EVENT_INCIDENT, EVENT_RESTART, Event, FaultEstimate, MotorCommand, STATUS_FAILED,
     STATUS_FINISHED, STATUS_READY, STATUS_RUNNING, Stage, StateSample, Status, Telemetry,
     VirtualInput, service_names as names,
 };
@@ -130,6 +131,23 @@ pub struct LiveRun {
     pub method: String,
     pub mode: String,
     pub supervisor_pid: u32,
+    /// The vehicle's highest rotor speed, rad/s (the monitor's bar scale).
+    #[serde(default = "default_rotor_speed_max_rad_s")]
+    pub rotor_speed_max_rad_s: f64,
+}
+
+fn default_rotor_speed_max_rad_s() -> f64 {
+    shared_types::params::VehicleParams::default().rotor_speed_max_rad_s
+}
+
+impl LiveRun {
+    /// True while the run's supervisor process exists.
+    pub fn is_alive(&self) -> bool {
+        // SAFETY: kill with signal 0 only checks that the process exists.
+        #[allow(unsafe_code)]
+        let alive = unsafe { libc::kill(self.supervisor_pid as i32, 0) } == 0;
+        alive
+    }
 }
 
 /// The runs alive on this machine (their supervisor still running), oldest first.
@@ -140,12 +158,7 @@ pub fn live_runs() -> Vec<LiveRun> {
         .flatten()
         .filter_map(|e| std::fs::read_to_string(e.path().join(DISCOVERY_FILE)).ok())
         .filter_map(|text| serde_json::from_str::<LiveRun>(&text).ok())
-        .filter(|r| {
-            // SAFETY: kill with signal 0 only checks that the process exists.
-            #[allow(unsafe_code)]
-            let alive = unsafe { libc::kill(r.supervisor_pid as i32, 0) } == 0;
-            alive
-        })
+        .filter(LiveRun::is_alive)
         .collect();
     runs.sort_by(|a, b| a.run_id.cmp(&b.run_id));
     runs
@@ -223,13 +236,14 @@ impl Children {
     }
 
     /// The first running child that has exited, with its status (the child is taken).
-    fn exited(&mut self) -> Option<(Stage, std::process::ExitStatus)> {
+    fn exited(&mut self) -> Option<(Stage, std::process::ExitStatus, u32)> {
         for s in &mut self.procs {
             if let Some(child) = s.child.as_mut()
                 && let Ok(Some(status)) = child.try_wait()
             {
+                let pid = child.id();
                 s.child = None;
-                return Some((s.stage, status));
+                return Some((s.stage, status, pid));
             }
         }
         None
@@ -279,6 +293,20 @@ struct Link {
     last_telemetry: BTreeMap<u32, Telemetry>,
     /// Telemetry of service instances that died (their counts still belong to the run).
     lost_telemetry: Vec<Telemetry>,
+    /// Incidents and restarts, for monitors.
+    events: Outbox<Event>,
+    events_sent: u64,
+}
+
+impl Link {
+    /// Publishes a monitor event, numbered. Monitors are optional: a failure is only logged.
+    fn publish_event(&mut self, mut e: Event) {
+        self.events_sent += 1;
+        e.seq = self.events_sent;
+        if let Err(err) = self.events.send(e) {
+            tracing::debug!("cannot publish an event: {err}");
+        }
+    }
 }
 
 /// The supervisor's view of each stage's output: the last frame it published.
@@ -435,6 +463,7 @@ fn supervise(
         method: spec.method.name().to_string(),
         mode: spec.mode.name().to_string(),
         supervisor_pid: std::process::id(),
+        rotor_speed_max_rad_s: spec.scenario.vehicle.rotor_speed_max_rad_s,
     };
     let _ = std::fs::write(
         spec.namespace.root_path.join(DISCOVERY_FILE),
@@ -455,6 +484,8 @@ fn supervise(
         last_status: BTreeMap::new(),
         last_telemetry: BTreeMap::new(),
         lost_telemetry: Vec::new(),
+        events: bus.outbox(names::EVENTS)?,
+        events_sent: 0,
     };
     let mut children = Children::start_all(binaries, &spec.run_dir)?;
     tracing::info!(run = %spec.run_id, "spawned the four services");
@@ -463,7 +494,7 @@ fn supervise(
     let ready_deadline = Instant::now() + READY_TIMEOUT;
     loop {
         link.drain()?;
-        if let Some((stage, status)) = children.exited() {
+        if let Some((stage, status, _)) = children.exited() {
             return Err(SupervisorError::ExitedEarly {
                 service: stage.binary(),
                 status: status.to_string(),
@@ -528,7 +559,7 @@ fn supervise(
             break Err(SupervisorError::Interrupted { frame: plant_frame });
         }
         // A service that exited or was killed.
-        if let Some((stage, status)) = children.exited() {
+        if let Some((stage, status, pid)) = children.exited() {
             let service = children
                 .procs
                 .iter_mut()
@@ -555,6 +586,24 @@ fn supervise(
                 "restarted"
             };
             tracing::warn!(service = stage.binary(), %status, kind, action, frame = plant_frame, "service failure");
+            link.publish_event(
+                Event {
+                    kind: EVENT_INCIDENT,
+                    stage: stage as u32,
+                    frame: plant_frame,
+                    code: if fail_stop {
+                        ACTION_FAIL_STOP
+                    } else if give_up {
+                        ACTION_GAVE_UP
+                    } else {
+                        ACTION_RESTART
+                    },
+                    pid,
+                    count: service.restarts,
+                    ..Event::default()
+                }
+                .with_text(&format!("{kind}: {status}")),
+            );
             incidents.push(Incident {
                 t_s: plant_frame as f64 * shared_types::FRAME_PERIOD_S,
                 frame: plant_frame,
@@ -594,6 +643,8 @@ fn supervise(
         // them too, every 100 ms.
         if last_dead_check.elapsed() >= Duration::from_millis(100) {
             last_dead_check = Instant::now();
+            // Monitors that attached since get the event history.
+            let _ = link.events.update_connections();
             if let Ok(dead) = reap_dead_nodes(&spec.namespace)
                 && !dead.is_empty()
             {
@@ -611,6 +662,14 @@ fn supervise(
                     service.stage,
                 )?);
                 last_output[service.stage as usize].1 = Instant::now();
+                link.publish_event(Event {
+                    kind: EVENT_RESTART,
+                    stage: service.stage as u32,
+                    frame: plant_frame,
+                    pid: service.child.as_ref().map_or(0, Child::id),
+                    count: service.restarts,
+                    ..Event::default()
+                });
                 tracing::info!(
                     service = service.stage.binary(),
                     restarts = service.restarts,

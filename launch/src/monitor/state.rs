@@ -1,0 +1,677 @@
+//! The monitor's app state: [`MonitorState`] is fed sample by sample (and a clock reading) and
+//! is pure otherwise; [`Snapshot`] is what it shows, serialisable as JSON and rendered as text
+//! by [`render_text`] (the TUI renders it in [`super::tui`]).
+
+use std::collections::{BTreeMap, VecDeque};
+
+use serde::Serialize;
+use shared_types::FRAME_PERIOD_S;
+use shared_types::messages::{
+    ACTION_FAIL_STOP, ACTION_GAVE_UP, ACTION_RESTART, EVENT_FAULT, EVENT_INCIDENT, EVENT_INJECTION,
+    EVENT_RESTART, Event, FaultEstimate, INJECT_CLEAR, INJECT_LOSS, INJECT_NOISE, MotorCommand,
+    STATUS_FAILED, STATUS_FINISHED, STATUS_READY, STATUS_RUNNING, Stage, StateSample, Status,
+    Telemetry, Validate, VirtualInput,
+};
+use shared_types::metrics::distance;
+
+/// One stage as the monitor sees it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct StageView {
+    /// `plant`, `controller`, `fdd`, `allocator`.
+    pub name: String,
+    /// `starting`, `ready`, `running`, `finished`, `failed` (as the stage reports itself);
+    /// `restarting` (it died and the supervisor restarts it), `dead` (it died for good), or
+    /// `silent` (running but no heartbeat for a second).
+    pub state: String,
+    pub pid: u32,
+    /// Last frame it reported.
+    pub frame: u64,
+    /// Frames per second over the last two heartbeats.
+    pub rate_hz: f64,
+    pub period_p50_us: f64,
+    pub period_p99_us: f64,
+    pub period_max_us: f64,
+    pub exec_p50_us: f64,
+    pub exec_p99_us: f64,
+    /// Real time: deadline misses charged to it (from the plant's telemetry).
+    pub deadline_misses: u64,
+    pub rejected_samples: u64,
+    /// Restarts by the supervisor.
+    pub restarts: u32,
+}
+
+/// The vehicle as the monitor sees it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct VehicleView {
+    pub frame: u64,
+    pub t_s: f64,
+    pub position_m: [f64; 3],
+    pub position_ref_m: [f64; 3],
+    /// ‖p − p_ref‖ of the measured position, m.
+    pub error_m: f64,
+    pub attitude_rad: [f64; 3],
+    pub attitude_ref_rad: [f64; 3],
+    pub rotor_speed_rad_s: [f64; 8],
+    pub rotor_cmd_rad_s: [f64; 8],
+    pub residual_rad: [f64; 3],
+    pub threshold_rad: [f64; 3],
+    /// Motors the FDD has declared failed.
+    pub failed_motors: Vec<u8>,
+    /// The vehicle's highest rotor speed, rad/s (scale of the rotor bars).
+    pub rotor_speed_max_rad_s: f64,
+}
+
+/// Something that happened to the run, as the monitor shows it.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct EventView {
+    /// Simulation time, s.
+    pub t_s: f64,
+    /// The plant's frame.
+    pub frame: u64,
+    /// `injection` (by `octo inject`), `fault` (planned by the scenario), `incident` (a
+    /// service failed), `restart` (the supervisor restarted it), `isolation` (the FDD declared
+    /// a motor failed).
+    pub kind: String,
+    /// The stage concerned (incidents, restarts).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stage: Option<String>,
+    /// The motor concerned (injections, faults, isolations).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub motor: Option<u8>,
+    /// What happened, readable.
+    pub text: String,
+}
+
+/// What `octo monitor` shows at one moment.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Snapshot {
+    pub run_id: String,
+    pub scenario: String,
+    pub method: String,
+    pub mode: String,
+    pub stages: Vec<StageView>,
+    pub vehicle: VehicleView,
+    /// The most recent events, oldest first (up to [`MAX_EVENTS`]).
+    pub events: Vec<EventView>,
+    /// Events that were malformed (a non-finite value) and dropped.
+    pub rejected_events: u64,
+}
+
+/// Events a snapshot keeps.
+pub const MAX_EVENTS: usize = 32;
+
+#[derive(Debug, Clone, Default)]
+struct StageTrack {
+    view: StageView,
+    last_seen_ns: u64,
+    last_rate_sample: Option<(u64, u64)>,
+    /// `restarting` or `dead`, from the supervisor, until a process other than `dead_pid`
+    /// reports.
+    override_state: Option<&'static str>,
+    dead_pid: u32,
+}
+
+/// The monitor's app state: fed with samples and a clock reading, pure otherwise.
+#[derive(Debug, Clone, Default)]
+pub struct MonitorState {
+    header: Snapshot,
+    stages: BTreeMap<u32, StageTrack>,
+    vehicle: VehicleView,
+    events: VecDeque<EventView>,
+    rejected_events: u64,
+    now_ns: u64,
+}
+
+fn state_name(state: u32) -> &'static str {
+    match state {
+        STATUS_READY => "ready",
+        STATUS_RUNNING => "running",
+        STATUS_FINISHED => "finished",
+        STATUS_FAILED => "failed",
+        _ => "starting",
+    }
+}
+
+/// A stage without a heartbeat for this long is shown as `silent`, ns.
+pub const SILENT_AFTER_NS: u64 = 1_000_000_000;
+
+impl MonitorState {
+    /// A state for the run described by the arguments.
+    pub fn new(run_id: &str, scenario: &str, method: &str, mode: &str) -> Self {
+        let header = Snapshot {
+            run_id: run_id.to_string(),
+            scenario: scenario.to_string(),
+            method: method.to_string(),
+            mode: mode.to_string(),
+            ..Snapshot::default()
+        };
+        let mut stages = BTreeMap::new();
+        for s in Stage::ALL {
+            let view = StageView {
+                name: s.name().to_string(),
+                state: "starting".to_string(),
+                ..StageView::default()
+            };
+            stages.insert(
+                s as u32,
+                StageTrack {
+                    view,
+                    ..StageTrack::default()
+                },
+            );
+        }
+        Self {
+            header,
+            stages,
+            vehicle: VehicleView {
+                rotor_speed_max_rad_s: shared_types::params::VehicleParams::default()
+                    .rotor_speed_max_rad_s,
+                ..VehicleView::default()
+            },
+            ..Self::default()
+        }
+    }
+
+    /// Sets the rotor bars' full scale, rad/s.
+    pub fn set_rotor_speed_max(&mut self, rotor_speed_max_rad_s: f64) {
+        if rotor_speed_max_rad_s.is_finite() && rotor_speed_max_rad_s > 0.0 {
+            self.vehicle.rotor_speed_max_rad_s = rotor_speed_max_rad_s;
+        }
+    }
+
+    fn push_event(&mut self, e: EventView) {
+        if self.events.len() == MAX_EVENTS {
+            self.events.pop_front();
+        }
+        self.events.push_back(e);
+    }
+
+    /// An event of the run (plant, supervisor).
+    pub fn event(&mut self, e: &Event) {
+        if e.validate().is_err() {
+            self.rejected_events += 1;
+            return;
+        }
+        let stage = Stage::from_id(e.stage);
+        let stage_name = stage.map_or("?", Stage::name);
+        let motor = u8::try_from(e.motor).ok().filter(|m| (1..=8).contains(m));
+        let m = e.motor;
+        let what = match e.code {
+            INJECT_LOSS => format!("motor {m} loss {:.2}", e.value),
+            INJECT_NOISE => format!("motor {m} noise σ {:.1} rad/s", e.value),
+            INJECT_CLEAR => format!("motor {m} faults cleared"),
+            _ => format!("motor {m}"),
+        };
+        let (kind, text) = match e.kind {
+            EVENT_INJECTION => ("injection", format!("{what} (injected)")),
+            EVENT_FAULT => ("fault", format!("{what} (scenario)")),
+            EVENT_INCIDENT => {
+                let action = match e.code {
+                    ACTION_RESTART => "restarting",
+                    ACTION_GAVE_UP => "gave up (restart limit)",
+                    ACTION_FAIL_STOP => "fail-stop",
+                    _ => "?",
+                };
+                if let Some(t) = stage.and_then(|s| self.stages.get_mut(&(s as u32))) {
+                    t.override_state = Some(if e.code == ACTION_RESTART {
+                        "restarting"
+                    } else {
+                        "dead"
+                    });
+                    t.dead_pid = e.pid;
+                }
+                ("incident", format!("{stage_name} {} → {action}", e.text()))
+            }
+            EVENT_RESTART => {
+                if let Some(t) = stage.and_then(|s| self.stages.get_mut(&(s as u32))) {
+                    t.view.restarts = t.view.restarts.max(e.count);
+                }
+                (
+                    "restart",
+                    format!(
+                        "{stage_name} restarted (pid {}, restart {})",
+                        e.pid, e.count
+                    ),
+                )
+            }
+            _ => {
+                self.rejected_events += 1;
+                return;
+            }
+        };
+        let is_motor_event = matches!(e.kind, EVENT_INJECTION | EVENT_FAULT);
+        self.push_event(EventView {
+            t_s: e.frame as f64 * FRAME_PERIOD_S,
+            frame: e.frame,
+            kind: kind.to_string(),
+            stage: (!is_motor_event).then(|| stage_name.to_string()),
+            motor: if is_motor_event { motor } else { None },
+            text,
+        });
+    }
+
+    /// Advances the monitor's clock (monotonic ns).
+    pub fn set_time(&mut self, now_ns: u64) {
+        self.now_ns = now_ns;
+    }
+
+    /// A status report.
+    pub fn status(&mut self, s: &Status) {
+        let now = self.now_ns;
+        if let Some(t) = self.stages.get_mut(&s.stage) {
+            if t.override_state.is_some() {
+                if s.pid == t.dead_pid {
+                    // A heartbeat the dead process sent before it died.
+                    return;
+                }
+                t.override_state = None;
+            }
+            if t.view.pid != s.pid {
+                t.last_rate_sample = None;
+                t.view.rate_hz = 0.0;
+            }
+            t.view.pid = s.pid;
+            t.view.state = state_name(s.state).to_string();
+            if let Some((f0, t0)) = t.last_rate_sample
+                && s.stamp_ns > t0
+                && s.frame >= f0
+            {
+                t.view.rate_hz = (s.frame - f0) as f64 / ((s.stamp_ns - t0) as f64 / 1e9);
+            }
+            // Rates only between heartbeats of a running loop: a (re)started stage's first
+            // report carries frame 0 and would count its catch-up as speed.
+            t.last_rate_sample =
+                (s.state == STATUS_RUNNING && s.frame > 0).then_some((s.frame, s.stamp_ns));
+            t.view.frame = s.frame;
+            t.last_seen_ns = now;
+        }
+    }
+
+    /// A telemetry report.
+    pub fn telemetry(&mut self, t: &Telemetry) {
+        if t.stage == Stage::Plant as u32 {
+            for (stage, misses) in t.attributed_misses.iter().enumerate() {
+                if let Some(track) = self.stages.get_mut(&(stage as u32)) {
+                    track.view.deadline_misses = *misses;
+                }
+            }
+        }
+        if let Some(track) = self.stages.get_mut(&t.stage) {
+            let v = &mut track.view;
+            v.period_p50_us = t.period.p50_us;
+            v.period_p99_us = t.period.p99_us;
+            v.period_max_us = t.period.max_us;
+            v.exec_p50_us = t.exec.p50_us;
+            v.exec_p99_us = t.exec.p99_us;
+            v.rejected_samples = t.rejected_samples;
+        }
+    }
+
+    /// The latest state sample.
+    pub fn state(&mut self, s: &StateSample) {
+        let v = &mut self.vehicle;
+        v.frame = s.header.frame;
+        v.t_s = s.header.frame as f64 * FRAME_PERIOD_S;
+        v.position_m = s.position_m;
+        v.attitude_rad = s.attitude_rad;
+        v.rotor_speed_rad_s = s.rotor_speed_rad_s;
+        v.error_m = distance(&v.position_m, &v.position_ref_m);
+    }
+
+    /// The latest virtual input (it carries the reference).
+    pub fn virtual_input(&mut self, u: &VirtualInput) {
+        self.vehicle.position_ref_m = u.position_ref_m;
+        self.vehicle.attitude_ref_rad = u.attitude_ref_rad;
+        self.vehicle.error_m = distance(&self.vehicle.position_m, &u.position_ref_m);
+    }
+
+    /// The latest fault estimate.
+    pub fn fault_estimate(&mut self, e: &FaultEstimate) {
+        if e.validate().is_err() {
+            return;
+        }
+        self.vehicle.residual_rad = e.residual_rad;
+        self.vehicle.threshold_rad = e.threshold_rad;
+        let failed: Vec<u8> = (0..8u8)
+            .filter(|i| e.failed_mask & (1 << i) != 0)
+            .map(|i| i + 1)
+            .collect();
+        let new: Vec<u8> = failed
+            .iter()
+            .copied()
+            .filter(|m| !self.vehicle.failed_motors.contains(m))
+            .collect();
+        for m in new {
+            self.push_event(EventView {
+                t_s: e.header.frame as f64 * FRAME_PERIOD_S,
+                frame: e.header.frame,
+                kind: "isolation".to_string(),
+                stage: None,
+                motor: Some(m),
+                text: format!("FDD declared motor {m} failed"),
+            });
+        }
+        self.vehicle.failed_motors = failed;
+    }
+
+    /// The latest motor command.
+    pub fn motor_command(&mut self, c: &MotorCommand) {
+        self.vehicle.rotor_cmd_rad_s = c.rotor_speed_cmd_rad_s;
+    }
+
+    /// What to show now.
+    pub fn snapshot(&self) -> Snapshot {
+        let mut snap = self.header.clone();
+        snap.stages = self
+            .stages
+            .values()
+            .map(|t| {
+                let mut v = t.view.clone();
+                let silent = t.last_seen_ns == 0
+                    || self.now_ns.saturating_sub(t.last_seen_ns) > SILENT_AFTER_NS;
+                if let Some(o) = t.override_state {
+                    v.state = o.to_string();
+                } else if silent && v.state == "running" {
+                    v.state = "silent".to_string();
+                }
+                v
+            })
+            .collect();
+        snap.vehicle = self.vehicle.clone();
+        snap.events = self.events.iter().cloned().collect();
+        snap.rejected_events = self.rejected_events;
+        snap
+    }
+
+    /// True once the plant reported the end of the run or died.
+    pub fn finished(&self) -> bool {
+        self.stages.get(&(Stage::Plant as u32)).is_some_and(|t| {
+            t.view.state == "finished"
+                || t.view.state == "failed"
+                || t.override_state == Some("dead")
+        })
+    }
+}
+
+/// The snapshot as readable text.
+pub fn render_text(s: &Snapshot) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "run {} · {} · {} · {}",
+        s.run_id, s.scenario, s.method, s.mode
+    );
+    let _ = writeln!(
+        out,
+        "{:<11}{:<10}{:>8}{:>10}{:>9}{:>10}{:>10}{:>10}{:>9}{:>8}{:>9}",
+        "stage",
+        "state",
+        "pid",
+        "frame",
+        "rate Hz",
+        "per p50",
+        "per p99",
+        "exec p99",
+        "misses",
+        "refused",
+        "restarts"
+    );
+    for st in &s.stages {
+        let _ = writeln!(
+            out,
+            "{:<11}{:<10}{:>8}{:>10}{:>9.0}{:>10.1}{:>10.1}{:>10.1}{:>9}{:>8}{:>9}",
+            st.name,
+            st.state,
+            st.pid,
+            st.frame,
+            st.rate_hz,
+            st.period_p50_us,
+            st.period_p99_us,
+            st.exec_p99_us,
+            st.deadline_misses,
+            st.rejected_samples,
+            st.restarts
+        );
+    }
+    let v = &s.vehicle;
+    let _ = writeln!(
+        out,
+        "t = {:.3} s, error {:.1} mm, failed motors {:?}",
+        v.t_s,
+        v.error_m * 1000.0,
+        v.failed_motors
+    );
+    let _ = writeln!(
+        out,
+        "rotors (rad/s): {}",
+        v.rotor_speed_rad_s
+            .iter()
+            .map(|w| format!("{w:.0}"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    for e in s.events.iter().rev().take(5) {
+        let _ = writeln!(out, "{:>10.3} s  {:<10} {}", e.t_s, e.kind, e.text);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn status(stage: Stage, state: u32, pid: u32, frame: u64, stamp_ns: u64) -> Status {
+        Status {
+            stage: stage as u32,
+            state,
+            pid,
+            reserved: 0,
+            frame,
+            stamp_ns,
+        }
+    }
+
+    #[test]
+    fn rates_come_from_successive_heartbeats() {
+        let mut m = MonitorState::new("r", "s", "sta", "realtime");
+        m.set_time(1);
+        m.status(&status(
+            Stage::Controller,
+            STATUS_RUNNING,
+            10,
+            1000,
+            1_000_000_000,
+        ));
+        m.status(&status(
+            Stage::Controller,
+            STATUS_RUNNING,
+            10,
+            1100,
+            1_100_000_000,
+        ));
+        let c = &m.snapshot().stages[Stage::Controller as usize];
+        assert!((c.rate_hz - 1000.0).abs() < 1e-6, "{c:?}");
+        // A new process starts a new rate measurement (no rate across two processes, none
+        // from its start report at frame 0 to its first heartbeat after catching up).
+        let restarted =
+            |frame, stamp_ns| status(Stage::Controller, STATUS_RUNNING, 11, frame, stamp_ns);
+        m.status(&restarted(0, 1_150_000_000));
+        m.status(&restarted(1500, 1_200_000_000));
+        assert_eq!(m.snapshot().stages[Stage::Controller as usize].rate_hz, 0.0);
+        m.status(&status(
+            Stage::Controller,
+            STATUS_RUNNING,
+            11,
+            1550,
+            1_300_000_000,
+        ));
+        let c = &m.snapshot().stages[Stage::Controller as usize];
+        assert!((c.rate_hz - 500.0).abs() < 1e-6, "{c:?}");
+    }
+
+    fn incident(stage: Stage, pid: u32, code: u32) -> Event {
+        Event {
+            kind: EVENT_INCIDENT,
+            stage: stage as u32,
+            frame: 2500,
+            code,
+            pid,
+            ..Event::default()
+        }
+        .with_text("killed: signal: 9 (SIGKILL)")
+    }
+
+    #[test]
+    fn an_incident_shows_restarting_until_the_new_process_reports() {
+        let mut m = MonitorState::new("r", "s", "sta", "realtime");
+        m.set_time(1);
+        m.status(&status(Stage::Fdd, STATUS_RUNNING, 10, 2400, 1));
+        m.event(&incident(Stage::Fdd, 10, ACTION_RESTART));
+        // A heartbeat the dead process sent before dying changes nothing.
+        m.status(&status(Stage::Fdd, STATUS_RUNNING, 10, 2450, 2));
+        let s = m.snapshot();
+        assert_eq!(s.stages[Stage::Fdd as usize].state, "restarting");
+        assert_eq!(s.events.len(), 1);
+        assert_eq!(s.events[0].kind, "incident");
+        assert_eq!(s.events[0].stage.as_deref(), Some("fdd"));
+        assert!(s.events[0].text.contains("SIGKILL"), "{:?}", s.events[0]);
+        assert!(s.events[0].text.contains("restarting"), "{:?}", s.events[0]);
+        m.event(&Event {
+            kind: EVENT_RESTART,
+            stage: Stage::Fdd as u32,
+            frame: 2600,
+            pid: 11,
+            count: 1,
+            ..Event::default()
+        });
+        m.status(&status(Stage::Fdd, STATUS_READY, 11, 0, 3));
+        let s = m.snapshot();
+        assert_eq!(s.stages[Stage::Fdd as usize].state, "ready");
+        assert_eq!(s.stages[Stage::Fdd as usize].restarts, 1);
+        assert_eq!(s.events[1].kind, "restart");
+        assert!(!m.finished());
+    }
+
+    #[test]
+    fn a_dead_plant_ends_the_run() {
+        let mut m = MonitorState::new("r", "s", "sta", "realtime");
+        m.status(&status(Stage::Plant, STATUS_RUNNING, 7, 10, 1));
+        assert!(!m.finished());
+        m.event(&incident(Stage::Plant, 7, ACTION_FAIL_STOP));
+        assert_eq!(m.snapshot().stages[Stage::Plant as usize].state, "dead");
+        assert!(m.finished());
+    }
+
+    #[test]
+    fn injections_faults_and_isolations_become_events_and_bad_ones_are_counted() {
+        let mut m = MonitorState::new("r", "s", "hybrid", "realtime");
+        m.event(&Event {
+            kind: EVENT_FAULT,
+            frame: 100_000,
+            motor: 1,
+            code: INJECT_LOSS,
+            value: 1.0,
+            ..Event::default()
+        });
+        m.event(&Event {
+            kind: EVENT_INJECTION,
+            frame: 120_000,
+            motor: 3,
+            code: INJECT_NOISE,
+            value: 20.0,
+            ..Event::default()
+        });
+        m.event(&Event {
+            kind: EVENT_INJECTION,
+            value: f64::NAN,
+            ..Event::default()
+        });
+        m.event(&Event {
+            kind: 99,
+            ..Event::default()
+        });
+        let mut e = FaultEstimate {
+            failed_mask: 0b0000_0001,
+            ..Default::default()
+        };
+        e.header.frame = 100_051;
+        m.fault_estimate(&e);
+        // The same mask again is not a new isolation.
+        m.fault_estimate(&e);
+        let s = m.snapshot();
+        let kinds: Vec<&str> = s.events.iter().map(|e| e.kind.as_str()).collect();
+        assert_eq!(kinds, ["fault", "injection", "isolation"]);
+        assert_eq!(s.events[0].text, "motor 1 loss 1.00 (scenario)");
+        assert_eq!(s.events[1].text, "motor 3 noise σ 20.0 rad/s (injected)");
+        assert_eq!(s.events[1].motor, Some(3));
+        assert!((s.events[2].t_s - 100.051).abs() < 1e-9);
+        assert_eq!(s.rejected_events, 2);
+    }
+
+    #[test]
+    fn the_event_list_keeps_the_most_recent() {
+        let mut m = MonitorState::new("r", "s", "sta", "realtime");
+        for k in 0..(MAX_EVENTS as u64 + 5) {
+            m.event(&Event {
+                kind: EVENT_INJECTION,
+                frame: k,
+                motor: 2,
+                code: INJECT_CLEAR,
+                ..Event::default()
+            });
+        }
+        let s = m.snapshot();
+        assert_eq!(s.events.len(), MAX_EVENTS);
+        assert_eq!(s.events[0].frame, 5);
+        assert_eq!(s.events[MAX_EVENTS - 1].frame, MAX_EVENTS as u64 + 4);
+    }
+
+    #[test]
+    fn a_stage_without_heartbeat_shows_silent() {
+        let mut m = MonitorState::new("r", "s", "sta", "realtime");
+        m.set_time(5);
+        m.status(&status(Stage::Fdd, STATUS_RUNNING, 3, 10, 5));
+        assert_eq!(m.snapshot().stages[Stage::Fdd as usize].state, "running");
+        m.set_time(5 + 2 * SILENT_AFTER_NS);
+        assert_eq!(m.snapshot().stages[Stage::Fdd as usize].state, "silent");
+    }
+
+    #[test]
+    fn the_vehicle_view_follows_the_samples() {
+        let mut m = MonitorState::new("r", "s", "hybrid", "realtime");
+        m.virtual_input(&VirtualInput {
+            position_ref_m: [1.0, 0.0, 2.0],
+            ..Default::default()
+        });
+        m.state(&StateSample {
+            position_m: [1.0, 0.0, 2.003],
+            ..Default::default()
+        });
+        m.fault_estimate(&FaultEstimate {
+            failed_mask: 0b0000_0101,
+            ..Default::default()
+        });
+        let v = m.snapshot().vehicle;
+        assert!((v.error_m - 0.003).abs() < 1e-12);
+        assert_eq!(v.failed_motors, vec![1, 3]);
+        assert!(render_text(&m.snapshot()).contains("failed motors [1, 3]"));
+    }
+
+    #[test]
+    fn plant_telemetry_charges_deadline_misses_to_each_stage() {
+        let mut m = MonitorState::new("r", "s", "sta", "realtime");
+        m.telemetry(&Telemetry {
+            stage: Stage::Plant as u32,
+            attributed_misses: [1, 2, 3, 4],
+            ..Default::default()
+        });
+        let misses: Vec<u64> = m
+            .snapshot()
+            .stages
+            .iter()
+            .map(|s| s.deadline_misses)
+            .collect();
+        assert_eq!(misses, vec![1, 2, 3, 4]);
+    }
+}
