@@ -212,3 +212,109 @@ fn with_no_run_the_monitor_says_so() {
     assert_ne!(out.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no live run"));
 }
+
+/// Proves the full-screen TUI works on a real terminal (a pseudo-terminal from `script`):
+/// it attaches, draws every stage and the keys line, pauses on `p`, quits on `q` with exit
+/// code 0 and restores the terminal (leaves the alternate screen).
+#[test]
+fn the_tui_draws_pauses_and_quits_on_q() {
+    use std::io::{Read as _, Write as _};
+    use std::sync::{Arc, Mutex};
+    let _serial = one_run_at_a_time();
+    let dir = scratch("monitor-tui");
+    let out = dir.join("run");
+    let run = Command::new(bin("octo"))
+        .args([
+            "run",
+            "-s",
+            scenario("total-loss").to_str().unwrap(),
+            "-m",
+            "hybrid",
+            "--mode",
+            "realtime",
+            "--duration-s",
+            "8",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    wait_until_started(&out, "octo-plant");
+    let id = octo_runtime::spec::RunSpec::load(&out).unwrap().run_id;
+    let command = format!(
+        "stty cols 120 rows 40; exec {} monitor --run {id}",
+        bin("octo").display()
+    );
+    let mut tui = Command::new("script")
+        .args(["-qfec", &command, "/dev/null"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("`script` (util-linux / bsdutils) is needed for this test");
+    let screen = Arc::new(Mutex::new(Vec::new()));
+    let mut stdout = tui.stdout.take().unwrap();
+    let sink = Arc::clone(&screen);
+    let reader = std::thread::spawn(move || {
+        let mut buf = [0u8; 4096];
+        while let Ok(n) = stdout.read(&mut buf) {
+            if n == 0 {
+                break;
+            }
+            sink.lock().unwrap().extend_from_slice(&buf[..n]);
+        }
+    });
+    let shown = |needle: &str| String::from_utf8_lossy(&screen.lock().unwrap()).contains(needle);
+    // Hang guard only (never a performance bound): the run itself lasts 8 s.
+    let wait_for = |needle: &str| {
+        for _ in 0..600 {
+            if shown(needle) {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        panic!(
+            "the TUI never showed {needle:?}:\n{}",
+            String::from_utf8_lossy(&screen.lock().unwrap())
+        );
+    };
+    wait_for("allocator");
+    let mut keys = tui.stdin.take().unwrap();
+    keys.write_all(b"p").unwrap();
+    keys.flush().unwrap();
+    wait_for("PAUSED");
+    keys.write_all(b"q").unwrap();
+    keys.flush().unwrap();
+    // Hang guard: a TUI that ignores `q` stays up after the run; kill it and fail.
+    let mut status = None;
+    for _ in 0..600 {
+        status = tui.try_wait().unwrap();
+        if status.is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let Some(status) = status else {
+        let _ = tui.kill();
+        panic!("the TUI did not quit on q");
+    };
+    reader.join().unwrap();
+    assert!(status.success(), "{status}");
+    for needle in [
+        // ratatui moves the cursor over blank cells: look for single words.
+        "\x1b[?1049h",
+        "quit",
+        "pause/resume",
+        "plant",
+        "controller",
+        "fdd",
+        "rotor",
+        "residual",
+        "\x1b[?1049l",
+    ] {
+        assert!(shown(needle), "{needle:?} missing");
+    }
+    let _ = run.wait_with_output().unwrap();
+}
