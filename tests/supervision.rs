@@ -8,7 +8,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use octo_tests::{
-    assert_namespace_gone, bin, one_run_at_a_time, pids_of, run_realtime_scenario, scenario,
+    assert_namespace_gone, bin, octo, one_run_at_a_time, pids_of, run_realtime_scenario, scenario,
     scratch, wait_until_started,
 };
 
@@ -39,7 +39,8 @@ fn start_run(out: &Path, extra: &[&str]) -> std::process::Child {
 
 /// Proves SIGKILL of the controller, then the FDD, then the allocator in a real-time run is
 /// detected each time, the service is restarted, the run completes, the vehicle does not crash,
-/// and each incident is in the summary with its outage.
+/// and each incident is in the summary with its outage; a monitor shows the incidents and
+/// restarts in order and one restart per stage.
 #[test]
 fn killed_stages_are_restarted_and_recorded_in_real_time() {
     let _serial = one_run_at_a_time();
@@ -57,6 +58,46 @@ fn killed_stages_are_restarted_and_recorded_in_real_time() {
         assert_eq!(pids.len(), 1, "{name}: {pids:?}");
         sigkill(pids[0]);
     }
+    // A monitor attached now sees the three incidents and restarts (from the events topic's
+    // history) and counts one restart per stage; polled until it does or the run is over.
+    let id = octo_runtime::spec::RunSpec::load(&out).unwrap().run_id;
+    let mut seen = None;
+    while octo_supervisor::live_runs().iter().any(|r| r.run_id == id) {
+        let m = octo(&["monitor", "--once", "--json", "--run", &id]);
+        let Ok(snap) = serde_json::from_slice::<serde_json::Value>(&m.stdout) else {
+            break;
+        };
+        let restarts: Vec<u64> = (1..4)
+            .map(|i| snap["stages"][i]["restarts"].as_u64().unwrap_or(0))
+            .collect();
+        if restarts == [1, 1, 1] {
+            seen = Some(snap);
+            break;
+        }
+    }
+    let snap = seen.expect("the monitor never showed one restart for each stage");
+    let events: Vec<(String, String)> = snap["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["kind"] == "incident" || e["kind"] == "restart")
+        .map(|e| {
+            (
+                e["kind"].as_str().unwrap().to_string(),
+                e["stage"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    let expected: Vec<(String, String)> = ["controller", "fdd", "allocator"]
+        .iter()
+        .flat_map(|s| {
+            [
+                ("incident".to_string(), s.to_string()),
+                ("restart".to_string(), s.to_string()),
+            ]
+        })
+        .collect();
+    assert_eq!(events, expected, "{snap}");
     let output = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");

@@ -9,8 +9,8 @@ use shared_types::FRAME_PERIOD_S;
 use shared_types::messages::{
     ACTION_FAIL_STOP, ACTION_GAVE_UP, ACTION_RESTART, EVENT_FAULT, EVENT_INCIDENT, EVENT_INJECTION,
     EVENT_RESTART, Event, FaultEstimate, INJECT_CLEAR, INJECT_LOSS, INJECT_NOISE, MotorCommand,
-    STATUS_FAILED, STATUS_FINISHED, STATUS_READY, STATUS_RUNNING, Stage, StateSample, Status,
-    Telemetry, Validate, VirtualInput,
+    NOT_DETECTED, STATUS_FAILED, STATUS_FINISHED, STATUS_READY, STATUS_RUNNING, Stage, StateSample,
+    Status, Telemetry, Validate, VirtualInput,
 };
 use shared_types::metrics::distance;
 
@@ -119,6 +119,8 @@ pub struct MonitorState {
     vehicle: VehicleView,
     events: VecDeque<EventView>,
     rejected_events: u64,
+    /// A fault estimate has been seen (isolations after it are seen as they happen).
+    seen_estimate: bool,
     now_ns: u64,
 }
 
@@ -179,11 +181,18 @@ impl MonitorState {
         }
     }
 
+    /// Adds an event in frame order (history from several publishers arrives publisher by
+    /// publisher), dropping the oldest beyond [`MAX_EVENTS`].
     fn push_event(&mut self, e: EventView) {
-        if self.events.len() == MAX_EVENTS {
+        let at = self
+            .events
+            .iter()
+            .rposition(|x| x.frame <= e.frame)
+            .map_or(0, |i| i + 1);
+        self.events.insert(at, e);
+        if self.events.len() > MAX_EVENTS {
             self.events.pop_front();
         }
-        self.events.push_back(e);
     }
 
     /// An event of the run (plant, supervisor).
@@ -341,16 +350,40 @@ impl MonitorState {
             .copied()
             .filter(|m| !self.vehicle.failed_motors.contains(m))
             .collect();
-        for m in new {
+        // The frame of the FDD's latest isolation (the estimate's own frame if it has none).
+        let frame = if e.detected_frame == NOT_DETECTED {
+            e.header.frame
+        } else {
+            e.detected_frame
+        };
+        if !self.seen_estimate && !new.is_empty() {
+            // Attached late: the isolations happened before; only the latest one's frame is
+            // known.
+            let list: Vec<String> = new.iter().map(|m| m.to_string()).collect();
             self.push_event(EventView {
-                t_s: e.header.frame as f64 * FRAME_PERIOD_S,
-                frame: e.header.frame,
+                t_s: frame as f64 * FRAME_PERIOD_S,
+                frame,
                 kind: "isolation".to_string(),
                 stage: None,
-                motor: Some(m),
-                text: format!("FDD declared motor {m} failed"),
+                motor: (new.len() == 1).then(|| new[0]),
+                text: format!(
+                    "FDD had declared motor {} failed before the monitor attached (latest at this time)",
+                    list.join(", ")
+                ),
             });
+        } else {
+            for m in new {
+                self.push_event(EventView {
+                    t_s: frame as f64 * FRAME_PERIOD_S,
+                    frame,
+                    kind: "isolation".to_string(),
+                    stage: None,
+                    motor: Some(m),
+                    text: format!("FDD declared motor {m} failed"),
+                });
+            }
         }
+        self.seen_estimate = true;
         self.vehicle.failed_motors = failed;
     }
 
@@ -591,22 +624,66 @@ mod tests {
             kind: 99,
             ..Event::default()
         });
+        m.fault_estimate(&FaultEstimate::default());
         let mut e = FaultEstimate {
             failed_mask: 0b0000_0001,
+            detected_frame: 100_051,
             ..Default::default()
         };
-        e.header.frame = 100_051;
+        e.header.frame = 100_060;
         m.fault_estimate(&e);
         // The same mask again is not a new isolation.
         m.fault_estimate(&e);
         let s = m.snapshot();
         let kinds: Vec<&str> = s.events.iter().map(|e| e.kind.as_str()).collect();
-        assert_eq!(kinds, ["fault", "injection", "isolation"]);
+        assert_eq!(kinds, ["fault", "isolation", "injection"]);
         assert_eq!(s.events[0].text, "motor 1 loss 1.00 (scenario)");
-        assert_eq!(s.events[1].text, "motor 3 noise σ 20.0 rad/s (injected)");
-        assert_eq!(s.events[1].motor, Some(3));
-        assert!((s.events[2].t_s - 100.051).abs() < 1e-9);
+        assert_eq!(s.events[2].text, "motor 3 noise σ 20.0 rad/s (injected)");
+        assert_eq!(s.events[2].motor, Some(3));
+        assert!((s.events[1].t_s - 100.051).abs() < 1e-9);
+        assert_eq!(s.events[1].text, "FDD declared motor 1 failed");
         assert_eq!(s.rejected_events, 2);
+    }
+
+    #[test]
+    fn events_are_kept_in_frame_order_and_late_isolations_say_so() {
+        let mut m = MonitorState::new("r", "s", "hybrid", "realtime");
+        // History arrives per publisher: the supervisor's, then the plant's.
+        m.event(&incident(Stage::Controller, 5, ACTION_RESTART));
+        m.event(&Event {
+            kind: EVENT_FAULT,
+            frame: 75_000,
+            motor: 1,
+            code: INJECT_LOSS,
+            value: 1.0,
+            ..Event::default()
+        });
+        m.event(&Event {
+            kind: EVENT_INJECTION,
+            frame: 1_000,
+            motor: 6,
+            code: INJECT_NOISE,
+            value: 20.0,
+            ..Event::default()
+        });
+        // The first estimate seen already has motors 1 and 5 failed.
+        let mut e = FaultEstimate {
+            failed_mask: 0b0001_0001,
+            detected_frame: 150_048,
+            ..Default::default()
+        };
+        e.header.frame = 160_000;
+        m.fault_estimate(&e);
+        let s = m.snapshot();
+        let frames: Vec<u64> = s.events.iter().map(|e| e.frame).collect();
+        assert_eq!(frames, [1_000, 2_500, 75_000, 150_048]);
+        let late = &s.events[3];
+        assert_eq!(late.motor, None);
+        assert!(late.text.contains("motor 1, 5"), "{late:?}");
+        assert!(
+            late.text.contains("before the monitor attached"),
+            "{late:?}"
+        );
     }
 
     #[test]

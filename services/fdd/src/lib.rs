@@ -45,6 +45,12 @@ pub struct DetectorConfig {
     /// After an isolation, frames to wait for the observer to settle on the new fault model
     /// before taking the residual as the new baseline and re-arming.
     pub settle_frames: u32,
+    /// Frames that may be missing between two samples (a stage that fell behind in real time
+    /// takes the newest sample) and still be integrated over as one step.
+    pub max_bridged_gap_frames: u32,
+    /// After a longer gap the observer restarts on the measurement and decisions are held
+    /// this many frames while it converges (the baseline is kept).
+    pub resync_frames: u32,
 }
 
 /// Residual thresholds, rad. Chosen from fault-free flights: three times the largest residual
@@ -64,6 +70,8 @@ impl Default for DetectorConfig {
             yaw_wait_frames: 150,
             baseline_time_constant_s: 5.0,
             settle_frames: 300,
+            max_bridged_gap_frames: 4,
+            resync_frames: 200,
         }
     }
 }
@@ -77,6 +85,8 @@ enum Phase {
     Confirming { since: u64, below: u32 },
     /// A motor was just isolated at `since`; the observer settles on the new fault model.
     Settling { since: u64 },
+    /// The observer restarted after a gap in the samples; no decision before `until`.
+    Resync { until: u64 },
 }
 
 /// The detector: observer, baseline, thresholds, isolation, health estimate.
@@ -98,6 +108,7 @@ pub struct FaultDetector {
     detected_frame: u64,
     baseline: [f64; 3],
     phase: Phase,
+    last_frame: Option<u64>,
 }
 
 impl FaultDetector {
@@ -112,6 +123,7 @@ impl FaultDetector {
             detected_frame: NOT_DETECTED,
             baseline: [0.0; 3],
             phase: Phase::Armed { above: 0 },
+            last_frame: None,
         }
     }
 
@@ -139,12 +151,36 @@ impl FaultDetector {
 
     /// Takes frame k's state sample, returns the fault estimate of frame k. Its residuals are
     /// relative to the baseline: what the thresholds are compared with.
+    ///
+    /// `dt_s` is the frame period. Frames missing since the previous sample (real time: the
+    /// stage fell behind and took the newest) are integrated over as one longer step when at
+    /// most `max_bridged_gap_frames`; after a longer gap the observer restarts on this sample
+    /// and the detector holds its decisions for `resync_frames` (the jump of the state across
+    /// the gap is not a fault).
     pub fn step(&mut self, sample: &StateSample, dt_s: f64) -> FaultEstimate {
-        let raw = self.observer.step(sample, &self.health, dt_s);
+        let frame = sample.header.frame;
+        let gap = self
+            .last_frame
+            .map_or(1, |last| frame.saturating_sub(last).max(1));
+        self.last_frame = Some(frame);
+        if gap > u64::from(self.config.max_bridged_gap_frames) {
+            self.observer.restart();
+            self.phase = match self.phase {
+                // Still settling on a new fault model: start the settling window again.
+                Phase::Settling { .. } => Phase::Settling { since: frame },
+                _ => Phase::Resync {
+                    until: frame + u64::from(self.config.resync_frames),
+                },
+            };
+        }
+        let raw = self.observer.step(
+            sample,
+            &self.health,
+            dt_s * gap.min(u64::from(self.config.max_bridged_gap_frames)) as f64,
+        );
         let r: [f64; 3] = std::array::from_fn(|k| raw[k] - self.baseline[k]);
         let th = self.config.threshold_rad;
         let roll_pitch_above = r[0].abs() > th[0] || r[1].abs() > th[1];
-        let frame = sample.header.frame;
         let n = self.config.persistence_frames;
         self.phase = match self.phase {
             Phase::Armed { above } => {
@@ -179,6 +215,13 @@ impl FaultDetector {
                     Phase::Settling { since: frame }
                 } else {
                     Phase::Confirming { since, below }
+                }
+            }
+            Phase::Resync { until } => {
+                if frame >= until {
+                    Phase::Armed { above: 0 }
+                } else {
+                    Phase::Resync { until }
                 }
             }
             Phase::Settling { since } => {

@@ -188,6 +188,12 @@ impl ThauObserver {
         u
     }
 
+    /// Forgets the estimate: the next sample initialises it on the measurement again (after a
+    /// gap in the samples too long to integrate over).
+    pub fn restart(&mut self) {
+        self.last = None;
+    }
+
     /// The current estimate.
     pub fn state(&self) -> &ObserverState {
         &self.state

@@ -111,3 +111,75 @@ fn no_detection_in_fault_free_open_loop_hover() {
         plant.step(&hover);
     }
 }
+
+/// Flies the fault-free helix (STA, fixed allocation) for `frames` frames, with a total loss of
+/// `fault` at `fault_t_s` if given, showing the detector only the frames `seen` lets through —
+/// as in real time, where a stage that fell behind takes the newest sample and skips the rest.
+/// Returns the first (mask, frame) detected, or with `check_residuals` (0, frame) of the first
+/// roll or pitch residual above its threshold.
+fn fly_with_gaps(
+    frames: u64,
+    fault: Option<(u8, f64)>,
+    seen: impl Fn(u64) -> bool,
+    check_residuals: bool,
+) -> Option<(u8, u64)> {
+    let mut scenario = shared_types::scenario::Scenario::from_toml_str(include_str!(
+        "../../../launch/scenarios/fault-free.toml"
+    ))
+    .unwrap();
+    if let Some((motor, t_s)) = fault {
+        scenario.faults.push(FaultSpec {
+            t_s,
+            motor,
+            loss: Some(1.0),
+            noise_sigma_rad_s: None,
+        });
+    }
+    let params = scenario.vehicle;
+    let alloc = octo_allocator::FixedAllocator::new(&params).unwrap();
+    let mut plant = Plant::for_scenario(&scenario).unwrap();
+    let mut ctrl = FlightController::new(Method::Sta, params, scenario.trajectory);
+    let mut fdd = FaultDetector::new(params, DetectorConfig::default());
+    for k in 0..frames {
+        let y = plant.measure();
+        let u = ctrl.step(&y, FRAME_PERIOD_S);
+        if seen(k) {
+            let e = fdd.step(&y, FRAME_PERIOD_S);
+            let th = DEFAULT_THRESHOLDS_RAD;
+            if check_residuals
+                && (e.residual_rad[0].abs() > th[0] || e.residual_rad[1].abs() > th[1])
+            {
+                return Some((0, k));
+            }
+            if e.failed_mask != 0 {
+                return Some((e.failed_mask, e.detected_frame));
+            }
+        }
+        plant.step(&alloc.allocate(u.thrust_n, &u.torque_n_m));
+    }
+    None
+}
+
+#[test]
+fn skipped_frames_raise_no_false_alarm() {
+    // One gap of 150 frames during the take-off (a host stall while the plant catches up),
+    // one of 40 later, and two frames skipped out of every seven for a second.
+    let skipped = |k: u64| {
+        (150..300).contains(&k)
+            || (5000..5040).contains(&k)
+            || ((8000..9000).contains(&k) && k % 7 < 2)
+    };
+    let seen = |k: u64| !skipped(k);
+    // Not even a residual above threshold: the jump across a gap is not taken for a fault.
+    assert_eq!(fly_with_gaps(12_000, None, seen, true), None);
+}
+
+#[test]
+fn a_fault_after_skipped_frames_is_still_isolated() {
+    let skipped =
+        |k: u64| (150..300).contains(&k) || ((2000..2100).contains(&k) && k.is_multiple_of(3));
+    let seen = |k: u64| !skipped(k);
+    let (mask, frame) = fly_with_gaps(12_000, Some((6, 3.0)), seen, false).expect("not detected");
+    assert_eq!(mask, 1 << 5);
+    assert!(frame >= 3000, "{frame}");
+}
