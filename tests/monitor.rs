@@ -141,10 +141,13 @@ fn watch_inject_and_see_motor_3_isolated() {
     assert_namespace_gone(&out);
 }
 
-/// Proves attaching and detaching a monitor does not change a lockstep run: same digest as
-/// the in-process simulator with a monitor following it throughout.
+/// Proves attaching and detaching monitors does not change a lockstep run: a 400 s total-loss
+/// `hybrid` run with a monitor following it and detached by Ctrl-C (exit 0), a `--once`
+/// snapshot, and a monitor whose reader closes the pipe (exit 0) keeps the in-process
+/// simulator's digest.
 #[test]
-fn a_monitor_does_not_change_the_run() {
+fn monitors_attaching_and_detaching_do_not_change_the_run() {
+    use std::io::BufRead as _;
     let _serial = one_run_at_a_time();
     let dir = scratch("monitor-digest");
     let out = dir.join("run");
@@ -156,10 +159,6 @@ fn a_monitor_does_not_change_the_run() {
             f.to_str().unwrap(),
             "-m",
             "hybrid",
-            "--wait",
-            "block",
-            "--duration-s",
-            "80",
             "--json",
             "--out",
         ])
@@ -170,39 +169,64 @@ fn a_monitor_does_not_change_the_run() {
         .unwrap();
     wait_until_started(&out, "octo-plant");
     let id = octo_runtime::spec::RunSpec::load(&out).unwrap().run_id;
-    let monitor = Command::new(bin("octo"))
-        .args([
-            "monitor",
-            "--follow",
-            "--json",
-            "--interval-ms",
-            "100",
-            "--run",
-            &id,
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
+    let follow = || {
+        Command::new(bin("octo"))
+            .args([
+                "monitor",
+                "--follow",
+                "--json",
+                "--interval-ms",
+                "100",
+                "--run",
+                &id,
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    // First monitor: one snapshot of the running run, then detached by SIGINT.
+    let mut first = follow();
+    let mut lines = std::io::BufReader::new(first.stdout.take().unwrap()).lines();
+    let line = lines
+        .next()
+        .expect("the first monitor printed nothing")
         .unwrap();
+    let snap: serde_json::Value = serde_json::from_str(&line).unwrap();
+    assert_eq!(snap["run_id"], id.as_str());
+    // SAFETY: signalling our own child.
+    #[allow(unsafe_code)]
+    unsafe {
+        libc::kill(first.id() as i32, libc::SIGINT);
+    }
+    assert!(first.wait().unwrap().success(), "Ctrl-C detaches cleanly");
+    drop(lines);
+    let _ = octo(&["monitor", "--once", "--json", "--run", &id]);
+    // Second: its reader goes away after one line (`| head -1`); it detaches, exit code 0.
+    let mut second = follow();
+    let line = std::io::BufReader::new(second.stdout.take().unwrap())
+        .lines()
+        .next();
+    assert!(line.is_some(), "the second monitor printed nothing");
+    assert!(
+        second.wait().unwrap().success(),
+        "a closed pipe detaches cleanly"
+    );
     let run_out = run.wait_with_output().unwrap();
-    let monitor_out = monitor.wait_with_output().unwrap();
     assert!(run_out.status.success());
-    let lines = String::from_utf8_lossy(&monitor_out.stdout).lines().count();
-    assert!(lines >= 1, "the monitor followed the run");
-    let with_monitor: serde_json::Value = serde_json::from_slice(&run_out.stdout).unwrap();
+    let with_monitors: serde_json::Value = serde_json::from_slice(&run_out.stdout).unwrap();
     let sim = octo_json(&[
         "sim",
         "-s",
         f.to_str().unwrap(),
         "-m",
         "hybrid",
-        "--duration-s",
-        "80",
         "--json",
         "--out",
         dir.join("sim").to_str().unwrap(),
     ]);
-    assert_eq!(with_monitor["trajectory_digest"], sim["trajectory_digest"]);
+    assert_eq!(with_monitors["trajectory_digest"], sim["trajectory_digest"]);
+    assert_namespace_gone(&out);
 }
 
 /// Proves the monitor says so and exits non-zero when there is nothing to attach to.

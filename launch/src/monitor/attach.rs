@@ -87,8 +87,27 @@ pub fn state_for(run: &LiveRun) -> MonitorState {
 const WARM_UP: Duration = Duration::from_millis(350);
 
 /// Prints snapshots (text or one JSON object per line) every `interval`, or one with `once`,
-/// until the run ends or `interrupt` is set.
+/// until the run ends, `interrupt` is set or stdout is closed.
 pub fn print(
+    run: &LiveRun,
+    once: bool,
+    json: bool,
+    interval: Duration,
+    interrupt: &AtomicBool,
+) -> anyhow::Result<()> {
+    match print_until_done(run, once, json, interval, interrupt) {
+        // The reader went away (`octo monitor --follow --json | head -1`): detach quietly.
+        Err(e)
+            if e.downcast_ref::<std::io::Error>()
+                .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe) =>
+        {
+            Ok(())
+        }
+        other => other,
+    }
+}
+
+fn print_until_done(
     run: &LiveRun,
     once: bool,
     json: bool,
