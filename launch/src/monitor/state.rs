@@ -509,38 +509,19 @@ mod tests {
     fn rates_come_from_successive_heartbeats() {
         let mut m = MonitorState::new("r", "s", "sta", "realtime");
         m.set_time(1);
-        m.status(&status(
-            Stage::Controller,
-            STATUS_RUNNING,
-            10,
-            1000,
-            1_000_000_000,
-        ));
-        m.status(&status(
-            Stage::Controller,
-            STATUS_RUNNING,
-            10,
-            1100,
-            1_100_000_000,
-        ));
-        let c = &m.snapshot().stages[Stage::Controller as usize];
-        assert!((c.rate_hz - 1000.0).abs() < 1e-6, "{c:?}");
+        let beat =
+            |pid, frame, stamp_ns| status(Stage::Controller, STATUS_RUNNING, pid, frame, stamp_ns);
+        let rate = |m: &MonitorState| m.snapshot().stages[Stage::Controller as usize].rate_hz;
+        m.status(&beat(10, 1000, 1_000_000_000));
+        m.status(&beat(10, 1100, 1_100_000_000));
+        assert!((rate(&m) - 1000.0).abs() < 1e-6, "{}", rate(&m));
         // A new process starts a new rate measurement (no rate across two processes, none
         // from its start report at frame 0 to its first heartbeat after catching up).
-        let restarted =
-            |frame, stamp_ns| status(Stage::Controller, STATUS_RUNNING, 11, frame, stamp_ns);
-        m.status(&restarted(0, 1_150_000_000));
-        m.status(&restarted(1500, 1_200_000_000));
-        assert_eq!(m.snapshot().stages[Stage::Controller as usize].rate_hz, 0.0);
-        m.status(&status(
-            Stage::Controller,
-            STATUS_RUNNING,
-            11,
-            1550,
-            1_300_000_000,
-        ));
-        let c = &m.snapshot().stages[Stage::Controller as usize];
-        assert!((c.rate_hz - 500.0).abs() < 1e-6, "{c:?}");
+        m.status(&beat(11, 0, 1_150_000_000));
+        m.status(&beat(11, 1500, 1_200_000_000));
+        assert_eq!(rate(&m), 0.0);
+        m.status(&beat(11, 1550, 1_300_000_000));
+        assert!((rate(&m) - 500.0).abs() < 1e-6, "{}", rate(&m));
     }
 
     fn incident(stage: Stage, pid: u32, code: u32) -> Event {
