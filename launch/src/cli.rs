@@ -31,8 +31,13 @@ pub enum Command {
     /// Fly every method through the paper's four scenarios in-process (in parallel) and write
     /// the comparison table (Markdown and JSON) with each run's folder.
     Compare(CompareArgs),
-    /// Attach read-only to a live run: every stage's health and the vehicle's state, as text
-    /// or JSON, once or following the run.
+    /// Attach read-only to a live run: every stage's health, the vehicle's state and the recent
+    /// injections, faults and incidents.
+    ///
+    /// On a terminal it opens a full-screen view refreshed every interval (keys: q quit,
+    /// p pause/resume); with --once, --follow or --json, or when stdout is not a terminal, it
+    /// prints snapshots instead. The JSON fields are listed in the README ("Watching a live
+    /// run"). Exit code 1 when there is no live run to attach to.
     Monitor(MonitorArgs),
     /// Inject an actuator fault into a running run (`octo run`, lockstep or real time): the
     /// plant applies it at a frame boundary and records it in the summary's `injections`.
@@ -46,10 +51,6 @@ pub enum Command {
 }
 
 /// Arguments of `octo monitor`.
-///
-/// On a terminal it opens a full-screen view (keys: q quit, p pause/resume) refreshed every
-/// interval; with --once, --follow or --json, or when stdout is not a terminal, it prints
-/// snapshots instead (fields: see the README, "Watching a run").
 #[derive(Debug, clap::Args)]
 pub struct MonitorArgs {
     /// The run (its id, as listed when several are live).
