@@ -21,7 +21,8 @@ block="$work/block.md"
   echo "Measured with \`OCTO_README=README.md launch/realtime-check.sh $duration\` (total-loss, hybrid, ${duration} s at 1 kHz, then the same in lockstep):"
   echo
   echo '```'
-  grep -E '^(realtime|plant tick|plant wake|  )' "$work/rt.txt"
+  grep -E '^(realtime|plant tick|plant wake|  |fault at)' "$work/rt.txt"
+  grep -oE 'false alarms [0-9]+' "$work/rt.txt" | sed 's/^/FDD: /'
   echo "against lockstep: $diff_line"
   echo '```'
 } > "$block"

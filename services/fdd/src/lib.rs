@@ -71,7 +71,7 @@ impl Default for DetectorConfig {
             baseline_time_constant_s: 5.0,
             settle_frames: 300,
             max_bridged_gap_frames: 4,
-            resync_frames: 200,
+            resync_frames: 25,
         }
     }
 }

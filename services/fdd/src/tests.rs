@@ -182,4 +182,12 @@ fn a_fault_after_skipped_frames_is_still_isolated() {
     let (mask, frame) = fly_with_gaps(12_000, Some((6, 3.0)), seen, false).expect("not detected");
     assert_eq!(mask, 1 << 5);
     assert!(frame >= 3000, "{frame}");
+    // A fault that begins inside a long gap is found after it, as the right motor.
+    for motor in [1, 4, 6, 7] {
+        let skipped = |k: u64| (2950..3100).contains(&k);
+        let (mask, frame) = fly_with_gaps(12_000, Some((motor, 3.0)), |k| !skipped(k), false)
+            .unwrap_or_else(|| panic!("motor {motor} not detected"));
+        assert_eq!(mask, 1 << (motor - 1), "motor {motor}");
+        assert!(frame >= 3100, "{frame}");
+    }
 }
