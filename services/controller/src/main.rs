@@ -3,18 +3,20 @@
 
 use octo_controller::FlightController;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
-use octo_runtime::stage::run_transform;
-use shared_types::FRAME_PERIOD_S;
+use octo_runtime::stage::{FrameGap, run_transform};
 use shared_types::messages::{Stage, StateSample, service_names as names};
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let s = &ctx.spec;
     let mut controller = FlightController::new(s.method, s.scenario.vehicle, s.scenario.trajectory);
+    // In real time the controller may skip frames (it takes the newest state): its
+    // integrators step over the time actually spanned. In lockstep every step is one frame.
+    let mut gap = FrameGap::default();
     run_transform(
         ctx,
         names::STATE,
         names::VIRTUAL_INPUT,
-        |state: &StateSample| controller.step(state, FRAME_PERIOD_S),
+        |state: &StateSample| controller.step(state, gap.dt_s(state.header.frame)),
     )
 }
 
