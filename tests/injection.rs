@@ -3,36 +3,19 @@
 //! nothing. (The real-time injection, watched with `octo monitor`, is in `monitor.rs`.)
 
 use octo_tests::{
-    assert_namespace_gone, bin, octo, octo_json, one_run_at_a_time, scratch, wait_until_started,
+    assert_namespace_gone, hover_scenario, octo, octo_json, one_run_at_a_time, scratch, spawn_run,
+    wait_until_started,
 };
-use std::process::{Command, Stdio};
-
-const HOVER_600_S: &str = "name = \"hover\"\nduration_s = 600.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n";
 
 /// One lockstep `hybrid` hover of 600 s with a total loss of motor 5 injected by `octo inject
 /// --at-s 500` right after the start; its summary, or `None` when the injection reached the
 /// plant only after frame 500 000 (the machine stalled for seconds: a precondition, not a
 /// result).
 fn lockstep_run_with_injection(dir: &std::path::Path) -> Option<serde_json::Value> {
-    let f = dir.join("hover.toml");
-    std::fs::write(&f, HOVER_600_S).unwrap();
+    let f = hover_scenario(dir, "hover", 600.0, "");
     let out = dir.join("run");
     let _ = std::fs::remove_dir_all(&out);
-    let child = Command::new(bin("octo"))
-        .args([
-            "run",
-            "-s",
-            f.to_str().unwrap(),
-            "-m",
-            "hybrid",
-            "--json",
-            "--out",
-        ])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let child = spawn_run(&f, &["-m", "hybrid", "--json"], &out);
     wait_until_started(&out, "octo-plant");
     let spec = octo_runtime::spec::RunSpec::load(&out).unwrap();
     let inject = octo(&[
@@ -78,12 +61,12 @@ fn an_injection_in_lockstep_equals_the_scenario_fault() {
     assert_eq!(fault["isolated_motor"], 5, "{s}");
     assert_eq!(s["false_alarms"], 0);
 
-    let planned = dir.join("hover-fault.toml");
-    std::fs::write(
-        &planned,
-        format!("{HOVER_600_S}[[faults]]\nt_s = 500.0\nmotor = 5\nloss = 1.0\n"),
-    )
-    .unwrap();
+    let planned = hover_scenario(
+        &dir,
+        "hover-fault",
+        600.0,
+        "[[faults]]\nt_s = 500.0\nmotor = 5\nloss = 1.0\n",
+    );
     let sim = octo_json(&[
         "sim",
         "-s",

@@ -4,8 +4,8 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use octo_tests::{
-    assert_namespace_gone, bin, octo, octo_json, one_run_at_a_time, scenario, scratch,
-    wait_until_started,
+    assert_namespace_gone, bin, hover_scenario, octo, octo_json, one_run_at_a_time, scenario,
+    scratch, spawn_run, wait_until_started,
 };
 
 fn snapshot(run_id: &str) -> serde_json::Value {
@@ -27,30 +27,9 @@ fn snapshot(run_id: &str) -> serde_json::Value {
 fn watch_inject_and_see_motor_3_isolated() {
     let _serial = one_run_at_a_time();
     let dir = scratch("monitor");
-    let f = dir.join("hover.toml");
-    std::fs::write(
-        &f,
-        "name = \"hover\"\nduration_s = 6.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n",
-    )
-    .unwrap();
+    let f = hover_scenario(&dir, "hover", 6.0, "");
     let out = dir.join("run");
-    let child = Command::new(bin("octo"))
-        .args([
-            "run",
-            "-s",
-            f.to_str().unwrap(),
-            "-m",
-            "hybrid",
-            "--mode",
-            "realtime",
-            "--json",
-            "--out",
-        ])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let child = spawn_run(&f, &["-m", "hybrid", "--mode", "realtime", "--json"], &out);
     wait_until_started(&out, "octo-plant");
     std::thread::sleep(Duration::from_millis(300));
     let id = octo_runtime::spec::RunSpec::load(&out).unwrap().run_id;
@@ -152,21 +131,7 @@ fn monitors_attaching_and_detaching_do_not_change_the_run() {
     let dir = scratch("monitor-digest");
     let out = dir.join("run");
     let f = scenario("total-loss");
-    let run = Command::new(bin("octo"))
-        .args([
-            "run",
-            "-s",
-            f.to_str().unwrap(),
-            "-m",
-            "hybrid",
-            "--json",
-            "--out",
-        ])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let run = spawn_run(&f, &["-m", "hybrid", "--json"], &out);
     wait_until_started(&out, "octo-plant");
     let id = octo_runtime::spec::RunSpec::load(&out).unwrap().run_id;
     let follow = || {
@@ -247,24 +212,11 @@ fn the_tui_draws_pauses_and_quits_on_q() {
     let _serial = one_run_at_a_time();
     let dir = scratch("monitor-tui");
     let out = dir.join("run");
-    let run = Command::new(bin("octo"))
-        .args([
-            "run",
-            "-s",
-            scenario("total-loss").to_str().unwrap(),
-            "-m",
-            "hybrid",
-            "--mode",
-            "realtime",
-            "--duration-s",
-            "8",
-            "--out",
-        ])
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let run = spawn_run(
+        &scenario("total-loss"),
+        &["-m", "hybrid", "--mode", "realtime", "--duration-s", "8"],
+        &out,
+    );
     wait_until_started(&out, "octo-plant");
     let id = octo_runtime::spec::RunSpec::load(&out).unwrap().run_id;
     let command = format!(

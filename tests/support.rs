@@ -157,3 +157,30 @@ pub fn run_realtime_scenario(dir: &Path, toml: &str) -> (serde_json::Value, Path
         out,
     )
 }
+
+/// Starts `octo run -s SCENARIO ARGS… --out OUT` in the background: stdout piped (the summary,
+/// with `--json`), stderr discarded. The caller waits for it.
+pub fn spawn_run(scenario: &Path, args: &[&str], out: &Path) -> std::process::Child {
+    Command::new(bin("octo"))
+        .arg("run")
+        .arg("-s")
+        .arg(scenario)
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("octo run started")
+}
+
+/// Writes a hover scenario at 5 m of `duration_s` into `dir` as `<file>.toml`, with `extra`
+/// TOML appended (e.g. `[[faults]]`), and returns its path.
+pub fn hover_scenario(dir: &Path, file: &str, duration_s: f64, extra: &str) -> PathBuf {
+    let file = dir.join(format!("{file}.toml"));
+    let toml = format!(
+        "name = \"hover\"\nduration_s = {duration_s:?}\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 5.0]\n{extra}"
+    );
+    std::fs::write(&file, toml).expect("scenario written");
+    file
+}
