@@ -120,7 +120,7 @@ fn watch_inject_and_see_motor_3_isolated() {
     assert_namespace_gone(&out);
 }
 
-/// Proves attaching and detaching monitors does not change a lockstep run: a 400 s total-loss
+/// Proves attaching and detaching monitors does not change a lockstep run: a 1000 s total-loss
 /// `hybrid` run with a monitor following it and detached by Ctrl-C (exit 0), a `--once`
 /// snapshot, and a monitor whose reader closes the pipe (exit 0) keeps the in-process
 /// simulator's digest.
@@ -131,7 +131,12 @@ fn monitors_attaching_and_detaching_do_not_change_the_run() {
     let dir = scratch("monitor-digest");
     let out = dir.join("run");
     let f = scenario("total-loss");
-    let run = spawn_run(&f, &["-m", "hybrid", "--json"], &out);
+    // 1000 s (about 10 s of wall time in lockstep): long enough for the three monitors.
+    let run = spawn_run(
+        &f,
+        &["-m", "hybrid", "--duration-s", "1000", "--json"],
+        &out,
+    );
     wait_until_started(&out, "octo-plant");
     let id = octo_runtime::spec::RunSpec::load(&out).unwrap().run_id;
     let follow = || {
@@ -166,7 +171,14 @@ fn monitors_attaching_and_detaching_do_not_change_the_run() {
     }
     assert!(first.wait().unwrap().success(), "Ctrl-C detaches cleanly");
     drop(lines);
-    let _ = octo(&["monitor", "--once", "--json", "--run", &id]);
+    let once = octo(&["monitor", "--once", "--json", "--run", &id]);
+    assert!(
+        once.status.success(),
+        "{}",
+        String::from_utf8_lossy(&once.stderr)
+    );
+    let snap: serde_json::Value = serde_json::from_slice(&once.stdout).unwrap();
+    assert_eq!(snap["mode"], "lockstep");
     // Second: its reader goes away after one line (`| head -1`); it detaches, exit code 0.
     let mut second = follow();
     let line = std::io::BufReader::new(second.stdout.take().unwrap())
@@ -186,6 +198,8 @@ fn monitors_attaching_and_detaching_do_not_change_the_run() {
         f.to_str().unwrap(),
         "-m",
         "hybrid",
+        "--duration-s",
+        "1000",
         "--json",
         "--out",
         dir.join("sim").to_str().unwrap(),

@@ -70,7 +70,7 @@ pub struct EventView {
     pub frame: u64,
     /// `injection` (by `octo inject`), `fault` (planned by the scenario), `incident` (a
     /// service failed), `restart` (the supervisor restarted it), `isolation` (the FDD declared
-    /// a motor failed).
+    /// a motor failed), `reset` (the FDD no longer declares motors failed: it restarted).
     pub kind: String,
     /// The stage concerned (incidents, restarts).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -228,6 +228,9 @@ impl MonitorState {
                         "dead"
                     });
                     t.dead_pid = e.pid;
+                    // Restarts before this failure (a monitor that attached late may not have
+                    // seen their events).
+                    t.view.restarts = t.view.restarts.max(e.count);
                 }
                 ("incident", format!("{stage_name} {} → {action}", e.text()))
             }
@@ -382,6 +385,27 @@ impl MonitorState {
                     text: format!("FDD declared motor {m} failed"),
                 });
             }
+        }
+        let cleared: Vec<String> = self
+            .vehicle
+            .failed_motors
+            .iter()
+            .filter(|m| !failed.contains(m))
+            .map(|m| m.to_string())
+            .collect();
+        if !cleared.is_empty() {
+            // The FDD no longer declares them (its process restarted from scratch).
+            self.push_event(EventView {
+                t_s: e.header.frame as f64 * FRAME_PERIOD_S,
+                frame: e.header.frame,
+                kind: "reset".to_string(),
+                stage: Some("fdd".to_string()),
+                motor: None,
+                text: format!(
+                    "FDD no longer declares motor {} failed (its estimate restarted)",
+                    cleared.join(", ")
+                ),
+            });
         }
         self.seen_estimate = true;
         self.vehicle.failed_motors = failed;
@@ -565,6 +589,12 @@ mod tests {
         assert_eq!(s.stages[Stage::Fdd as usize].restarts, 1);
         assert_eq!(s.events[1].kind, "restart");
         assert!(!m.finished());
+        // Attached late: the incident's count tells the restarts before it.
+        m.event(&Event {
+            count: 2,
+            ..incident(Stage::Allocator, 20, ACTION_RESTART)
+        });
+        assert_eq!(m.snapshot().stages[Stage::Allocator as usize].restarts, 2);
     }
 
     #[test]
@@ -658,6 +688,15 @@ mod tests {
         let s = m.snapshot();
         let frames: Vec<u64> = s.events.iter().map(|e| e.frame).collect();
         assert_eq!(frames, [1_000, 2_500, 75_000, 150_048]);
+        // A restarted FDD forgets its isolations: said as a reset, not silently.
+        let mut fresh = FaultEstimate::default();
+        fresh.header.frame = 170_000;
+        m.fault_estimate(&fresh);
+        let s2 = m.snapshot();
+        let last = s2.events.last().unwrap();
+        assert_eq!(last.kind, "reset");
+        assert!(last.text.contains("motor 1, 5"), "{last:?}");
+        assert!(s2.vehicle.failed_motors.is_empty());
         let late = &s.events[3];
         assert_eq!(late.motor, None);
         assert!(late.text.contains("motor 1, 5"), "{late:?}");

@@ -3,7 +3,8 @@
 
 use octo_controller::FlightController;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
-use octo_runtime::stage::{FrameGap, run_transform};
+use octo_runtime::stage::run_transform;
+use shared_types::FrameGap;
 use shared_types::messages::{Stage, StateSample, service_names as names};
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {

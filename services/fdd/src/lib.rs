@@ -16,9 +16,9 @@ pub mod observer;
 
 use octo_allocator::residual_sign_table;
 use serde::{Deserialize, Serialize};
-use shared_types::ROTOR_COUNT;
 use shared_types::messages::{FaultEstimate, Header, NOT_DETECTED, StateSample};
 use shared_types::params::VehicleParams;
+use shared_types::{FrameGap, ROTOR_COUNT};
 
 pub use observer::{ObserverGains, ThauObserver};
 
@@ -34,7 +34,8 @@ pub struct DetectorConfig {
     pub observer: ObserverGains,
     /// Thresholds on |r − baseline| for roll, pitch, yaw, rad. See [`DEFAULT_THRESHOLDS_RAD`].
     pub threshold_rad: [f64; 3],
-    /// Roll or pitch residual must stay above its threshold this many consecutive frames.
+    /// Roll or pitch residual must stay above its threshold this many consecutive samples
+    /// (frames, unless the stage skipped some in real time).
     pub persistence_frames: u32,
     /// After roll/pitch confirm a fault, wait at most this many frames for the (weak) yaw
     /// residual to cross its threshold before isolating on its sign anyway.
@@ -49,7 +50,8 @@ pub struct DetectorConfig {
     /// takes the newest sample) and still be integrated over as one step.
     pub max_bridged_gap_frames: u32,
     /// After a longer gap the observer restarts on the measurement and decisions are held
-    /// this many frames while it converges (the baseline is kept).
+    /// this many frames (the baseline is kept). A confirmation in progress is dropped: a fault
+    /// keeps its residual after the restart and is confirmed again.
     pub resync_frames: u32,
 }
 
@@ -108,7 +110,7 @@ pub struct FaultDetector {
     detected_frame: u64,
     baseline: [f64; 3],
     phase: Phase,
-    last_frame: Option<u64>,
+    gap: FrameGap,
 }
 
 impl FaultDetector {
@@ -123,7 +125,7 @@ impl FaultDetector {
             detected_frame: NOT_DETECTED,
             baseline: [0.0; 3],
             phase: Phase::Armed { above: 0 },
-            last_frame: None,
+            gap: FrameGap::default(),
         }
     }
 
@@ -159,10 +161,7 @@ impl FaultDetector {
     /// the gap is not a fault).
     pub fn step(&mut self, sample: &StateSample, dt_s: f64) -> FaultEstimate {
         let frame = sample.header.frame;
-        let gap = self
-            .last_frame
-            .map_or(1, |last| frame.saturating_sub(last).max(1));
-        self.last_frame = Some(frame);
+        let gap = self.gap.frames(frame);
         if gap > u64::from(self.config.max_bridged_gap_frames) {
             self.observer.restart();
             self.phase = match self.phase {
@@ -173,11 +172,9 @@ impl FaultDetector {
                 },
             };
         }
-        let raw = self.observer.step(
-            sample,
-            &self.health,
-            dt_s * gap.min(u64::from(self.config.max_bridged_gap_frames)) as f64,
-        );
+        // The time this step spans: one frame, or a bridged gap (a restart starts anew).
+        let step_s = dt_s * gap.min(u64::from(self.config.max_bridged_gap_frames)) as f64;
+        let raw = self.observer.step(sample, &self.health, step_s);
         let r: [f64; 3] = std::array::from_fn(|k| raw[k] - self.baseline[k]);
         let th = self.config.threshold_rad;
         let roll_pitch_above = r[0].abs() > th[0] || r[1].abs() > th[1];
@@ -186,7 +183,7 @@ impl FaultDetector {
             Phase::Armed { above } => {
                 let above = if roll_pitch_above { above + 1 } else { 0 };
                 if above == 0 {
-                    let gain = (dt_s / self.config.baseline_time_constant_s).min(1.0);
+                    let gain = (step_s / self.config.baseline_time_constant_s).min(1.0);
                     for (b, rk) in self.baseline.iter_mut().zip(r) {
                         *b += gain * rk;
                     }

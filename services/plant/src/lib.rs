@@ -332,6 +332,17 @@ impl Plant {
         }
     }
 
+    /// The scenario's faults that the next [`Plant::step`] applies (their start frame has come
+    /// and they are not applied yet), with their start frames.
+    pub fn faults_due(&self) -> &[(u64, FaultSpec)] {
+        let pending = &self.faults[self.next_fault..self.fault_count];
+        let due = pending
+            .iter()
+            .take_while(|(start, _)| *start <= self.frame)
+            .count();
+        &pending[..due]
+    }
+
     /// Applies `rotor_speed_cmd_rad_s` (clamped to the motor limits) over one frame and
     /// advances to the next frame. Faults whose start frame has come are applied first.
     pub fn step(&mut self, rotor_speed_cmd_rad_s: &[f64; ROTOR_COUNT]) {

@@ -2,7 +2,7 @@
 
 use octo_plant::Plant;
 use octo_plant::recorder::FlightRecorder;
-use octo_runtime::bus::{Inbox, Outbox};
+use octo_runtime::bus::{EventOutbox, Inbox, Outbox};
 use octo_runtime::clock::{monotonic_ns, sleep_until_ns};
 use octo_runtime::deadline::{attribute, delivery};
 use octo_runtime::service::{ServiceContext, ServiceError};
@@ -99,47 +99,7 @@ struct Flight {
     /// Injections applied, up to [`MAX_INJECTIONS`].
     injected: Vec<InjectionRecord>,
     /// Events for monitors: injections applied and the scenario's faults as they begin.
-    events: Outbox<Event>,
-    events_sent: u64,
-    /// The scenario's faults as events, by start frame; the next one to announce.
-    scheduled: Vec<(u64, Event)>,
-    next_scheduled: usize,
-}
-
-/// The scenario's faults as `EVENT_FAULT` events, ordered by start frame.
-fn scheduled_events(faults: &[FaultSpec]) -> Vec<(u64, Event)> {
-    let mut out = Vec::new();
-    for f in faults {
-        let base = Event {
-            kind: EVENT_FAULT,
-            stage: Stage::Plant as u32,
-            frame: f.start_frame(),
-            motor: u32::from(f.motor),
-            ..Event::default()
-        };
-        if let Some(l) = f.loss {
-            out.push((
-                f.start_frame(),
-                Event {
-                    code: INJECT_LOSS,
-                    value: l,
-                    ..base
-                },
-            ));
-        }
-        if let Some(n) = f.noise_sigma_rad_s {
-            out.push((
-                f.start_frame(),
-                Event {
-                    code: INJECT_NOISE,
-                    value: n,
-                    ..base
-                },
-            ));
-        }
-    }
-    out.sort_by_key(|(frame, _)| *frame);
-    out
+    events: EventOutbox,
 }
 
 /// Most injections one run takes.
@@ -155,16 +115,33 @@ impl Flight {
             self.done = true;
             return Ok(());
         }
-        let k = self.plant.frame();
-        while let Some((start, e)) = self.scheduled.get(self.next_scheduled).copied()
-            && start <= k
-        {
-            self.next_scheduled += 1;
-            self.publish_event(e)?;
+        // The scenario's faults that begin with this frame's step, for monitors.
+        for (start, f) in self.plant.faults_due() {
+            let base = Event {
+                kind: EVENT_FAULT,
+                stage: Stage::Plant as u32,
+                frame: *start,
+                motor: u32::from(f.motor),
+                ..Event::default()
+            };
+            if let Some(l) = f.loss {
+                self.events.publish(Event {
+                    code: INJECT_LOSS,
+                    value: l,
+                    ..base
+                });
+            }
+            if let Some(n) = f.noise_sigma_rad_s {
+                self.events.publish(Event {
+                    code: INJECT_NOISE,
+                    value: n,
+                    ..base
+                });
+            }
         }
         // Hand the event history to monitors that attached since (every 100 ms of run time).
-        if k.is_multiple_of(100) {
-            self.events.update_connections()?;
+        if self.plant.frame().is_multiple_of(100) {
+            self.events.update_connections();
         }
         let mut y = self.plant.measure();
         if self.injections.apply(self.plant.frame()) {
@@ -177,14 +154,6 @@ impl Flight {
         self.last_state = y;
         self.state_out.send(y)?;
         ctx.tick(self.plant.frame());
-        Ok(())
-    }
-
-    /// Publishes a monitor event, numbered.
-    fn publish_event(&mut self, mut e: Event) -> Result<(), ServiceError> {
-        self.events_sent += 1;
-        e.seq = self.events_sent;
-        self.events.send(e)?;
         Ok(())
     }
 
@@ -212,7 +181,7 @@ impl Flight {
                 _ => (None, None, "clear"),
             };
             self.plant.inject(motor, loss, noise);
-            self.publish_event(Event {
+            self.events.publish(Event {
                 kind: EVENT_INJECTION,
                 stage: Stage::Plant as u32,
                 frame: k,
@@ -220,7 +189,7 @@ impl Flight {
                 code: i.kind,
                 value: i.value,
                 ..Event::default()
-            })?;
+            });
             tracing::info!(
                 frame = k,
                 motor,
@@ -328,10 +297,7 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
             0
         }),
         injected: Vec::with_capacity(MAX_INJECTIONS),
-        events: ctx.bus.outbox(names::EVENTS)?,
-        events_sent: 0,
-        scheduled: scheduled_events(&scenario.faults),
-        next_scheduled: 0,
+        events: EventOutbox::open(&ctx.bus)?,
         frames: scenario.frames(),
         done: false,
     };

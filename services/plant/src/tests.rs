@@ -238,3 +238,26 @@ fn euler_rates_match_a_numerical_derivative() {
         );
     }
 }
+
+#[test]
+fn faults_are_due_exactly_at_their_start_frame_once() {
+    let fault = |t_s, motor| FaultSpec {
+        t_s,
+        motor,
+        loss: Some(1.0),
+        noise_sigma_rad_s: None,
+    };
+    let init = PlantState::at_rest_in_hover(&params(), [0.0, 0.0, 10.0]);
+    let hover = init.rotor_speed_rad_s;
+    // Given out of order; two at the same time.
+    let mut p = plant(init, &[fault(0.005, 2), fault(0.003, 1), fault(0.005, 7)]);
+    let mut seen = Vec::new();
+    for _ in 0..10 {
+        for (start, f) in p.faults_due() {
+            assert_eq!(*start, p.frame(), "due only at its start frame");
+            seen.push((p.frame(), f.motor));
+        }
+        p.step(&hover);
+    }
+    assert_eq!(seen, [(3, 1), (5, 2), (5, 7)]);
+}

@@ -75,30 +75,6 @@ impl Injections {
     }
 }
 
-/// The time a stage's step spans: a stage that fell behind in real time takes the newest
-/// sample and skips the rest, so the step from its previous sample covers more than one frame.
-/// Integrators stepped with it stay on the plant's clock. Capped, so that a long stall does not
-/// wind an integrator up with one huge step.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct FrameGap {
-    last: Option<u64>,
-}
-
-impl FrameGap {
-    /// Most frames one step spans.
-    pub const MAX_FRAMES: u64 = 10;
-
-    /// The step's duration for the sample of `frame`, s: the frames since the previous sample
-    /// (1 for the first, at most [`Self::MAX_FRAMES`]) × the frame period.
-    pub fn dt_s(&mut self, frame: u64) -> f64 {
-        let frames = self.last.map_or(1, |last| {
-            frame.saturating_sub(last).clamp(1, Self::MAX_FRAMES)
-        });
-        self.last = Some(frame);
-        frames as f64 * shared_types::FRAME_PERIOD_S
-    }
-}
-
 /// Keeps the last valid sample; refuses invalid ones.
 #[derive(Debug, Clone)]
 pub struct Guard<T> {
@@ -322,22 +298,4 @@ where
     }
     ctx.finish(STATUS_FINISHED);
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::FrameGap;
-    use shared_types::FRAME_PERIOD_S;
-
-    #[test]
-    fn a_step_spans_the_frames_since_the_previous_sample_capped() {
-        let mut g = FrameGap::default();
-        let frames = |dt: f64| (dt / FRAME_PERIOD_S).round() as u64;
-        assert_eq!(frames(g.dt_s(500)), 1, "the first sample");
-        assert_eq!(frames(g.dt_s(501)), 1);
-        assert_eq!(frames(g.dt_s(504)), 3, "two frames skipped");
-        assert_eq!(frames(g.dt_s(900)), FrameGap::MAX_FRAMES, "a long stall");
-        assert_eq!(frames(g.dt_s(900)), 1, "the same frame again");
-        assert_eq!(frames(g.dt_s(10)), 1, "a restarted plant's earlier frame");
-    }
 }

@@ -16,7 +16,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use octo_runtime::bus::{
-    Bus, BusError, Inbox, Outbox, namespace_leftovers, reap_dead_nodes, remove_namespace,
+    Bus, BusError, EventOutbox, Inbox, Outbox, namespace_leftovers, reap_dead_nodes,
+    remove_namespace,
 };
 use octo_runtime::clock::monotonic_ns;
 use octo_runtime::spec::{Mode, Namespace, RunSpec, WaitStrategy};
@@ -294,19 +295,7 @@ struct Link {
     /// Telemetry of service instances that died (their counts still belong to the run).
     lost_telemetry: Vec<Telemetry>,
     /// Incidents and restarts, for monitors.
-    events: Outbox<Event>,
-    events_sent: u64,
-}
-
-impl Link {
-    /// Publishes a monitor event, numbered. Monitors are optional: a failure is only logged.
-    fn publish_event(&mut self, mut e: Event) {
-        self.events_sent += 1;
-        e.seq = self.events_sent;
-        if let Err(err) = self.events.send(e) {
-            tracing::debug!("cannot publish an event: {err}");
-        }
-    }
+    events: EventOutbox,
 }
 
 /// The supervisor's view of each stage's output: the last frame it published.
@@ -484,8 +473,7 @@ fn supervise(
         last_status: BTreeMap::new(),
         last_telemetry: BTreeMap::new(),
         lost_telemetry: Vec::new(),
-        events: bus.outbox(names::EVENTS)?,
-        events_sent: 0,
+        events: EventOutbox::open(&bus)?,
     };
     let mut children = Children::start_all(binaries, &spec.run_dir)?;
     tracing::info!(run = %spec.run_id, "spawned the four services");
@@ -586,7 +574,7 @@ fn supervise(
                 "restarted"
             };
             tracing::warn!(service = stage.binary(), %status, kind, action, frame = plant_frame, "service failure");
-            link.publish_event(
+            link.events.publish(
                 Event {
                     kind: EVENT_INCIDENT,
                     stage: stage as u32,
@@ -644,7 +632,7 @@ fn supervise(
         if last_dead_check.elapsed() >= Duration::from_millis(100) {
             last_dead_check = Instant::now();
             // Monitors that attached since get the event history.
-            let _ = link.events.update_connections();
+            link.events.update_connections();
             if let Ok(dead) = reap_dead_nodes(&spec.namespace)
                 && !dead.is_empty()
             {
@@ -662,7 +650,7 @@ fn supervise(
                     service.stage,
                 )?);
                 last_output[service.stage as usize].1 = Instant::now();
-                link.publish_event(Event {
+                link.events.publish(Event {
                     kind: EVENT_RESTART,
                     stage: service.stage as u32,
                     frame: plant_frame,
