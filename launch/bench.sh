@@ -3,7 +3,8 @@
 # cyclictest (Debian's rt-tests) measuring the same machine at the same time, at the same
 # 1 ms interval and the same (normal) scheduling policy. Prints the plant's tick lateness next
 # to cyclictest's wake-up latency (and their ratio), the end-to-end state→command latency, and
-# the CPU use of each service. OCTO_README=README.md also rewrites the README's block.
+# the CPU use of each service. OCTO_README=docs/runtime.md also rewrites its block there
+# ("Jitter against cyclictest").
 #
 #   launch/bench.sh [SECONDS]      # default 60
 set -euo pipefail
@@ -63,7 +64,7 @@ for line in open(f"{work}/cyclictest.hist"):
         overflow = int(line.split(":")[1].split()[0])
 lat = t["wakeup_lateness_us"]
 rows = [("p50", lat["p50_us"], pct(0.5)), ("p99", lat["p99_us"], pct(0.99)), ("p99.9", lat["p999_us"], pct(0.999)), ("max", lat["max_us"], float(ct_max))]
-print(f"Measured with `OCTO_README=README.md launch/bench.sh {duration:.0f}` ({duration:.0f} s real-time total-loss run, method hybrid, cyclictest -t1 -i1000 at the same time, both at normal scheduling priority, this 2-core VM):")
+print(f"Measured with `OCTO_README=docs/runtime.md launch/bench.sh {duration:.0f}` ({duration:.0f} s real-time total-loss run, method hybrid, cyclictest -t1 -i1000 at the same time, both at normal scheduling priority, this 2-core VM):")
 print()
 print("| wake-up lateness | plant (µs) | cyclictest (µs) | ratio |")
 print("|---|---|---|---|")

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Kill check: a real-time helix flight (total-loss scenario, method sta, first D seconds,
 # default 20) whose controller is SIGKILLed halfway; reports the incident (outage in frames)
-# and the largest position error after the take-off transient. OCTO_README=README.md also
-# rewrites the README's block.
+# and the largest position error after the take-off transient. OCTO_README=docs/runtime.md
+# also rewrites its block there ("Deadlines, failures, incidents").
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -22,7 +22,7 @@ import json, sys
 s = json.load(open(sys.argv[1]))
 i = s["incidents"][0]
 tr = s["tracking"]
-print(f"Measured with `OCTO_README=README.md launch/kill-check.sh {sys.argv[2]}` (real-time total-loss helix, method sta, controller SIGKILLed at half time):")
+print(f"Measured with `OCTO_README=docs/runtime.md launch/kill-check.sh {sys.argv[2]}` (real-time total-loss helix, method sta, controller SIGKILLed at half time):")
 print()
 print(f"- incident: {i['service']} {i['kind']} at t = {i['t_s']:.3f} s ({i['detail']}), {i['action']}, outage {i['outage_frames']} frames ({i['outage_frames']} ms)")
 print(f"- largest position error after the {tr['settle_s']:.0f} s take-off: {tr['max_error_m'] * 1000:.1f} mm (rms {tr['rms_error_m'] * 1000:.2f} mm); crashed: {s['crashed']}")

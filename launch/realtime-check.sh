@@ -2,8 +2,8 @@
 # Real-time check: fly the total-loss scenario (method hybrid, first D seconds, default 80 so
 # that the first rotor loss at 75 s is in it) against the wall clock at 1 kHz, then the same
 # in lockstep, and report the real-time run's timing and the largest position difference
-# between the two. Run it on an otherwise idle machine. OCTO_README=README.md also rewrites the
-# README's block.
+# between the two. Run it on an otherwise idle machine. OCTO_README=docs/runtime.md also
+# rewrites its block there ("Real time").
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -18,7 +18,7 @@ scenario="$root/launch/scenarios/total-loss.toml"
 diff_line="$("$octo" diff "$work/rt" "$work/ls")"
 block="$work/block.md"
 {
-  echo "Measured with \`OCTO_README=README.md launch/realtime-check.sh $duration\` (total-loss, hybrid, ${duration} s at 1 kHz, then the same in lockstep):"
+  echo "Measured with \`OCTO_README=docs/runtime.md launch/realtime-check.sh $duration\` (total-loss, hybrid, ${duration} s at 1 kHz, then the same in lockstep):"
   echo
   echo '```'
   grep -E '^(realtime|plant tick|plant wake|  |fault at)' "$work/rt.txt"

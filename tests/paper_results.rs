@@ -50,7 +50,7 @@ fn sta_stays_within_15_cm_under_partial_loss_and_motor_noise() {
     }
 }
 
-/// Proves the errata of design.md §2.7: with the paper's gains (γ₁ = γ₂ = 5,
+/// Proves the errata of `docs/paper-errata.md` §7: with the paper's gains (γ₁ = γ₂ = 5,
 /// α = diag(42, 26, 26, 26), δ = 0.05) the reference vehicle does not survive the first total
 /// loss — which is why this project tunes its own gains.
 #[test]

@@ -13,11 +13,12 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use octo_allocator::FixedAllocator;
 use octo_allocator::constrained::{ConstrainedAllocator, min_norm_qp};
 use octo_allocator::table::AllocationTable;
 use octo_allocator::weighted::allocate_weighted;
-use octo_allocator::{FixedAllocator, SquaredSpeeds, VirtualInputVector, effectiveness_matrix};
-use shared_types::params::VehicleParams;
+use octo_model::effectiveness::{SquaredSpeeds, VirtualInputVector, effectiveness_matrix};
+use octo_model::params::VehicleParams;
 
 const CALLS: usize = 100_000;
 const WARM_UP: usize = 10_000;

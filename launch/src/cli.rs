@@ -334,9 +334,7 @@ fn run_inject(args: InjectArgs) -> i32 {
         (_, Some(n), _) => (INJECT_NOISE, n),
         _ => (INJECT_CLEAR, 0.0),
     };
-    let at_frame = args
-        .at_s
-        .map_or(INJECT_NOW, shared_types::scenario::frame_at_or_after);
+    let at_frame = args.at_s.map_or(INJECT_NOW, octo_model::frame_at_or_after);
     let send = || -> anyhow::Result<()> {
         octo_runtime::bus::quiet_iceoryx2_logs();
         let bus = octo_runtime::bus::Bus::join(&run.namespace, "octo-inject")?;
@@ -389,7 +387,7 @@ fn run_diff(args: DiffArgs) -> i32 {
 
 fn run_alloc_table(args: AllocTableArgs) -> i32 {
     let table = octo_allocator::table::AllocationTable::build(
-        &shared_types::params::VehicleParams::default(),
+        &octo_model::params::VehicleParams::default(),
     );
     let text = table.to_file_text();
     let controllable = table.entries.iter().filter(|e| e.controllable).count();

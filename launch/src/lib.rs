@@ -3,7 +3,7 @@
 //! # Layout
 //! - [`cli`]: the command-line interface (clap) and the dispatch of each subcommand.
 //! - [`sim`]: the in-process simulator — plant, controller and allocator libraries composed in
-//!   the frame order of design.md §6.
+//!   the frame order of `docs/runtime.md` ("One frame").
 //! - [`timeseries`]: the per-run time series (re-exported from the plant crate).
 //! - [`compare`]: every method over the paper's scenarios and the comparison table.
 //! - [`figures`]: SVG figures of a run (trajectory, errors, rotors, torques, residuals).

@@ -1,5 +1,5 @@
 //! The in-process simulator: the plant, controller, FDD and allocator libraries composed in
-//! one process, in the frame order of design.md §6 — the reference result every multi-process
+//! one process, in the frame order of `docs/runtime.md` ("One frame") — the reference result every multi-process
 //! run is compared with.
 
 use std::time::Instant;
@@ -9,10 +9,10 @@ use octo_allocator::stage::AllocatorStage;
 use octo_controller::FlightController;
 use octo_controller::gains::Gains;
 use octo_fdd::{DetectorConfig, FaultDetector};
+use octo_model::FRAME_PERIOD_S;
 use octo_plant::recorder::FlightRecorder;
 use octo_plant::timeseries::Timeseries;
 use octo_plant::{Plant, PlantError};
-use shared_types::FRAME_PERIOD_S;
 use shared_types::messages::FaultEstimate;
 use shared_types::metrics::{ComputeCost, Detection, Summary};
 use shared_types::scenario::{Method, Scenario};

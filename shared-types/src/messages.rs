@@ -4,14 +4,15 @@
 //! `type_name` (two builds with different layouts refuse to connect instead of misreading each
 //! other), and starts with a [`Header`] that names the frame it belongs to.
 //!
-//! Frame semantics (design.md §6): the plant publishes [`StateSample`] for frame k; the
+//! Frame semantics (`docs/runtime.md`, "One frame"): the plant publishes [`StateSample`] for frame k; the
 //! controller answers with [`VirtualInput`] for frame k, the FDD observer with [`FaultEstimate`]
 //! for frame k; the allocator turns them into [`MotorCommand`] for frame k, which the plant
 //! applies over the step from k to k+1.
 
+#[cfg(feature = "zero-copy")]
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::ROTOR_COUNT;
+use octo_model::ROTOR_COUNT;
 
 /// Names of the iceoryx2 services of one run. The supervisor scopes them to a per-run
 /// namespace (its own iceoryx2 root path and prefix), so the names themselves are fixed.
@@ -89,8 +90,12 @@ pub const CONTROL_START: u32 = 1;
 pub const CONTROL_STOP: u32 = 2;
 
 /// A command from the supervisor; services keep the latest.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("octoftc::Control/v1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::Control/v1")
+)]
 #[repr(C)]
 pub struct Control {
     /// Increases with every command.
@@ -112,8 +117,12 @@ pub const STATUS_FINISHED: u32 = 3;
 pub const STATUS_FAILED: u32 = 4;
 
 /// A service's lifecycle state; published on every change and as a heartbeat.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("octoftc::Status/v1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::Status/v1")
+)]
 #[repr(C)]
 pub struct Status {
     /// [`Stage`] as u32.
@@ -130,10 +139,12 @@ pub struct Status {
 }
 
 /// Percentiles of one timing histogram, µs.
-#[derive(
-    Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, serde::Serialize, serde::Deserialize,
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::Percentiles/v1")
 )]
-#[type_name("octoftc::Percentiles/v1")]
 #[repr(C)]
 pub struct Percentiles {
     /// Samples recorded.
@@ -145,8 +156,12 @@ pub struct Percentiles {
 }
 
 /// A service's loop timing and counters, published periodically and at the end of the run.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("octoftc::Telemetry/v2")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::Telemetry/v2")
+)]
 #[repr(C)]
 pub struct Telemetry {
     /// [`Stage`] as u32.
@@ -183,8 +198,12 @@ pub struct Telemetry {
 }
 
 /// Common header of every sample.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("octoftc::Header/v1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::Header/v1")
+)]
 #[repr(C)]
 pub struct Header {
     /// Frame number k this sample belongs to (frame k spans simulation time k·1 ms).
@@ -200,8 +219,12 @@ pub struct Header {
 }
 
 /// The measured vehicle state, published by the plant every frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("octoftc::StateSample/v1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::StateSample/v1")
+)]
 #[repr(C)]
 pub struct StateSample {
     pub header: Header,
@@ -220,8 +243,12 @@ pub struct StateSample {
 }
 
 /// The controller's virtual input U = (u_f, τφ, τθ, τψ) and the reference it tracked.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("octoftc::VirtualInput/v1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::VirtualInput/v1")
+)]
 #[repr(C)]
 pub struct VirtualInput {
     pub header: Header,
@@ -236,8 +263,12 @@ pub struct VirtualInput {
 }
 
 /// Rotor speed commands for the step from frame k to k+1.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("octoftc::MotorCommand/v1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::MotorCommand/v1")
+)]
 #[repr(C)]
 pub struct MotorCommand {
     pub header: Header,
@@ -249,8 +280,12 @@ pub struct MotorCommand {
 pub const NOT_DETECTED: u64 = u64::MAX;
 
 /// The FDD observer's estimate of the actuator faults.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("octoftc::FaultEstimate/v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::FaultEstimate/v1")
+)]
 #[repr(C)]
 pub struct FaultEstimate {
     pub header: Header,
@@ -321,8 +356,12 @@ pub const INJECT_CLEAR: u32 = 2;
 pub const INJECT_NOW: u64 = u64::MAX;
 
 /// An actuator fault injected into a running run; the plant applies it at a frame boundary.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("octoftc::Injection/v1")]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::Injection/v1")
+)]
 #[repr(C)]
 pub struct Injection {
     /// Distinguishes requests.
@@ -360,8 +399,12 @@ pub const EVENT_TEXT_BYTES: usize = 96;
 
 /// Something that happened to a run, for monitors. Not part of the frame chain: published when
 /// it happens, with a short history for late subscribers.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("octoftc::Event/v1")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::Event/v1")
+)]
 #[repr(C)]
 pub struct Event {
     /// Increases with every event of one publisher.

@@ -1,4 +1,4 @@
-//! The run metrics of design.md §4 and the summary they produce — the one place where they are
+//! The run metrics (`docs/cli.md`, "The summary") and the summary they produce — the one place where they are
 //! defined. The in-process simulator and the multi-process supervisor both feed a
 //! [`MetricsRecorder`] frame by frame and call [`MetricsRecorder::finish`].
 //!
@@ -21,7 +21,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::scenario::{FaultSpec, MetricsConfig, Scenario};
-use crate::{FRAME_PERIOD_S, ROTOR_COUNT};
+use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 
 /// Tilt beyond which the vehicle counts as crashed, rad (60°).
 pub const CRASH_TILT_RAD: f64 = std::f64::consts::FRAC_PI_3;
@@ -102,7 +102,7 @@ pub fn attribute_detections(reports: &mut [FaultReport], detections: &[Detection
             let r = &reports[*i];
             !taken[*i]
                 && r.loss.is_some_and(|l| l > 0.0)
-                && crate::scenario::frame_at_or_after(r.t_s) <= d.frame
+                && octo_model::frame_at_or_after(r.t_s) <= d.frame
         };
         let chosen = (0..reports.len())
             .filter(candidates)
@@ -334,7 +334,7 @@ impl MetricsRecorder {
         let config = scenario.metrics;
         Self {
             config,
-            settle_frame: crate::scenario::frame_at_or_after(config.settle_s),
+            settle_frame: octo_model::frame_at_or_after(config.settle_s),
             errors_m: Vec::with_capacity(scenario.frames() as usize + 1),
             sum_sq_error: 0.0,
             settled_frames: 0,
@@ -381,7 +381,7 @@ impl MetricsRecorder {
         let mut sorted = faults.to_vec();
         sorted.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
         let recorded = self.errors_m.len() as u64;
-        let pre_frames = crate::scenario::frame_at_or_after(self.config.pre_fault_window_s);
+        let pre_frames = octo_model::frame_at_or_after(self.config.pre_fault_window_s);
         sorted
             .iter()
             .map(|f| {

@@ -8,10 +8,12 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::params::VehicleParams;
-use crate::{FRAME_PERIOD_S, ROTOR_COUNT};
+use octo_model::frame_at_or_after;
+use octo_model::params::VehicleParams;
+use octo_model::trajectory::TrajectorySpec;
+use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 
-/// Control method flying the scenario (design.md §5).
+/// Control method flying the scenario (`docs/results.md`, "The five methods").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
@@ -68,58 +70,6 @@ impl std::fmt::Display for Method {
     }
 }
 
-/// The reference the vehicle follows. The vehicle starts at rest on the reference's point at
-/// t = 0, with every rotor at hover speed.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
-pub enum TrajectorySpec {
-    /// The paper's helix, eq. (23): x = r·cos(ωt) + cx, y = r·sin(ωt) + cy, z = climb·t.
-    Helix {
-        /// Radius r, m. Default 5.
-        #[serde(default = "default_helix_radius_m")]
-        radius_m: f64,
-        /// Centre (cx, cy), m. Default (7.5, 7.5).
-        #[serde(default = "default_helix_center_m")]
-        center_m: [f64; 2],
-        /// Angular rate ω around the centre, rad/s. Default 0.05.
-        #[serde(default = "default_helix_rate_rad_s")]
-        angular_rate_rad_s: f64,
-        /// Climb rate, m/s. Default 0.1.
-        #[serde(default = "default_helix_climb_m_s")]
-        climb_rate_m_s: f64,
-    },
-    /// Hold a fixed point.
-    Hover {
-        /// The point to hold, m (z up).
-        position_m: [f64; 3],
-    },
-}
-
-fn default_helix_radius_m() -> f64 {
-    5.0
-}
-fn default_helix_center_m() -> [f64; 2] {
-    [7.5, 7.5]
-}
-fn default_helix_rate_rad_s() -> f64 {
-    0.05
-}
-fn default_helix_climb_m_s() -> f64 {
-    0.1
-}
-
-impl TrajectorySpec {
-    /// The paper's helix with its parameters of eq. (23).
-    pub fn paper_helix() -> Self {
-        TrajectorySpec::Helix {
-            radius_m: default_helix_radius_m(),
-            center_m: default_helix_center_m(),
-            angular_rate_rad_s: default_helix_rate_rad_s(),
-            climb_rate_m_s: default_helix_climb_m_s(),
-        }
-    }
-}
-
 /// One actuator fault: from `t_s` on, motor `motor` loses a fraction `loss` of its
 /// effectiveness (eq. 15) and/or its speed carries Gaussian noise of `noise_sigma_rad_s`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -128,7 +78,7 @@ pub struct FaultSpec {
     /// When the fault starts, s of simulation time. It takes effect at the first frame boundary
     /// at or after this time.
     pub t_s: f64,
-    /// Motor number, 1..=8 (numbering of design.md §2.1).
+    /// Motor number, 1..=8 (numbering of `docs/vehicle.md`).
     pub motor: u8,
     /// Effectiveness loss ε ∈ [0, 1]: the rotor then gives (1 − ε) of its thrust and torque.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -143,18 +93,6 @@ impl FaultSpec {
     /// First frame at which this fault is active.
     pub fn start_frame(&self) -> u64 {
         frame_at_or_after(self.t_s)
-    }
-}
-
-/// The first frame boundary at or after `t_s`. Times within 1e-6 of a frame count as on it, so
-/// 75.0 s is frame 75 000 whatever the rounding of 75.0 / 0.001.
-pub fn frame_at_or_after(t_s: f64) -> u64 {
-    let x = t_s / FRAME_PERIOD_S;
-    let nearest = x.round();
-    if (x - nearest).abs() < 1e-6 {
-        nearest as u64
-    } else {
-        x.ceil() as u64
     }
 }
 
@@ -185,7 +123,7 @@ impl SensorNoise {
     }
 }
 
-/// How the metrics of design.md §4 are computed.
+/// How the metrics (`docs/cli.md`, "The summary") are computed.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MetricsConfig {

@@ -4,8 +4,8 @@
 
 use std::collections::{BTreeMap, VecDeque};
 
+use octo_model::FRAME_PERIOD_S;
 use serde::Serialize;
-use shared_types::FRAME_PERIOD_S;
 use shared_types::messages::{
     ACTION_FAIL_STOP, ACTION_GAVE_UP, ACTION_RESTART, EVENT_FAULT, EVENT_INCIDENT, EVENT_INJECTION,
     EVENT_RESTART, Event, FaultEstimate, INJECT_CLEAR, INJECT_LOSS, INJECT_NOISE, MotorCommand,
@@ -166,7 +166,7 @@ impl MonitorState {
             header,
             stages,
             vehicle: VehicleView {
-                rotor_speed_max_rad_s: shared_types::params::VehicleParams::default()
+                rotor_speed_max_rad_s: octo_model::params::VehicleParams::default()
                     .rotor_speed_max_rad_s,
                 ..VehicleView::default()
             },

@@ -11,9 +11,9 @@
 //!   number of iterations, no allocation, deterministic.
 
 use nalgebra::{SMatrix, SVector};
-use shared_types::ROTOR_COUNT;
+use octo_model::ROTOR_COUNT;
 
-use crate::{EffectivenessMatrix, SquaredSpeeds, VirtualInputVector};
+use octo_model::effectiveness::{EffectivenessMatrix, SquaredSpeeds, VirtualInputVector};
 
 /// Why a constrained problem has no solution.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -296,7 +296,7 @@ impl ConstrainedAllocator {
 mod tests {
     use super::*;
     use crate::effectiveness_matrix;
-    use shared_types::params::VehicleParams;
+    use octo_model::params::VehicleParams;
 
     fn setup() -> (
         EffectivenessMatrix,

@@ -11,9 +11,9 @@
 //! Whatever the allocation, the result is clamped to the motor limits and converted to rotor
 //! speeds ω = √v.
 
-use shared_types::ROTOR_COUNT;
+use octo_model::ROTOR_COUNT;
+use octo_model::params::VehicleParams;
 use shared_types::messages::FaultEstimate;
-use shared_types::params::VehicleParams;
 use shared_types::scenario::Method;
 
 use crate::constrained::ConstrainedAllocator;

@@ -15,12 +15,14 @@
 //! `octo alloc-table`; a test checks that it equals a fresh build.
 
 use nalgebra::SMatrix;
+use octo_model::ROTOR_COUNT;
+use octo_model::params::VehicleParams;
 use serde::{Deserialize, Serialize};
-use shared_types::ROTOR_COUNT;
-use shared_types::params::VehicleParams;
 
 use crate::constrained::{kkt_violation, min_norm_qp};
-use crate::{EffectivenessMatrix, SquaredSpeeds, VirtualInputVector, effectiveness_matrix};
+use octo_model::effectiveness::{
+    EffectivenessMatrix, SquaredSpeeds, VirtualInputVector, effectiveness_matrix,
+};
 
 /// Format tag of the file.
 pub const FORMAT: &str = "octoftc-allocation-table";

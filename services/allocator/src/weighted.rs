@@ -1,15 +1,15 @@
 //! Online reallocation by the weighted pseudo-inverse of the seed's eq. (28).
 //!
-//! v = E Bₕᵀ (Bₕ E Bₕᵀ)⁻¹ u minimises vᵀE⁻¹v subject to Bₕ v = u (design.md §2.5), where
+//! v = E Bₕᵀ (Bₕ E Bₕᵀ)⁻¹ u minimises vᵀE⁻¹v subject to Bₕ v = u (`docs/paper-errata.md` §5), where
 //! Bₕ = B·diag(h) is the effectiveness the FDD believes in (h = 1 healthy, 0 failed) and E =
 //! diag(h) the weights: a motor declared failed gets v = 0. With every motor healthy it is the
 //! fixed pseudo-inverse. The result is clamped to the motor limits afterwards — eq. (28) itself
 //! knows nothing about them (see [`crate::constrained`] for the allocator that does).
 
 use nalgebra::SMatrix;
-use shared_types::ROTOR_COUNT;
+use octo_model::ROTOR_COUNT;
 
-use crate::{EffectivenessMatrix, SquaredSpeeds, VirtualInputVector};
+use octo_model::effectiveness::{EffectivenessMatrix, SquaredSpeeds, VirtualInputVector};
 
 /// The allocation matrix of eq. (28) for health weights `health`, or `None` when the motors
 /// left cannot produce all four axes (Bₕ E Bₕᵀ singular).
@@ -53,7 +53,7 @@ pub fn allocate_weighted(
 mod tests {
     use super::*;
     use crate::effectiveness_matrix;
-    use shared_types::params::VehicleParams;
+    use octo_model::params::VehicleParams;
 
     #[test]
     fn all_healthy_is_the_plain_pseudo_inverse() {

@@ -2,11 +2,11 @@
 //!
 //! The paper's gains (γ₁ = γ₂ = 5, α = diag(42, 26, 26, 26)) are for a vehicle whose
 //! parameters it does not give; on the reference vehicle with its motor lag they diverge after
-//! a total rotor loss (design.md §2.7). The gains here were tuned on the reference vehicle with
+//! a total rotor loss (`docs/paper-errata.md` §7). The gains here were tuned on the reference vehicle with
 //! the full plant in the loop (`octo sim`; see the README's tuning section), and each inner
 //! axis satisfies γ₁² > 4γ₂ (the corrected eq. 20); γ₂ exceeds the bound on the perturbation's
 //! rate expected from one rotor loss (about 16 rad/s² of roll acceleration appearing over
-//! the motor's ~25 ms fall, design.md §2.7) only in the sense that the integral term
+//! the motor's ~25 ms fall, `docs/paper-errata.md` §7) only in the sense that the integral term
 //! catches it within a fraction of a second — see `gains_satisfy_the_sta_conditions`.
 
 use serde::{Deserialize, Serialize};

@@ -18,16 +18,15 @@
 
 pub mod gains;
 pub mod pid;
-pub mod reference;
 pub mod sta;
 
+use octo_model::params::VehicleParams;
+use octo_model::trajectory::{Reference, Trajectory, TrajectorySpec};
 use shared_types::messages::{Header, StateSample, VirtualInput};
-use shared_types::params::VehicleParams;
-use shared_types::scenario::{Method, TrajectorySpec};
+use shared_types::scenario::Method;
 
 use crate::gains::Gains;
 use crate::pid::Pid;
-use crate::reference::{Reference, Trajectory};
 use crate::sta::SuperTwisting;
 
 /// Desired roll and pitch from a desired horizontal acceleration (small-angle inversion of

@@ -1,5 +1,5 @@
 //! Super-twisting sliding mode (second-order SMC) on one axis, with the corrected signs of the
-//! seed's eq. (19) (design.md §2.2) and the smoothed sign of eq. (22).
+//! seed's eq. (19) (`docs/paper-errata.md` §2) and the smoothed sign of eq. (22).
 //!
 //! With e = x₁d − x₁ and s = ė + αe, the axis's commanded acceleration is
 //!
@@ -10,7 +10,7 @@
 //! and the controller turns it into a force or torque by u = g⁻¹(v − f(x)). On the closed loop
 //! this gives ṡ = −γ₁|s|^½ sign(s) − γ₂∫sign(s) + (perturbation): the super-twisting
 //! algorithm, which drives s and ṡ to zero in finite time when γ₂ > β (the bound on the
-//! perturbation's derivative) and γ₁² > 4γ₂ (design.md §2.3). sign(s) is smoothed as
+//! perturbation's derivative) and γ₁² > 4γ₂ (`docs/paper-errata.md` §3). sign(s) is smoothed as
 //! s/(|s| + δ), eq. (22).
 
 use serde::{Deserialize, Serialize};

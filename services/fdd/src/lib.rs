@@ -4,7 +4,7 @@
 //! # Layout
 //! - [`observer`]: the Thau observer, its Riccati gain design and the Lipschitz check.
 //! - [`FaultDetector`]: thresholds with a persistence window, isolation by the residual sign
-//!   pattern of the paper's Table II (derived from B, see `octo_allocator::residual_sign_table`),
+//!   pattern of the paper's Table II (derived from B, see `octo_model::effectiveness::residual_sign_table`),
 //!   and re-arming on the new baseline after each isolation, so successive faults are found one
 //!   after another.
 //!
@@ -14,11 +14,11 @@
 
 pub mod observer;
 
-use octo_allocator::residual_sign_table;
+use octo_model::effectiveness::residual_sign_table;
+use octo_model::params::VehicleParams;
+use octo_model::{FrameGap, ROTOR_COUNT};
 use serde::{Deserialize, Serialize};
 use shared_types::messages::{FaultEstimate, Header, NOT_DETECTED, StateSample};
-use shared_types::params::VehicleParams;
-use shared_types::{FrameGap, ROTOR_COUNT};
 
 pub use observer::{ObserverGains, ThauObserver};
 
@@ -119,7 +119,7 @@ impl FaultDetector {
         Self {
             config,
             observer: ThauObserver::new(params, config.observer),
-            signs: residual_sign_table(&octo_allocator::effectiveness_matrix(&params)),
+            signs: residual_sign_table(&octo_model::effectiveness::effectiveness_matrix(&params)),
             health: [1.0; ROTOR_COUNT],
             failed_mask: 0,
             detected_frame: NOT_DETECTED,

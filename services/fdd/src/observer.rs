@@ -37,11 +37,11 @@
 //! envelope.
 
 use nalgebra::{Matrix2, Rotation3, Vector3};
-use octo_allocator::EffectivenessMatrix;
+use octo_model::ROTOR_COUNT;
+use octo_model::effectiveness::EffectivenessMatrix;
+use octo_model::params::VehicleParams;
 use serde::{Deserialize, Serialize};
-use shared_types::ROTOR_COUNT;
 use shared_types::messages::StateSample;
-use shared_types::params::VehicleParams;
 
 /// Observer bandwidths.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -164,7 +164,7 @@ impl ThauObserver {
     pub fn new(params: VehicleParams, gains: ObserverGains) -> Self {
         Self {
             params,
-            b: octo_allocator::effectiveness_matrix(&params),
+            b: octo_model::effectiveness::effectiveness_matrix(&params),
             k_position: riccati_gains(gains.position_omega_rad_s),
             k_attitude: riccati_gains(gains.attitude_omega_rad_s),
             state: ObserverState::default(),

@@ -2,9 +2,10 @@ use super::observer::*;
 use super::*;
 use nalgebra::Matrix2;
 use octo_controller::FlightController;
+use octo_model::FRAME_PERIOD_S;
+use octo_model::trajectory::TrajectorySpec;
 use octo_plant::{Plant, PlantState};
-use shared_types::FRAME_PERIOD_S;
-use shared_types::scenario::{FaultSpec, Method, SensorNoise, TrajectorySpec};
+use shared_types::scenario::{FaultSpec, Method, SensorNoise};
 
 #[test]
 fn lyapunov_solution_satisfies_the_equation() {
@@ -47,7 +48,7 @@ fn default_gains_meet_thaus_condition_over_the_flight_envelope() {
 fn isolation_picks_the_motor_whose_table_ii_row_matches() {
     let d = FaultDetector::new(VehicleParams::default(), DetectorConfig::default());
     let th = DEFAULT_THRESHOLDS_RAD;
-    for (i, row) in octo_allocator::PAPER_TABLE_II.iter().enumerate() {
+    for (i, row) in octo_model::effectiveness::PAPER_TABLE_II.iter().enumerate() {
         let r: [f64; 3] = std::array::from_fn(|k| f64::from(row[k]) * 3.0 * th[k]);
         assert_eq!(d.isolate(&r), Some(i), "motor {}", i + 1);
     }

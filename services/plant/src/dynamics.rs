@@ -13,8 +13,9 @@
 //! thrust ηᵢKfΩᵢ² along body z, torque (yᵢ, −xᵢ, 0)·ηᵢKfΩᵢ² and drag torque ±ηᵢKtΩᵢ² about z.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
-use shared_types::ROTOR_COUNT;
-use shared_types::params::{ROTORS, VehicleParams};
+use octo_model::ROTOR_COUNT;
+use octo_model::effectiveness::rotor_wrench;
+use octo_model::params::VehicleParams;
 
 /// Length of the integrator state: position 3, velocity 3, quaternion 4, body rate 3, rotors 8.
 pub const STATE_LEN: usize = 21;
@@ -38,7 +39,8 @@ impl ActuatorCondition {
     }
 }
 
-/// Total thrust (N, along body z) and body torque (N·m) produced by the rotors.
+/// Total thrust (N, along body z) and body torque (N·m) produced by the rotors: the sum of
+/// [`rotor_wrench`] (the definition B is built from) over the effective squared speeds.
 pub fn wrench(
     params: &VehicleParams,
     rotor_speed_rad_s: &[f64; ROTOR_COUNT],
@@ -46,15 +48,23 @@ pub fn wrench(
 ) -> (f64, Vector3<f64>) {
     let mut thrust = 0.0;
     let mut torque = Vector3::zeros();
-    for i in 0..ROTOR_COUNT {
-        let speed = (rotor_speed_rad_s[i] + condition.speed_noise_rad_s[i]).max(0.0);
-        let sq = condition.effectiveness[i] * speed * speed;
-        let f = params.thrust_coefficient_n_s2_rad2 * sq;
-        let [x, y] = params.rotor_position_m(i);
+    for (i, (&speed_rad_s, (&noise_rad_s, &eta))) in rotor_speed_rad_s
+        .iter()
+        .zip(
+            condition
+                .speed_noise_rad_s
+                .iter()
+                .zip(&condition.effectiveness),
+        )
+        .enumerate()
+    {
+        let speed = (speed_rad_s + noise_rad_s).max(0.0);
+        let sq = eta * speed * speed;
+        let [f, roll_n_m, pitch_n_m, yaw_n_m] = rotor_wrench(params, i, sq);
         thrust += f;
-        torque.x += y * f;
-        torque.y -= x * f;
-        torque.z += ROTORS[i].spin.yaw_torque_sign() * params.drag_coefficient_n_m_s2_rad2 * sq;
+        torque.x += roll_n_m;
+        torque.y += pitch_n_m;
+        torque.z += yaw_n_m;
     }
     (thrust, torque)
 }

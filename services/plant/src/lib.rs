@@ -25,13 +25,13 @@ pub mod recorder;
 pub mod timeseries;
 
 use nalgebra::{UnitQuaternion, Vector3};
+use octo_model::params::VehicleParams;
+use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use shared_types::messages::{Header, StateSample};
-use shared_types::params::VehicleParams;
 use shared_types::scenario::{FaultSpec, SensorNoise};
-use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
 
 pub use dynamics::{ActuatorCondition, STATE_LEN};
 
@@ -236,7 +236,7 @@ impl Plant {
     /// run starts from), with the scenario's faults, sensor noise and seed.
     pub fn for_scenario(scenario: &shared_types::scenario::Scenario) -> Result<Self, PlantError> {
         let params = scenario.vehicle;
-        let start = octo_controller::reference::Trajectory::new(scenario.trajectory)
+        let start = octo_model::trajectory::Trajectory::new(scenario.trajectory)
             .at(0.0)
             .position_m;
         Self::new(

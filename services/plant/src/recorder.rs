@@ -6,13 +6,13 @@
 //! fault estimate, motor command). [`FlightRecorder::finish`] builds the [`Summary`]. Nothing
 //! allocates per frame: the time series and the decision list are reserved up front.
 
+use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 use shared_types::messages::{FaultEstimate, VirtualInput};
 use shared_types::metrics::{
     ComputeCost, Detection, FrameRecord, MetricsRecorder, Summary, TrajectoryDigest,
     attribute_detections, is_crashed,
 };
 use shared_types::scenario::{Method, Scenario};
-use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
 
 use crate::Plant;
 use crate::timeseries::{Timeseries, TimeseriesRow};

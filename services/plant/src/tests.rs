@@ -88,7 +88,7 @@ fn torque_free_spin_conserves_angular_momentum_and_energy() {
 
 #[test]
 fn plant_wrench_equals_the_allocators_effectiveness_matrix() {
-    let b = octo_allocator::effectiveness_matrix(&params());
+    let b = octo_model::effectiveness::effectiveness_matrix(&params());
     let speeds = [600.0, 610.0, 620.0, 630.0, 640.0, 650.0, 660.0, 670.0];
     let (thrust, torque) = dynamics::wrench(&params(), &speeds, &ActuatorCondition::healthy());
     let v = nalgebra::SVector::<f64, 8>::from_fn(|i, _| speeds[i] * speeds[i]);

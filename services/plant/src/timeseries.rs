@@ -4,8 +4,8 @@
 use std::io::Write;
 
 use crate::{ActuatorCondition, PlantState};
+use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 use shared_types::messages::{FaultEstimate, VirtualInput};
-use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
 
 /// Number of columns of a row.
 pub const COLUMNS: usize = 26 + 3 * ROTOR_COUNT + 7;

@@ -138,7 +138,7 @@ pub struct LiveRun {
 }
 
 fn default_rotor_speed_max_rad_s() -> f64 {
-    shared_types::params::VehicleParams::default().rotor_speed_max_rad_s
+    octo_model::params::VehicleParams::default().rotor_speed_max_rad_s
 }
 
 impl LiveRun {
@@ -593,7 +593,7 @@ fn supervise(
                 .with_text(&format!("{kind}: {status}")),
             );
             incidents.push(Incident {
-                t_s: plant_frame as f64 * shared_types::FRAME_PERIOD_S,
+                t_s: plant_frame as f64 * octo_model::FRAME_PERIOD_S,
                 frame: plant_frame,
                 service: stage.binary().to_string(),
                 kind: kind.to_string(),

@@ -1,5 +1,6 @@
 //! The plant's process loop over the runtime (see `main.rs`).
 
+use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 use octo_plant::Plant;
 use octo_plant::recorder::FlightRecorder;
 use octo_runtime::bus::{EventOutbox, Inbox, Outbox};
@@ -21,7 +22,6 @@ use shared_types::messages::{
 use shared_types::metrics::InjectionRecord;
 use shared_types::metrics::{ComputeCost, Detection, Summary};
 use shared_types::scenario::FaultSpec;
-use shared_types::{FRAME_PERIOD_S, ROTOR_COUNT};
 
 /// File the plant writes into the run folder at the end: its summary (without timing) and the
 /// FDD decisions. The supervisor completes it into `summary.json`.

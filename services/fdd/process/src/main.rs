@@ -3,9 +3,9 @@
 //! method runs the same four processes. Started by the supervisor with `--run <run folder>`.
 
 use octo_fdd::{DetectorConfig, FaultDetector};
+use octo_model::FRAME_PERIOD_S;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
 use octo_runtime::stage::run_transform;
-use shared_types::FRAME_PERIOD_S;
 use shared_types::messages::{FaultEstimate, Stage, StateSample, service_names as names};
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {

@@ -1,4 +1,4 @@
-//! Vehicle parameters (design.md §3) and the rotor geometry (design.md §2.1).
+//! Vehicle parameters (`docs/vehicle.md`) and the rotor geometry (`docs/paper-errata.md` §1).
 //!
 //! The rotor numbering is chosen so that the paper's Table II (residual signs per failed motor)
 //! holds: coaxial pairs are (1,2), (3,4), (5,6), (7,8); the body frame is x forward, y left,
@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::ROTOR_COUNT;
 
 /// Physical parameters of the vehicle. Every field can be overridden from a scenario's
-/// `[vehicle]` table; omitted fields keep the reference values of design.md §3.
+/// `[vehicle]` table; omitted fields keep the reference values of `docs/vehicle.md`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct VehicleParams {

@@ -2,9 +2,9 @@
 //! per frame. Started by the supervisor with `--run <run folder>`.
 
 use octo_controller::FlightController;
+use octo_model::FrameGap;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
 use octo_runtime::stage::run_transform;
-use shared_types::FrameGap;
 use shared_types::messages::{Stage, StateSample, service_names as names};
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {

@@ -1,6 +1,59 @@
-//! References: the paper's helix (eq. 23) and hover-at-point.
+//! References: the paper's helix (eq. 23) and hover-at-point — the trajectory a scenario names
+//! ([`TrajectorySpec`], its `[trajectory]` table) and the reference it gives at each instant.
 
-use shared_types::scenario::TrajectorySpec;
+use serde::{Deserialize, Serialize};
+
+/// The reference the vehicle follows. The vehicle starts at rest on the reference's point at
+/// t = 0, with every rotor at hover speed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum TrajectorySpec {
+    /// The paper's helix, eq. (23): x = r·cos(ωt) + cx, y = r·sin(ωt) + cy, z = climb·t.
+    Helix {
+        /// Radius r, m. Default 5.
+        #[serde(default = "default_helix_radius_m")]
+        radius_m: f64,
+        /// Centre (cx, cy), m. Default (7.5, 7.5).
+        #[serde(default = "default_helix_center_m")]
+        center_m: [f64; 2],
+        /// Angular rate ω around the centre, rad/s. Default 0.05.
+        #[serde(default = "default_helix_rate_rad_s")]
+        angular_rate_rad_s: f64,
+        /// Climb rate, m/s. Default 0.1.
+        #[serde(default = "default_helix_climb_m_s")]
+        climb_rate_m_s: f64,
+    },
+    /// Hold a fixed point.
+    Hover {
+        /// The point to hold, m (z up).
+        position_m: [f64; 3],
+    },
+}
+
+fn default_helix_radius_m() -> f64 {
+    5.0
+}
+fn default_helix_center_m() -> [f64; 2] {
+    [7.5, 7.5]
+}
+fn default_helix_rate_rad_s() -> f64 {
+    0.05
+}
+fn default_helix_climb_m_s() -> f64 {
+    0.1
+}
+
+impl TrajectorySpec {
+    /// The paper's helix with its parameters of eq. (23).
+    pub fn paper_helix() -> Self {
+        TrajectorySpec::Helix {
+            radius_m: default_helix_radius_m(),
+            center_m: default_helix_center_m(),
+            angular_rate_rad_s: default_helix_rate_rad_s(),
+            climb_rate_m_s: default_helix_climb_m_s(),
+        }
+    }
+}
 
 /// The reference at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
