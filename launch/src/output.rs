@@ -1,12 +1,11 @@
 //! Run folders and the readable summary.
 
 use std::fmt::Write as _;
-use std::fs;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use shared_types::metrics::Summary;
+use shared_types::run_folder::{RunFolder, RunFolderError};
 
 use crate::timeseries::Timeseries;
 
@@ -23,20 +22,10 @@ pub fn write_run_folder(
     dir: &Path,
     summary: &Summary,
     timeseries: &Timeseries,
-) -> anyhow::Result<()> {
-    fs::create_dir_all(dir)
-        .with_context(|| format!("cannot create run folder {}", dir.display()))?;
-    let summary_path = dir.join("summary.json");
-    let json = serde_json::to_string_pretty(summary)?;
-    fs::write(&summary_path, json + "\n")
-        .with_context(|| format!("cannot write {}", summary_path.display()))?;
-    let csv_path = dir.join("timeseries.csv");
-    let file = fs::File::create(&csv_path)
-        .with_context(|| format!("cannot create {}", csv_path.display()))?;
-    timeseries
-        .write_csv(BufWriter::new(file))
-        .with_context(|| format!("cannot write {}", csv_path.display()))?;
-    Ok(())
+) -> Result<(), RunFolderError> {
+    let folder = RunFolder::create(dir)?;
+    folder.write_summary(summary)?;
+    folder.write_timeseries(|out| timeseries.write_csv(out))
 }
 
 fn opt_s(v: Option<f64>) -> String {
@@ -165,7 +154,7 @@ pub struct TrajectoryDifference {
 }
 
 fn read_positions(dir: &Path) -> anyhow::Result<std::collections::BTreeMap<u64, (f64, [f64; 3])>> {
-    let path = dir.join("timeseries.csv");
+    let path = RunFolder::at(dir).file(RunFolder::TIMESERIES);
     let mut reader =
         csv::Reader::from_path(&path).with_context(|| format!("cannot read {}", path.display()))?;
     let headers = reader.headers()?.clone();

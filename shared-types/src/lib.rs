@@ -1,8 +1,8 @@
 //! `shared-types`: the octoftc wire contract and the run definitions every crate shares.
 //!
-//! May depend on: `octo-model`, `serde`, `toml`, `thiserror`, `blake3`; iceoryx2 only behind
-//! the `zero-copy` feature (which the runtime enables), so the algorithm crates that use these
-//! types build without any transport.
+//! May depend on: `octo-model`, `serde`, `serde_json`, `toml`, `thiserror`, `blake3`; iceoryx2
+//! only behind the `zero-copy` feature (which the runtime enables) and clap only behind `clap`,
+//! so the algorithm crates that use these types build without any transport or CLI.
 //!
 //! # Layout
 //! - [`messages`]: the `#[repr(C)]` samples exchanged between the plant, controller, FDD
@@ -14,10 +14,14 @@
 //!   running a scenario (in-process, lockstep, real-time) computes its summary here.
 //!
 //! The vehicle, its geometry, B, the trajectories and frame arithmetic are `octo-model`'s.
-//! Nothing here does I/O except [`scenario::Scenario::load`], which reads one file.
+//! - [`run_folder`]: the files of a run folder, named once, and the plant's record.
+//!
+//! Nothing here does I/O except [`scenario::Scenario::load`], which reads one file, and
+//! [`run_folder`], which writes and reads a run's files.
 
 #![forbid(unsafe_code)]
 
 pub mod messages;
 pub mod metrics;
+pub mod run_folder;
 pub mod scenario;

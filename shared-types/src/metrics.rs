@@ -216,7 +216,7 @@ pub struct InjectionRecord {
     /// Motor 1..=8.
     pub motor: u8,
     /// `loss`, `noise` or `clear`.
-    pub kind: String,
+    pub kind: crate::messages::InjectionKind,
     /// Loss fraction or noise σ (rad/s); 0 for `clear`.
     pub value: f64,
 }

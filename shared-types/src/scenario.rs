@@ -8,6 +8,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::messages::Stage;
 use octo_model::frame_at_or_after;
 use octo_model::params::VehicleParams;
 use octo_model::trajectory::TrajectorySpec;
@@ -15,6 +16,7 @@ use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 
 /// Control method flying the scenario (`docs/results.md`, "The five methods").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// PID baseline: PD position loop, PID on altitude and attitude, fixed allocation.
@@ -166,16 +168,6 @@ impl Default for OutputConfig {
     }
 }
 
-/// A stage of the multi-process runtime, as named in scenario files.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum StageName {
-    Plant,
-    Controller,
-    Fdd,
-    Allocator,
-}
-
 /// What an injected stage fault does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -194,7 +186,7 @@ pub enum StageFaultKind {
 #[serde(deny_unknown_fields)]
 pub struct StageFaultSpec {
     /// The stage.
-    pub stage: StageName,
+    pub stage: Stage,
     /// The frame.
     pub frame: u64,
     /// What happens.

@@ -12,47 +12,166 @@
 
 use std::path::Path as StdPath;
 
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::port::listener::{Listener, ListenerCreateError};
+use iceoryx2::port::notifier::{Notifier, NotifierCreateError, NotifierNotifyError};
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
+use iceoryx2::port::subscriber::{Subscriber, SubscriberCreateError};
+use iceoryx2::port::update_connections::ConnectionFailure;
+use iceoryx2::port::{ReceiveError, SendError};
 use iceoryx2::prelude::*;
+use iceoryx2::service::builder::event::EventOpenOrCreateError;
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
+use iceoryx2::service::service_name::ServiceNameError;
+use shared_types::messages::topics::{self, Topic};
 use shared_types::messages::{Event, Stage, service_names as names};
 
 use crate::spec::Namespace;
 
-/// Why a bus operation failed. Each variant names the topic involved.
+/// Why a bus operation failed. Each variant names the topic (or node) involved and keeps
+/// iceoryx2's own error as its source.
 #[derive(Debug, thiserror::Error)]
 pub enum BusError {
     /// The namespace could not be turned into an iceoryx2 config (path or prefix invalid).
-    #[error("invalid iceoryx2 namespace (root {root}, prefix {prefix}): {message}")]
+    #[error("invalid iceoryx2 namespace (root {root}, prefix {prefix}): {problem}")]
     Namespace {
         root: String,
         prefix: String,
-        message: String,
+        problem: String,
+        #[source]
+        source: Option<SemanticStringError>,
+    },
+    /// The node name is not a valid iceoryx2 node name.
+    #[error("invalid iceoryx2 node name `{name}`")]
+    NodeName {
+        name: String,
+        #[source]
+        source: SemanticStringError,
     },
     /// The node could not be created.
-    #[error("cannot create the iceoryx2 node `{name}`: {message}")]
-    Node { name: String, message: String },
+    #[error("cannot create the iceoryx2 node `{name}`")]
+    Node {
+        name: String,
+        #[source]
+        source: NodeCreationFailure,
+    },
+    /// The topic name is not a valid iceoryx2 service name.
+    #[error("invalid topic name `{topic}`")]
+    TopicName {
+        topic: String,
+        #[source]
+        source: ServiceNameError,
+    },
     /// The topic exists with another message type or layout: the processes were built from
     /// different versions of shared-types.
     #[error(
-        "topic `{topic}` carries another message type than this build's `{type_name}` (another octoftc version?): {message}"
+        "topic `{topic}` carries another message type than this build's `{type_name}` (another octoftc version?)"
     )]
     IncompatibleType {
         topic: String,
         type_name: String,
-        message: String,
+        #[source]
+        source: PublishSubscribeOpenOrCreateError,
     },
-    /// Any other failure opening a topic or a port.
-    #[error("cannot open topic `{topic}`: {message}")]
-    Open { topic: String, message: String },
+    /// Any other failure opening a publish-subscribe topic.
+    #[error("cannot open topic `{topic}`")]
+    OpenTopic {
+        topic: String,
+        #[source]
+        source: PublishSubscribeOpenOrCreateError,
+    },
+    /// Opening a wake-up event failed.
+    #[error("cannot open the wake-up event `{topic}`")]
+    OpenEvent {
+        topic: String,
+        #[source]
+        source: EventOpenOrCreateError,
+    },
+    /// A publisher could not be created.
+    #[error("cannot create a publisher on `{topic}`")]
+    Publisher {
+        topic: String,
+        #[source]
+        source: PublisherCreateError,
+    },
+    /// A subscriber could not be created.
+    #[error("cannot create a subscriber on `{topic}`")]
+    Subscriber {
+        topic: String,
+        #[source]
+        source: SubscriberCreateError,
+    },
+    /// A wake-up notifier could not be created.
+    #[error("cannot create a notifier on `{topic}`")]
+    Notifier {
+        topic: String,
+        #[source]
+        source: NotifierCreateError,
+    },
+    /// A wake-up listener could not be created.
+    #[error("cannot create a listener on `{topic}`")]
+    Listener {
+        topic: String,
+        #[source]
+        source: ListenerCreateError,
+    },
     /// Sending failed.
-    #[error("cannot publish on `{topic}`: {message}")]
-    Send { topic: String, message: String },
+    #[error("cannot publish on `{topic}`")]
+    Send {
+        topic: String,
+        #[source]
+        source: SendError,
+    },
+    /// Waking a consumer failed.
+    #[error("cannot wake the consumers of `{topic}`")]
+    Notify {
+        topic: String,
+        #[source]
+        source: NotifierNotifyError,
+    },
+    /// Connecting new subscribers failed.
+    #[error("cannot connect the new subscribers of `{topic}`")]
+    Connect {
+        topic: String,
+        #[source]
+        source: ConnectionFailure,
+    },
     /// Receiving failed.
-    #[error("cannot receive from `{topic}`: {message}")]
-    Receive { topic: String, message: String },
+    #[error("cannot receive from `{topic}`")]
+    Receive {
+        topic: String,
+        #[source]
+        source: ReceiveError,
+    },
+}
+
+impl BusError {
+    /// True when the topic exists with another message type: another octoftc build.
+    pub fn is_incompatible_type(&self) -> bool {
+        matches!(self, BusError::IncompatibleType { .. })
+    }
+}
+
+/// What [`Bus::outbox`] and [`Bus::inbox`] open: a typed [`Topic`], whose payload type must
+/// be the port's, so a topic cannot be opened with the wrong message type.
+pub trait TopicOf<T> {
+    /// The iceoryx2 service name.
+    fn topic_name(&self) -> &'static str;
+}
+
+impl<T> TopicOf<T> for Topic<T> {
+    fn topic_name(&self) -> &'static str {
+        self.name()
+    }
+}
+
+/// Transitional: a bare service name (the payload type unchecked).
+impl<T> TopicOf<T> for &'static str {
+    fn topic_name(&self) -> &'static str {
+        self
+    }
 }
 
 /// Limits of one topic.
@@ -120,19 +239,23 @@ pub fn wake_topic(stage: Stage) -> String {
 
 /// The iceoryx2 config of a namespace.
 pub fn config(ns: &Namespace) -> Result<Config, BusError> {
-    let err = |message: String| BusError::Namespace {
+    let err = |problem: &str, source: Option<SemanticStringError>| BusError::Namespace {
         root: ns.root_path.display().to_string(),
         prefix: ns.prefix.clone(),
-        message,
+        problem: problem.to_string(),
+        source,
     };
     let mut cfg = Config::default();
     let root = ns
         .root_path
         .to_str()
-        .ok_or_else(|| err("root path is not UTF-8".into()))?;
-    cfg.global
-        .set_root_path(&Path::new(root.as_bytes()).map_err(|e| err(format!("{e:?}")))?);
-    cfg.global.prefix = FileName::new(ns.prefix.as_bytes()).map_err(|e| err(format!("{e:?}")))?;
+        .ok_or_else(|| err("the root path is not UTF-8", None))?;
+    cfg.global.set_root_path(
+        &Path::new(root.as_bytes())
+            .map_err(|e| err("the root path is not a valid path", Some(e)))?,
+    );
+    cfg.global.prefix = FileName::new(ns.prefix.as_bytes())
+        .map_err(|e| err("the prefix is not a valid file name", Some(e)))?;
     Ok(cfg)
 }
 
@@ -148,9 +271,9 @@ impl std::fmt::Debug for Bus {
 }
 
 fn service_name(topic: &str) -> Result<ServiceName, BusError> {
-    ServiceName::new(topic).map_err(|e| BusError::Open {
+    ServiceName::new(topic).map_err(|source| BusError::TopicName {
         topic: topic.to_string(),
-        message: format!("{e:?}"),
+        source,
     })
 }
 
@@ -163,18 +286,18 @@ impl Bus {
     /// Joins the namespace as node `name`.
     pub fn join(ns: &Namespace, name: &str) -> Result<Self, BusError> {
         let cfg = config(ns)?;
-        let node_name = NodeName::new(name).map_err(|e| BusError::Node {
+        let node_name = NodeName::new(name).map_err(|source| BusError::NodeName {
             name: name.to_string(),
-            message: format!("{e:?}"),
+            source,
         })?;
         let node = NodeBuilder::new()
             .config(&cfg)
             .name(&node_name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| BusError::Node {
+            .map_err(|source| BusError::Node {
                 name: name.to_string(),
-                message: format!("{e:?}"),
+                source,
             })?;
         Ok(Self { node })
     }
@@ -202,20 +325,18 @@ impl Bus {
             .subscriber_max_buffer_size(s.buffer)
             .enable_safe_overflow(true)
             .open_or_create()
-            .map_err(|e| {
-                let message = format!("{e:?}");
-                if message.contains("IncompatibleTypes") {
-                    BusError::IncompatibleType {
-                        topic: topic.to_string(),
-                        type_name: type_name_of::<T>(),
-                        message,
-                    }
-                } else {
-                    BusError::Open {
-                        topic: topic.to_string(),
-                        message,
-                    }
-                }
+            .map_err(|source| match source {
+                PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                    PublishSubscribeOpenError::IncompatibleTypes,
+                ) => BusError::IncompatibleType {
+                    topic: topic.to_string(),
+                    type_name: type_name_of::<T>(),
+                    source,
+                },
+                _ => BusError::OpenTopic {
+                    topic: topic.to_string(),
+                    source,
+                },
             })
     }
 
@@ -230,25 +351,27 @@ impl Bus {
             .max_listeners(4)
             .max_nodes(32)
             .open_or_create()
-            .map_err(|e| BusError::Open {
+            .map_err(|source| BusError::OpenEvent {
                 topic: topic.to_string(),
-                message: format!("{e:?}"),
+                source,
             })
     }
 
     /// A publisher on `topic` that wakes the topic's consumers.
     pub fn outbox<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
         &self,
-        topic: &str,
+        topic: impl TopicOf<T>,
     ) -> Result<Outbox<T>, BusError> {
+        let topic = topic.topic_name();
         let factory = self.pubsub::<T>(topic)?;
-        let publisher = factory
-            .publisher_builder()
-            .create()
-            .map_err(|e| BusError::Open {
-                topic: topic.to_string(),
-                message: format!("{e:?}"),
-            })?;
+        let publisher =
+            factory
+                .publisher_builder()
+                .create()
+                .map_err(|source| BusError::Publisher {
+                    topic: topic.to_string(),
+                    source,
+                })?;
         let mut notifiers = Vec::new();
         for stage in consumers(topic) {
             let wake = wake_topic(*stage);
@@ -256,9 +379,9 @@ impl Bus {
                 .event(&wake)?
                 .notifier_builder()
                 .create()
-                .map_err(|e| BusError::Open {
+                .map_err(|source| BusError::Notifier {
                     topic: wake.clone(),
-                    message: format!("{e:?}"),
+                    source,
                 })?;
             notifiers.push(n);
         }
@@ -272,16 +395,18 @@ impl Bus {
     /// A subscriber on `topic`.
     pub fn inbox<T: std::fmt::Debug + ZeroCopySend + Copy + 'static>(
         &self,
-        topic: &str,
+        topic: impl TopicOf<T>,
     ) -> Result<Inbox<T>, BusError> {
+        let topic = topic.topic_name();
         let factory = self.pubsub::<T>(topic)?;
-        let subscriber = factory
-            .subscriber_builder()
-            .create()
-            .map_err(|e| BusError::Open {
-                topic: topic.to_string(),
-                message: format!("{e:?}"),
-            })?;
+        let subscriber =
+            factory
+                .subscriber_builder()
+                .create()
+                .map_err(|source| BusError::Subscriber {
+                    topic: topic.to_string(),
+                    source,
+                })?;
         Ok(Inbox {
             topic: topic.to_string(),
             subscriber,
@@ -294,9 +419,9 @@ impl Bus {
         self.event(&wake)?
             .listener_builder()
             .create()
-            .map_err(|e| BusError::Open {
+            .map_err(|source| BusError::Listener {
                 topic: wake,
-                message: format!("{e:?}"),
+                source,
             })
     }
 }
@@ -321,14 +446,14 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
     pub fn send(&self, value: T) -> Result<(), BusError> {
         self.publisher
             .send_copy(value)
-            .map_err(|e| BusError::Send {
+            .map_err(|source| BusError::Send {
                 topic: self.topic.clone(),
-                message: format!("{e:?}"),
+                source,
             })?;
         for n in &self.notifiers {
-            n.notify().map_err(|e| BusError::Send {
+            n.notify().map_err(|source| BusError::Notify {
                 topic: self.topic.clone(),
-                message: format!("{e:?}"),
+                source,
             })?;
         }
         Ok(())
@@ -340,9 +465,9 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
         use iceoryx2::port::update_connections::UpdateConnections as _;
         self.publisher
             .update_connections()
-            .map_err(|e| BusError::Send {
+            .map_err(|source| BusError::Connect {
                 topic: self.topic.clone(),
-                message: format!("{e:?}"),
+                source,
             })
     }
 
@@ -365,7 +490,7 @@ impl EventOutbox {
     /// Opens the events topic.
     pub fn open(bus: &Bus) -> Result<Self, BusError> {
         Ok(Self {
-            outbox: bus.outbox(names::EVENTS)?,
+            outbox: bus.outbox(topics::EVENTS)?,
             sent: 0,
             failures: 0,
         })
@@ -407,9 +532,9 @@ impl<T: std::fmt::Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
         match self.subscriber.receive() {
             Ok(Some(sample)) => Ok(Some(*sample)),
             Ok(None) => Ok(None),
-            Err(e) => Err(BusError::Receive {
+            Err(source) => Err(BusError::Receive {
                 topic: self.topic.clone(),
-                message: format!("{e:?}"),
+                source,
             }),
         }
     }

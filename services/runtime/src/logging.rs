@@ -4,6 +4,7 @@
 use std::path::Path;
 use std::sync::Mutex;
 
+use shared_types::run_folder::RunFolder;
 use tracing_subscriber::layer::SubscriberExt;
 use tracing_subscriber::util::SubscriberInitExt;
 use tracing_subscriber::{EnvFilter, Layer};
@@ -17,9 +18,9 @@ pub fn init(name: &str, run_dir: Option<&Path>) {
         .with_target(false)
         .with_filter(filter());
     let file = run_dir.and_then(|dir| {
-        let logs = dir.join("logs");
-        std::fs::create_dir_all(&logs).ok()?;
-        std::fs::File::create(logs.join(format!("{name}.jsonl"))).ok()
+        let path = RunFolder::at(dir).log_file(name);
+        std::fs::create_dir_all(path.parent()?).ok()?;
+        std::fs::File::create(path).ok()
     });
     let json = file.map(|f| {
         tracing_subscriber::fmt::layer()

@@ -7,9 +7,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::ipc;
 use shared_types::messages::{
-    CONTROL_START, CONTROL_STOP, Control, STATUS_FAILED, STATUS_READY, STATUS_RUNNING, Stage,
-    Status, Telemetry, service_names as names,
+    Control, ControlCommand, LifecycleState, Stage, Status, Telemetry, topics,
 };
+
+use shared_types::run_folder::RunFolderError;
 
 use crate::bus::{Bus, BusError, Inbox, Outbox, quiet_iceoryx2_logs};
 use crate::clock::monotonic_ns;
@@ -30,12 +31,31 @@ pub enum ServiceError {
     Bus(#[from] BusError),
     #[error(transparent)]
     Wait(#[from] WaitError),
-    /// The service's own work failed.
-    #[error("{0}")]
-    Stage(String),
+    /// A file of the run folder could not be written.
+    #[error(transparent)]
+    RunFolder(#[from] RunFolderError),
+    /// The stage's algorithm could not be built from the run's scenario (e.g. an allocator
+    /// for rotors that cannot control the vehicle).
+    #[error("cannot build the {stage} stage")]
+    Build {
+        stage: Stage,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// [`ServiceContext::run`] was called from inside its own loop.
+    #[error("the service loop was entered twice")]
+    NestedRunLoop,
 }
 
 impl ServiceError {
+    /// The stage `stage` could not be built: `source` says why.
+    pub fn build(stage: Stage, source: impl std::error::Error + Send + Sync + 'static) -> Self {
+        ServiceError::Build {
+            stage,
+            source: Box::new(source),
+        }
+    }
+
     /// The process exit code: 2 for bad input (no run, bad spec, another message version),
     /// 1 otherwise.
     pub fn exit_code(&self) -> i32 {
@@ -100,9 +120,9 @@ impl ServiceContext {
             );
         }
         let bus = Bus::join(&spec.namespace, stage.binary())?;
-        let status = bus.outbox::<Status>(names::STATUS)?;
-        let telemetry = bus.outbox::<Telemetry>(names::TELEMETRY)?;
-        let control = bus.inbox::<Control>(names::CONTROL)?;
+        let status = bus.outbox(topics::STATUS)?;
+        let telemetry = bus.outbox(topics::TELEMETRY)?;
+        let control = bus.inbox(topics::CONTROL)?;
         let wake = Some(bus.wake_listener(stage)?);
         tracing::info!(service = stage.binary(), run = %spec.run_id, "joined the run");
         Ok(Self {
@@ -123,10 +143,10 @@ impl ServiceContext {
     }
 
     /// Publishes the lifecycle `state` with the last frame handled.
-    pub fn report(&self, state: u32) {
+    pub fn report(&self, state: LifecycleState) {
         let _ = self.status.send(Status {
-            stage: self.stage as u32,
-            state,
+            stage: self.stage.code(),
+            state: state.code(),
             pid: std::process::id(),
             reserved: 0,
             frame: self.frame,
@@ -141,10 +161,10 @@ impl ServiceContext {
         let now = monotonic_ns();
         if now.saturating_sub(self.last_report_ns) >= REPORT_PERIOD_NS {
             self.last_report_ns = now;
-            self.report(STATUS_RUNNING);
+            self.report(LifecycleState::Running);
             let _ = self
                 .telemetry
-                .send(self.timing.telemetry(self.stage as u32, false));
+                .send(self.timing.telemetry(self.stage, false));
         }
     }
 
@@ -154,10 +174,12 @@ impl ServiceContext {
             self.stop = true;
         }
         while let Ok(Some(c)) = self.control.next() {
-            match c.command {
-                CONTROL_STOP => self.stop = true,
-                CONTROL_START => self.start_stamp_ns = c.start_stamp_ns,
-                _ => {}
+            match c.command() {
+                Ok(ControlCommand::Stop) => self.stop = true,
+                Ok(ControlCommand::Start) => self.start_stamp_ns = c.start_stamp_ns,
+                Ok(ControlCommand::None) => {}
+                // An unknown command is refused and counted, like a NaN in a sample.
+                Err(_) => self.timing.rejected_samples += 1,
             }
         }
         self.stop
@@ -166,7 +188,7 @@ impl ServiceContext {
     /// Reports ready and waits for the start command. Returns the start stamp (monotonic ns,
     /// frame 0 of a real-time run), or `None` when stopped before starting.
     pub fn wait_for_start(&mut self) -> Result<Option<u64>, ServiceError> {
-        self.report(STATUS_READY);
+        self.report(LifecycleState::Ready);
         let mut last_ready = monotonic_ns();
         let mut started = None;
         self.run(|ctx| {
@@ -181,13 +203,13 @@ impl ServiceContext {
             let now = monotonic_ns();
             if now - last_ready > 50_000_000 {
                 last_ready = now;
-                ctx.report(STATUS_READY);
+                ctx.report(LifecycleState::Ready);
             }
             Flow::Idle
         })?;
         if started.is_some() {
             tracing::info!(service = self.stage.binary(), "started");
-            self.report(STATUS_RUNNING);
+            self.report(LifecycleState::Running);
         }
         Ok(started)
     }
@@ -195,10 +217,7 @@ impl ServiceContext {
     /// Runs `work` in the event-driven loop of [`crate::wait::run_loop`] with the run's wait
     /// strategy.
     pub fn run(&mut self, mut work: impl FnMut(&mut Self) -> Flow) -> Result<(), ServiceError> {
-        let wake = self
-            .wake
-            .take()
-            .ok_or_else(|| ServiceError::Stage("nested run loops".into()))?;
+        let wake = self.wake.take().ok_or(ServiceError::NestedRunLoop)?;
         let strategy = self.spec.wait;
         let result = run_loop(&wake, strategy, self, |ctx| work(ctx));
         self.wake = Some(wake);
@@ -206,10 +225,8 @@ impl ServiceContext {
     }
 
     /// Publishes the final telemetry and the final `state`.
-    pub fn finish(&mut self, state: u32) {
-        let _ = self
-            .telemetry
-            .send(self.timing.telemetry(self.stage as u32, true));
+    pub fn finish(&mut self, state: LifecycleState) {
+        let _ = self.telemetry.send(self.timing.telemetry(self.stage, true));
         self.report(state);
         tracing::info!(
             service = self.stage.binary(),
@@ -221,7 +238,7 @@ impl ServiceContext {
     /// Reports failure and logs `error`.
     pub fn fail(&mut self, error: &ServiceError) {
         tracing::error!(service = self.stage.binary(), "{error}");
-        self.finish(STATUS_FAILED);
+        self.finish(LifecycleState::Failed);
     }
 }
 

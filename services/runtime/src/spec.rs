@@ -3,13 +3,12 @@
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
-use shared_types::scenario::{Method, Scenario, StageFaultSpec, StageName};
-
-/// File name of the run spec inside the run folder.
-pub const RUN_SPEC_FILE: &str = "run.json";
+use shared_types::messages::Stage;
+use shared_types::run_folder::RunFolder;
+use shared_types::scenario::{Method, Scenario, StageFaultSpec};
 
 /// Lockstep or real-time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
     /// The plant waits for each frame's motor command: as fast as the chain allows,
@@ -41,13 +40,58 @@ pub enum WaitStrategy {
     Block,
 }
 
+/// How stages wait, as a user chooses it (`--wait`); [`WaitStrategy::resolve`] turns it into
+/// the strategy.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Wait {
+    /// Poll and yield (lowest latency, busy CPUs; the lockstep default).
+    Spin,
+    /// Block on iceoryx2 events (about 0 % CPU; the real-time default).
+    Block,
+}
+
+impl WaitStrategy {
+    /// How long [`WaitStrategy::SpinYield`] polls before it blocks, µs.
+    pub const DEFAULT_SPIN_US: u64 = 20_000;
+
+    /// The strategy for a choice, or the mode's default: spin in lockstep, block in real time.
+    pub fn resolve(choice: Option<Wait>, mode: Mode) -> Self {
+        let choice = choice.unwrap_or(match mode {
+            Mode::Lockstep => Wait::Spin,
+            Mode::Realtime => Wait::Block,
+        });
+        match choice {
+            Wait::Spin => WaitStrategy::SpinYield {
+                spin_us: Self::DEFAULT_SPIN_US,
+            },
+            Wait::Block => WaitStrategy::Block,
+        }
+    }
+}
+
 /// The iceoryx2 namespace of one run: every file it creates lives under `root_path` or in
-/// /dev/shm with the `prefix`.
+/// /dev/shm with the `prefix`. Runs' roots live under [`Namespace::RUNS_ROOT`].
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Namespace {
     pub root_path: PathBuf,
     pub prefix: String,
+}
+
+impl Namespace {
+    /// Where every run's namespace root lives (one folder per run; kept short on purpose:
+    /// iceoryx2 places unix sockets in the root, and their paths are limited to 108 bytes).
+    pub const RUNS_ROOT: &'static str = "/tmp/octoftc";
+
+    /// The namespace of run `run_id`: root `RUNS_ROOT/<run_id>`, prefix
+    /// `octo_<run_id with _ for ->_` (the /dev/shm files of the run).
+    pub fn for_run(run_id: &str) -> Self {
+        Self {
+            root_path: PathBuf::from(Self::RUNS_ROOT).join(run_id),
+            prefix: format!("octo_{}_", run_id.replace('-', "_")),
+        }
+    }
 }
 
 /// Everything a service needs to join a run.
@@ -92,7 +136,7 @@ pub enum SpecError {
 impl RunSpec {
     /// Path of the spec in `run_dir`.
     pub fn path_in(run_dir: &Path) -> PathBuf {
-        run_dir.join(RUN_SPEC_FILE)
+        RunFolder::at(run_dir).file(RunFolder::RUN_SPEC)
     }
 
     /// Reads the spec of the run folder `run_dir`.
@@ -133,7 +177,7 @@ impl RunSpec {
     }
 
     /// The injected faults of `stage`, in frame order.
-    pub fn faults_of(&self, stage: StageName) -> Vec<StageFaultSpec> {
+    pub fn faults_of(&self, stage: Stage) -> Vec<StageFaultSpec> {
         let mut v: Vec<StageFaultSpec> = self
             .scenario
             .stage_faults

@@ -11,8 +11,9 @@
 //! exit) for the deadline tests.
 
 use iceoryx2::prelude::ZeroCopySend;
-use shared_types::messages::{Framed, Header, STATUS_FINISHED, Validate};
-use shared_types::scenario::{StageFaultKind, StageFaultSpec, StageName};
+use shared_types::messages::topics::Topic;
+use shared_types::messages::{Framed, Header, LifecycleState, Validate};
+use shared_types::scenario::{StageFaultKind, StageFaultSpec};
 
 use crate::bus::{BusError, Outbox};
 use crate::clock::{monotonic_ns, yield_now};
@@ -26,15 +27,6 @@ pub const INJECTED_EXIT_CODE: i32 = 3;
 /// the state of that frame was published, ns; then it uses the last estimate it has.
 pub const JOIN_WAIT_NS: u64 = 500_000;
 
-fn stage_name(stage: shared_types::messages::Stage) -> StageName {
-    match stage {
-        shared_types::messages::Stage::Plant => StageName::Plant,
-        shared_types::messages::Stage::Controller => StageName::Controller,
-        shared_types::messages::Stage::Fdd => StageName::Fdd,
-        shared_types::messages::Stage::Allocator => StageName::Allocator,
-    }
-}
-
 /// Injected faults of one stage, consumed in frame order.
 #[derive(Debug, Clone, Default)]
 pub struct Injections {
@@ -46,7 +38,7 @@ impl Injections {
     /// The injections of `ctx`'s stage.
     pub fn of(ctx: &ServiceContext) -> Self {
         Self {
-            faults: ctx.spec.faults_of(stage_name(ctx.stage)),
+            faults: ctx.spec.faults_of(ctx.stage),
             next: 0,
         }
     }
@@ -150,22 +142,22 @@ where
 /// computes the `O` of the same frame, which is published.
 pub fn run_transform<I, O>(
     ctx: &mut ServiceContext,
-    input_topic: &str,
-    output_topic: &str,
+    input_topic: Topic<I>,
+    output_topic: Topic<O>,
     mut step: impl FnMut(&I) -> O,
 ) -> Result<(), ServiceError>
 where
     I: Framed + Validate + std::fmt::Debug + ZeroCopySend + 'static,
     O: Framed + std::fmt::Debug + ZeroCopySend + 'static,
 {
-    let input = ctx.bus.inbox::<I>(input_topic)?;
-    let output = ctx.bus.outbox::<O>(output_topic)?;
+    let input = ctx.bus.inbox(input_topic)?;
+    let output = ctx.bus.outbox(output_topic)?;
     let mut injections = Injections::of(ctx);
     let mut guard = Guard::<I>::default();
     let mut next_frame = 0u64;
     let mut failure = None;
     if ctx.wait_for_start()?.is_none() {
-        ctx.finish(STATUS_FINISHED);
+        ctx.finish(LifecycleState::Finished);
         return Ok(());
     }
     ctx.run(|ctx| {
@@ -200,7 +192,7 @@ where
     if let Some(e) = failure {
         return Err(e.into());
     }
-    ctx.finish(STATUS_FINISHED);
+    ctx.finish(LifecycleState::Finished);
     Ok(())
 }
 
@@ -210,9 +202,9 @@ where
 /// stage producing `B`).
 pub fn run_join<A, B, O>(
     ctx: &mut ServiceContext,
-    a_topic: &str,
-    b_topic: &str,
-    output_topic: &str,
+    a_topic: Topic<A>,
+    b_topic: Topic<B>,
+    output_topic: Topic<O>,
     mut step: impl FnMut(&A, &B) -> O,
 ) -> Result<(), ServiceError>
 where
@@ -220,9 +212,9 @@ where
     B: Framed + Validate + Default + std::fmt::Debug + ZeroCopySend + 'static,
     O: Framed + std::fmt::Debug + ZeroCopySend + 'static,
 {
-    let a_in = ctx.bus.inbox::<A>(a_topic)?;
-    let b_in = ctx.bus.inbox::<B>(b_topic)?;
-    let output = ctx.bus.outbox::<O>(output_topic)?;
+    let a_in = ctx.bus.inbox(a_topic)?;
+    let b_in = ctx.bus.inbox(b_topic)?;
+    let output = ctx.bus.outbox(output_topic)?;
     let mut injections = Injections::of(ctx);
     let mut a_guard = Guard::<A>::default();
     let mut b_guard = Guard::<B>::default();
@@ -232,7 +224,7 @@ where
     let realtime = ctx.spec.mode == Mode::Realtime;
     let mut failure = None;
     if ctx.wait_for_start()?.is_none() {
-        ctx.finish(STATUS_FINISHED);
+        ctx.finish(LifecycleState::Finished);
         return Ok(());
     }
     ctx.run(|ctx| {
@@ -296,6 +288,6 @@ where
     if let Some(e) = failure {
         return Err(e.into());
     }
-    ctx.finish(STATUS_FINISHED);
+    ctx.finish(LifecycleState::Finished);
     Ok(())
 }

@@ -2,7 +2,7 @@
 //! telemetry they produce.
 
 use hdrhistogram::Histogram;
-use shared_types::messages::{Percentiles, Telemetry};
+use shared_types::messages::{Percentiles, Stage, Telemetry};
 
 /// Largest value a histogram holds, ns (10 s; larger values are clamped).
 const MAX_NS: u64 = 10_000_000_000;
@@ -81,9 +81,9 @@ impl LoopTiming {
     }
 
     /// The telemetry sample of this loop.
-    pub fn telemetry(&self, stage: u32, final_report: bool) -> Telemetry {
+    pub fn telemetry(&self, stage: Stage, final_report: bool) -> Telemetry {
         Telemetry {
-            stage,
+            stage: stage.code(),
             pid: std::process::id(),
             frames: self.frames,
             exec: self.exec.percentiles(),

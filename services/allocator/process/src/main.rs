@@ -5,18 +5,16 @@
 use octo_allocator::stage::AllocatorStage;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
 use octo_runtime::stage::run_join;
-use shared_types::messages::{
-    FaultEstimate, MotorCommand, Stage, VirtualInput, service_names as names,
-};
+use shared_types::messages::{FaultEstimate, MotorCommand, Stage, VirtualInput, topics};
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let allocator = AllocatorStage::for_method(ctx.spec.method, &ctx.spec.scenario.vehicle)
-        .map_err(|e| ServiceError::Stage(e.to_string()))?;
+        .map_err(|e| ServiceError::build(Stage::Allocator, e))?;
     run_join(
         ctx,
-        names::VIRTUAL_INPUT,
-        names::FAULT_ESTIMATE,
-        names::MOTOR_COMMAND,
+        topics::VIRTUAL_INPUT,
+        topics::FAULT_ESTIMATE,
+        topics::MOTOR_COMMAND,
         |u: &VirtualInput, e: &FaultEstimate| MotorCommand {
             header: u.header,
             rotor_speed_cmd_rad_s: allocator.allocate(u.thrust_n, &u.torque_n_m, e),

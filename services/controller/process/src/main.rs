@@ -5,7 +5,7 @@ use octo_controller::FlightController;
 use octo_model::FrameGap;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
 use octo_runtime::stage::run_transform;
-use shared_types::messages::{Stage, StateSample, service_names as names};
+use shared_types::messages::{Stage, StateSample, topics};
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let s = &ctx.spec;
@@ -15,8 +15,8 @@ fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let mut gap = FrameGap::default();
     run_transform(
         ctx,
-        names::STATE,
-        names::VIRTUAL_INPUT,
+        topics::STATE,
+        topics::VIRTUAL_INPUT,
         |state: &StateSample| controller.step(state, gap.dt_s(state.header.frame)),
     )
 }

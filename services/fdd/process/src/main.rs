@@ -6,7 +6,7 @@ use octo_fdd::{DetectorConfig, FaultDetector};
 use octo_model::FRAME_PERIOD_S;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
 use octo_runtime::stage::run_transform;
-use shared_types::messages::{FaultEstimate, Stage, StateSample, service_names as names};
+use shared_types::messages::{FaultEstimate, Stage, StateSample, topics};
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let s = &ctx.spec;
@@ -16,8 +16,8 @@ fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         .then(|| FaultDetector::new(s.scenario.vehicle, DetectorConfig::default()));
     run_transform(
         ctx,
-        names::STATE,
-        names::FAULT_ESTIMATE,
+        topics::STATE,
+        topics::FAULT_ESTIMATE,
         |state: &StateSample| match detector.as_mut() {
             Some(d) => d.step(state, FRAME_PERIOD_S),
             None => FaultEstimate::default(),

@@ -10,34 +10,19 @@ use octo_runtime::service::{ServiceContext, ServiceError};
 use octo_runtime::spec::Mode;
 use octo_runtime::stage::{Guard, Injections};
 use octo_runtime::wait::Flow;
-use serde::{Deserialize, Serialize};
 use shared_types::messages::{
-    EVENT_FAULT, EVENT_INJECTION, Event, INJECT_LOSS, INJECT_NOISE, INJECT_NOW, Injection, Stage,
-    Validate,
+    Event, EventKind, INJECT_NOW, Injection, InjectionKind, Stage, Validate,
 };
 use shared_types::messages::{
-    FaultEstimate, Framed, MotorCommand, STATUS_FINISHED, StateSample, VirtualInput,
-    service_names as names,
+    FaultEstimate, Framed, LifecycleState, MotorCommand, StateSample, VirtualInput, topics,
 };
+use shared_types::metrics::ComputeCost;
 use shared_types::metrics::InjectionRecord;
-use shared_types::metrics::{ComputeCost, Detection, Summary};
+use shared_types::run_folder::{PlantRecord, RunFolder};
 use shared_types::scenario::FaultSpec;
-
-/// File the plant writes into the run folder at the end: its summary (without timing) and the
-/// FDD decisions. The supervisor completes it into `summary.json`.
-pub const RECORD_FILE: &str = "plant-record.json";
 
 /// Lockstep: how long the plant waits for a frame's command before publishing its state again.
 const REPUBLISH_AFTER_NS: u64 = 50_000_000;
-
-/// What the plant leaves for the supervisor.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct PlantRecord {
-    pub summary: Summary,
-    pub detections: Vec<Detection>,
-    /// Wall time from frame 0 to the end of the last frame, s.
-    pub wall_s: f64,
-}
 
 /// The frame's inputs from the other stages, as last seen. The virtual input and the fault
 /// estimate only feed the flight record (the allocator, which controls with them, refuses and
@@ -95,7 +80,7 @@ struct Flight {
     frames: u64,
     done: bool,
     /// Real time: (frame, stage) of every deadline miss, up to [`LEDGER_CAPACITY`].
-    ledger: Vec<(u64, u8)>,
+    ledger: Vec<(u64, Stage)>,
     /// Injections applied, up to [`MAX_INJECTIONS`].
     injected: Vec<InjectionRecord>,
     /// Events for monitors: injections applied and the scenario's faults as they begin.
@@ -118,22 +103,22 @@ impl Flight {
         // The scenario's faults that begin with this frame's step, for monitors.
         for (start, f) in self.plant.faults_due() {
             let base = Event {
-                kind: EVENT_FAULT,
-                stage: Stage::Plant as u32,
+                kind: EventKind::Fault.code(),
+                stage: Stage::Plant.code(),
                 frame: *start,
                 motor: u32::from(f.motor),
                 ..Event::default()
             };
             if let Some(l) = f.loss {
                 self.events.publish(Event {
-                    code: INJECT_LOSS,
+                    code: InjectionKind::Loss.code(),
                     value: l,
                     ..base
                 });
             }
             if let Some(n) = f.noise_sigma_rad_s {
                 self.events.publish(Event {
-                    code: INJECT_NOISE,
+                    code: InjectionKind::Noise.code(),
                     value: n,
                     ..base
                 });
@@ -159,8 +144,19 @@ impl Flight {
 
     /// Applies the injections due at this frame boundary (the step from k to k+1 flies with
     /// them) and records them.
-    fn apply_injections(&mut self, inputs: &mut Inputs) -> Result<(), ServiceError> {
+    fn apply_injections(
+        &mut self,
+        ctx: &mut ServiceContext,
+        inputs: &mut Inputs,
+    ) -> Result<(), ServiceError> {
         while let Some(i) = inputs.injections.next()? {
+            // The same check `octo inject` made: an unknown kind or a motor out of range is
+            // refused and counted, never truncated or taken for "clear".
+            if let Err(e) = i.validate() {
+                ctx.timing.rejected_samples += 1;
+                tracing::warn!(seq = i.seq, "refused an injection: {e}");
+                continue;
+            }
             if inputs.pending_injections.len() < MAX_INJECTIONS {
                 inputs.pending_injections.push(i);
             }
@@ -174,26 +170,30 @@ impl Flight {
                 continue;
             }
             inputs.pending_injections.swap_remove(idx);
-            let motor = i.motor as u8;
-            let (loss, noise, kind) = match i.kind {
-                INJECT_LOSS => (Some(i.value), None, "loss"),
-                INJECT_NOISE => (None, Some(i.value), "noise"),
-                _ => (None, None, "clear"),
+            // Checked on receipt: the kind is known and the motor is 1..=8.
+            let (Ok(kind), Ok(index)) = (i.kind(), i.motor_index()) else {
+                continue;
+            };
+            let motor = (index + 1) as u8;
+            let (loss, noise) = match kind {
+                InjectionKind::Loss => (Some(i.value), None),
+                InjectionKind::Noise => (None, Some(i.value)),
+                InjectionKind::Clear => (None, None),
             };
             self.plant.inject(motor, loss, noise);
             self.events.publish(Event {
-                kind: EVENT_INJECTION,
-                stage: Stage::Plant as u32,
+                kind: EventKind::Injection.code(),
+                stage: Stage::Plant.code(),
                 frame: k,
                 motor: u32::from(motor),
-                code: i.kind,
+                code: kind.code(),
                 value: i.value,
                 ..Event::default()
             });
             tracing::info!(
                 frame = k,
                 motor,
-                kind,
+                kind = kind.name(),
                 value = i.value,
                 "applied an injected fault"
             );
@@ -203,8 +203,12 @@ impl Flight {
                         .then_some(i.at_frame as f64 * FRAME_PERIOD_S),
                     applied_frame: k,
                     motor,
-                    kind: kind.to_string(),
-                    value: if kind == "clear" { 0.0 } else { i.value },
+                    kind,
+                    value: if kind == InjectionKind::Clear {
+                        0.0
+                    } else {
+                        i.value
+                    },
                 });
             }
         }
@@ -244,7 +248,7 @@ impl Flight {
             None => ctx.timing.deadline_misses += u64::from(cmd.is_none()),
         }
         inputs.catch_up(k)?;
-        self.apply_injections(inputs)?;
+        self.apply_injections(ctx, inputs)?;
         if ctx.spec.mode == Mode::Realtime {
             let charged = attribute(
                 k,
@@ -255,16 +259,20 @@ impl Flight {
                 cmd.as_ref().and_then(delivery),
                 &ctx.spec.scenario.deadlines,
             );
-            for (stage, c) in charged.iter().enumerate() {
-                if *c {
-                    ctx.timing.attributed_misses[stage] += 1;
+            for (stage, charged) in Stage::ALL.into_iter().zip(charged) {
+                if charged {
+                    ctx.timing.attributed_misses[stage as usize] += 1;
                     let total: u64 = ctx.timing.attributed_misses.iter().sum();
                     if self.ledger.len() < self.ledger.capacity() {
-                        self.ledger.push((k, stage as u8));
+                        self.ledger.push((k, stage));
                     }
                     if total <= 5 || total.is_power_of_two() {
-                        let name = Stage::from_id(stage as u32).map_or("?", Stage::name);
-                        tracing::warn!(frame = k, stage = name, misses = total, "deadline miss");
+                        tracing::warn!(
+                            frame = k,
+                            stage = stage.name(),
+                            misses = total,
+                            "deadline miss"
+                        );
                     }
                 }
             }
@@ -281,12 +289,12 @@ impl Flight {
 pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let spec = ctx.spec.clone();
     let scenario = &spec.scenario;
-    let plant = Plant::for_scenario(scenario).map_err(|e| ServiceError::Stage(e.to_string()))?;
+    let plant = Plant::for_scenario(scenario).map_err(|e| ServiceError::build(Stage::Plant, e))?;
     let mut flight = Flight {
         hold: plant.state().rotor_speed_rad_s,
         plant,
         recorder: FlightRecorder::new(scenario),
-        state_out: ctx.bus.outbox(names::STATE)?,
+        state_out: ctx.bus.outbox(topics::STATE)?,
         guard: Guard::default(),
         injections: Injections::of(ctx),
         published_ns: 0,
@@ -302,17 +310,17 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         done: false,
     };
     let mut inputs = Inputs {
-        cmd: ctx.bus.inbox(names::MOTOR_COMMAND)?,
-        u: ctx.bus.inbox(names::VIRTUAL_INPUT)?,
-        e: ctx.bus.inbox(names::FAULT_ESTIMATE)?,
+        cmd: ctx.bus.inbox(topics::MOTOR_COMMAND)?,
+        u: ctx.bus.inbox(topics::VIRTUAL_INPUT)?,
+        e: ctx.bus.inbox(topics::FAULT_ESTIMATE)?,
         last_u: VirtualInput::default(),
         last_e: FaultEstimate::default(),
         pending_cmd: None,
-        injections: ctx.bus.inbox(names::INJECTION)?,
+        injections: ctx.bus.inbox(topics::INJECTION)?,
         pending_injections: Vec::with_capacity(MAX_INJECTIONS),
     };
     let Some(start_ns) = ctx.wait_for_start()? else {
-        ctx.finish(STATUS_FINISHED);
+        ctx.finish(LifecycleState::Finished);
         return Ok(());
     };
     let stopped = match spec.mode {
@@ -332,12 +340,12 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let injected_faults: Vec<FaultSpec> = flight
         .injected
         .iter()
-        .filter(|i| i.kind != "clear")
+        .filter(|i| i.kind != InjectionKind::Clear)
         .map(|i| FaultSpec {
             t_s: i.applied_frame as f64 * FRAME_PERIOD_S,
             motor: i.motor,
-            loss: (i.kind == "loss").then_some(i.value),
-            noise_sigma_rad_s: (i.kind == "noise").then_some(i.value),
+            loss: (i.kind == InjectionKind::Loss).then_some(i.value),
+            noise_sigma_rad_s: (i.kind == InjectionKind::Noise).then_some(i.value),
         })
         .collect();
     let mut record = flight.recorder.finish_with(
@@ -348,31 +356,17 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         &injected_faults,
     );
     record.summary.injections = flight.injected.clone();
-    let file = std::fs::File::create(spec.run_dir.join("timeseries.csv"))
-        .map_err(|e| ServiceError::Stage(format!("cannot write timeseries.csv: {e}")))?;
-    record
-        .timeseries
-        .write_csv(std::io::BufWriter::new(file))
-        .map_err(|e| ServiceError::Stage(format!("cannot write timeseries.csv: {e}")))?;
+    let folder = RunFolder::at(&spec.run_dir);
+    folder.write_timeseries(|out| record.timeseries.write_csv(out))?;
     if spec.mode == Mode::Realtime {
-        let mut text = String::from("frame,stage\n");
-        for (frame, stage) in &flight.ledger {
-            let name = Stage::from_id(u32::from(*stage)).map_or("?", Stage::name);
-            text.push_str(&format!("{frame},{name}\n"));
-        }
-        std::fs::write(spec.run_dir.join("deadline-misses.csv"), text)
-            .map_err(|e| ServiceError::Stage(format!("cannot write deadline-misses.csv: {e}")))?;
+        folder.write_deadline_misses(flight.ledger.iter().copied())?;
     }
-    let out = PlantRecord {
+    folder.write_plant_record(&PlantRecord {
         summary: record.summary,
         detections: record.detections,
         wall_s,
-    };
-    let text =
-        serde_json::to_string_pretty(&out).map_err(|e| ServiceError::Stage(e.to_string()))?;
-    std::fs::write(spec.run_dir.join(RECORD_FILE), text)
-        .map_err(|e| ServiceError::Stage(format!("cannot write {RECORD_FILE}: {e}")))?;
-    ctx.finish(STATUS_FINISHED);
+    })?;
+    ctx.finish(LifecycleState::Finished);
     Ok(())
 }
 

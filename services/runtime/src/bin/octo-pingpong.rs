@@ -83,7 +83,9 @@ fn main() {
         .unwrap_or(200_000);
     let wait = match arg(&args, "--wait").as_deref() {
         Some("block") => WaitStrategy::Block,
-        _ => WaitStrategy::SpinYield { spin_us: 20_000 },
+        _ => WaitStrategy::SpinYield {
+            spin_us: WaitStrategy::DEFAULT_SPIN_US,
+        },
     };
     if let (Some(root), Some(prefix)) = (arg(&args, "--pong-root"), arg(&args, "--pong-prefix")) {
         let ns = Namespace {
@@ -106,11 +108,12 @@ fn main() {
         });
         return;
     }
-    let id = format!("{}-{:x}", std::process::id(), monotonic_ns() & 0xffff_ffff);
-    let ns = Namespace {
-        root_path: std::path::PathBuf::from("/tmp/octoftc").join(&id),
-        prefix: format!("octo_pp_{}_", id.replace('-', "_")),
-    };
+    let id = format!(
+        "pp-{}-{:x}",
+        std::process::id(),
+        monotonic_ns() & 0xffff_ffff
+    );
+    let ns = Namespace::for_run(&id);
     let bus = Bus::join(&ns, "ping").unwrap_or_else(|e| panic!("{e}"));
     let s = side(&bus, "ping", "pong");
     let exe = std::env::current_exe().unwrap_or_else(|e| panic!("{e}"));

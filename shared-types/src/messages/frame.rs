@@ -1,0 +1,154 @@
+//! The frame data: the samples of one frame and their common [`Header`].
+
+#[cfg(feature = "zero-copy")]
+use iceoryx2::prelude::ZeroCopySend;
+use octo_model::ROTOR_COUNT;
+
+/// Common header of every sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::Header/v1")
+)]
+#[repr(C)]
+pub struct Header {
+    /// Frame number k this sample belongs to (frame k spans simulation time k·1 ms).
+    pub frame: u64,
+    /// Simulation time of the frame, s.
+    pub sim_time_s: f64,
+    /// Monotonic clock reading when the plant published the state of this frame, ns. Carried
+    /// through every stage so the end-to-end state→motor-command latency can be measured.
+    /// 0 in the in-process simulator, which reads no clock.
+    pub origin_stamp_ns: u64,
+    /// Monotonic clock reading when this sample was published, ns (0 in-process).
+    pub publish_stamp_ns: u64,
+}
+
+/// The measured vehicle state, published by the plant every frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::StateSample/v1")
+)]
+#[repr(C)]
+pub struct StateSample {
+    pub header: Header,
+    /// Position in the world frame (x, y, z up), m.
+    pub position_m: [f64; 3],
+    /// Velocity in the world frame, m/s.
+    pub velocity_m_s: [f64; 3],
+    /// Euler angles roll φ, pitch θ, yaw ψ (Z-Y-X convention), rad.
+    pub attitude_rad: [f64; 3],
+    /// Euler angle rates φ̇, θ̇, ψ̇, rad/s.
+    pub euler_rate_rad_s: [f64; 3],
+    /// Body angular rates p, q, r, rad/s.
+    pub body_rate_rad_s: [f64; 3],
+    /// Measured rotor speeds, rad/s, motor 1 first.
+    pub rotor_speed_rad_s: [f64; ROTOR_COUNT],
+}
+
+/// The controller's virtual input U = (u_f, τφ, τθ, τψ) and the reference it tracked.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::VirtualInput/v1")
+)]
+#[repr(C)]
+pub struct VirtualInput {
+    pub header: Header,
+    /// Total thrust along body z, N.
+    pub thrust_n: f64,
+    /// Torques about body x (roll), y (pitch), z (yaw), N·m.
+    pub torque_n_m: [f64; 3],
+    /// Position reference of this frame, m.
+    pub position_ref_m: [f64; 3],
+    /// Attitude reference (roll and pitch from the position loop, yaw reference), rad.
+    pub attitude_ref_rad: [f64; 3],
+}
+
+/// Rotor speed commands for the step from frame k to k+1.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::MotorCommand/v1")
+)]
+#[repr(C)]
+pub struct MotorCommand {
+    pub header: Header,
+    /// Commanded rotor speeds, rad/s, motor 1 first, within the motor limits.
+    pub rotor_speed_cmd_rad_s: [f64; ROTOR_COUNT],
+}
+
+/// Value of [`FaultEstimate::detected_frame`] while nothing has been detected.
+pub const NOT_DETECTED: u64 = u64::MAX;
+
+/// The FDD observer's estimate of the actuator faults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(
+    feature = "zero-copy",
+    derive(ZeroCopySend),
+    type_name("octoftc::FaultEstimate/v1")
+)]
+#[repr(C)]
+pub struct FaultEstimate {
+    pub header: Header,
+    /// Observer residuals r = y − ŷ on roll, pitch, yaw, rad.
+    pub residual_rad: [f64; 3],
+    /// Detection thresholds on the residuals, rad.
+    pub threshold_rad: [f64; 3],
+    /// Estimated effectiveness per motor, 1 = healthy, 0 = failed.
+    pub health: [f64; ROTOR_COUNT],
+    /// Motors declared failed: bit i-1 set for motor i.
+    pub failed_mask: u8,
+    /// Frame of the most recent detection, or [`NOT_DETECTED`].
+    pub detected_frame: u64,
+}
+
+impl Default for FaultEstimate {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            residual_rad: [0.0; 3],
+            threshold_rad: [0.0; 3],
+            health: [1.0; ROTOR_COUNT],
+            failed_mask: 0,
+            detected_frame: NOT_DETECTED,
+        }
+    }
+}
+
+/// A sample that belongs to a frame.
+pub trait Framed: Copy {
+    /// The sample's header.
+    fn header(&self) -> &Header;
+    /// The sample's header, to stamp.
+    fn header_mut(&mut self) -> &mut Header;
+    /// Makes the sample invalid (NaN in its first value): for fault injection in tests.
+    fn poison(&mut self);
+}
+
+macro_rules! framed {
+    ($t:ty, |$s:ident| $poison:expr) => {
+        impl Framed for $t {
+            fn header(&self) -> &Header {
+                &self.header
+            }
+            fn header_mut(&mut self) -> &mut Header {
+                &mut self.header
+            }
+            fn poison(&mut self) {
+                let $s = self;
+                $poison;
+            }
+        }
+    };
+}
+
+framed!(StateSample, |s| s.position_m[0] = f64::NAN);
+framed!(VirtualInput, |s| s.thrust_n = f64::NAN);
+framed!(MotorCommand, |s| s.rotor_speed_cmd_rad_s[0] = f64::NAN);
+framed!(FaultEstimate, |s| s.residual_rad[0] = f64::NAN);
