@@ -44,6 +44,60 @@ fn default_helix_climb_m_s() -> f64 {
 }
 
 impl TrajectorySpec {
+    /// Checks every value: finite, a non-negative radius and climb rate, a hover point above
+    /// the ground. The error is the field (`radius_m`, `position_m[2]`) and the problem.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let err = |field: &str, problem: String| Err((field.to_string(), problem));
+        match *self {
+            TrajectorySpec::Helix {
+                radius_m,
+                center_m,
+                angular_rate_rad_s,
+                climb_rate_m_s,
+            } => {
+                for (field, v) in [
+                    ("radius_m", radius_m),
+                    ("center_m[0]", center_m[0]),
+                    ("center_m[1]", center_m[1]),
+                    ("angular_rate_rad_s", angular_rate_rad_s),
+                    ("climb_rate_m_s", climb_rate_m_s),
+                ] {
+                    if !v.is_finite() {
+                        return err(field, format!("must be finite, got {v}"));
+                    }
+                }
+                if radius_m < 0.0 {
+                    return err("radius_m", format!("must be >= 0, got {radius_m}"));
+                }
+                if climb_rate_m_s < 0.0 {
+                    return err(
+                        "climb_rate_m_s",
+                        format!(
+                            "must be >= 0 (the helix starts on the ground), got {climb_rate_m_s}"
+                        ),
+                    );
+                }
+            }
+            TrajectorySpec::Hover { position_m } => {
+                for (i, v) in position_m.iter().enumerate() {
+                    if !v.is_finite() {
+                        return err(
+                            &format!("position_m[{i}]"),
+                            format!("must be finite, got {v}"),
+                        );
+                    }
+                }
+                if position_m[2] < 0.0 {
+                    return err(
+                        "position_m[2]",
+                        format!("is below the ground (z up), got {}", position_m[2]),
+                    );
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The paper's helix with its parameters of eq. (23).
     pub fn paper_helix() -> Self {
         TrajectorySpec::Helix {

@@ -427,8 +427,8 @@ impl Bus {
 }
 
 fn type_name_of<T: ZeroCopySend>() -> String {
-    // `type_name` is an unsafe trait fn only because implementors promise layout; calling it
-    // reads a constant.
+    // SAFETY: `type_name` is an unsafe trait fn only because implementors promise a layout;
+    // calling it reads a constant string. (Not a C call: the one unsafe use outside `sys`.)
     #[allow(unsafe_code)]
     let name = unsafe { <T as ZeroCopySend>::type_name() };
     name.to_string()

@@ -4,50 +4,11 @@
 //! processes. The plant's real-time tick sleeps with `clock_nanosleep(TIMER_ABSTIME)` on
 //! absolute deadlines: no drift accumulates, however late one wake-up is.
 
-/// Nanoseconds of `CLOCK_MONOTONIC`.
-pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
-    #[allow(unsafe_code)]
-    unsafe {
-        libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
-    }
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
+pub use crate::sys::{monotonic_ns, yield_now};
 
 /// Sleeps until the monotonic clock reads `deadline_ns` (returns at once if it already has).
 pub fn sleep_until_ns(deadline_ns: u64) {
-    let ts = libc::timespec {
-        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
-        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
-    };
-    loop {
-        // SAFETY: `ts` is a valid timespec; a null remainder is allowed with TIMER_ABSTIME.
-        #[allow(unsafe_code)]
-        let rc = unsafe {
-            libc::clock_nanosleep(
-                libc::CLOCK_MONOTONIC,
-                libc::TIMER_ABSTIME,
-                &ts,
-                std::ptr::null_mut(),
-            )
-        };
-        if rc != libc::EINTR {
-            return;
-        }
-    }
-}
-
-/// Gives the CPU to another runnable thread.
-pub fn yield_now() {
-    // SAFETY: sched_yield takes no arguments and cannot fail in a way that matters here.
-    #[allow(unsafe_code)]
-    unsafe {
-        libc::sched_yield();
-    }
+    while crate::sys::sleep_until_once(deadline_ns) {}
 }
 
 #[cfg(test)]

@@ -1,5 +1,9 @@
-//! The process shell every octoftc service runs in, so each service's `main.rs` stays a screen
-//! of wiring over its pure library.
+//! `octo-runtime`: the process shell every octoftc service runs in, so each service's `main.rs`
+//! stays a screen of wiring over its pure library.
+//!
+//! May depend on: `shared-types` (with `zero-copy`), iceoryx2, `tracing`/`tracing-subscriber`,
+//! `hdrhistogram`, `signal-hook`, `libc`, `clap` (the `ValueEnum`s of [`spec`]), serde. Never
+//! on an algorithm crate: the processes (`services/<stage>/process`) bring the two together.
 //!
 //! # Layout
 //! - [`spec`]: the run a service joins ([`spec::RunSpec`], written by the supervisor into the
@@ -17,6 +21,10 @@
 //! - [`timing`]: per-loop HDR histograms and the telemetry they produce.
 //! - [`service`]: the lifecycle shared by every service — join the run, report ready, wait for
 //!   start, heartbeat, stop on command or SIGINT/SIGTERM, publish the final telemetry.
+//! - [`sys`]: the workspace's only calls into the C library (`unsafe_code` is denied
+//!   elsewhere), each with its SAFETY reasoning.
+//! - [`stage`], [`deadline`]: the loops of one-input and two-input stages, and the
+//!   attribution of deadline misses.
 //! - [`logging`]: `tracing` to stderr (readable) and to the run folder (JSON lines), one span
 //!   per service, `RUST_LOG` honoured.
 //!
@@ -33,5 +41,6 @@ pub mod realtime;
 pub mod service;
 pub mod spec;
 pub mod stage;
+pub mod sys;
 pub mod timing;
 pub mod wait;

@@ -1,6 +1,8 @@
 //! Real-time setup, attempted when asked: SCHED_FIFO, mlockall, CPU affinity. Each step that
 //! the system refuses is reported as a warning and skipped; the service runs on.
 
+use crate::sys;
+
 /// What was asked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct RealtimeRequest {
@@ -15,46 +17,20 @@ pub struct RealtimeRequest {
 /// Applies `request` to the calling process; returns one message per step that was refused.
 pub fn apply(request: &RealtimeRequest) -> Vec<String> {
     let mut refused = Vec::new();
-    #[allow(unsafe_code)]
-    if request.lock_memory {
-        // SAFETY: mlockall only takes flags.
-        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
-        if rc != 0 {
-            refused.push(format!(
-                "mlockall refused: {}",
-                std::io::Error::last_os_error()
-            ));
-        }
+    if request.lock_memory
+        && let Err(e) = sys::lock_memory()
+    {
+        refused.push(format!("mlockall refused: {e}"));
     }
-    #[allow(unsafe_code)]
-    if let Some(cpu) = request.cpu {
-        // SAFETY: `set` is a zeroed cpu_set_t, CPU_SET writes within it, and the size passed
-        // is its size.
-        let rc = unsafe {
-            let mut set: libc::cpu_set_t = std::mem::zeroed();
-            libc::CPU_SET(cpu, &mut set);
-            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
-        };
-        if rc != 0 {
-            refused.push(format!(
-                "pinning to CPU {cpu} refused: {}",
-                std::io::Error::last_os_error()
-            ));
-        }
+    if let Some(cpu) = request.cpu
+        && let Err(e) = sys::pin_to_cpu(cpu)
+    {
+        refused.push(format!("pinning to CPU {cpu} refused: {e}"));
     }
-    #[allow(unsafe_code)]
-    if let Some(priority) = request.fifo_priority {
-        let param = libc::sched_param {
-            sched_priority: priority.clamp(1, 99),
-        };
-        // SAFETY: `param` is a valid sched_param for SCHED_FIFO.
-        let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-        if rc != 0 {
-            refused.push(format!(
-                "SCHED_FIFO priority {priority} refused: {}",
-                std::io::Error::last_os_error()
-            ));
-        }
+    if let Some(priority) = request.fifo_priority
+        && let Err(e) = sys::set_fifo_priority(priority)
+    {
+        refused.push(format!("SCHED_FIFO priority {priority} refused: {e}"));
     }
     refused
 }
@@ -62,11 +38,7 @@ pub fn apply(request: &RealtimeRequest) -> Vec<String> {
 /// Asks the kernel to send SIGTERM to this process when its parent dies, so no service
 /// outlives its supervisor.
 pub fn die_with_parent() {
-    // SAFETY: PR_SET_PDEATHSIG with a valid signal number.
-    #[allow(unsafe_code)]
-    unsafe {
-        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-    }
+    sys::die_with_parent();
 }
 
 #[cfg(test)]

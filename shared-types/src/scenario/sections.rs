@@ -1,0 +1,124 @@
+//! The measurement sections: sensor noise (`[sensors]`), how metrics are computed
+//! (`[metrics]`) and what the run writes (`[output]`).
+
+use serde::{Deserialize, Serialize};
+
+use super::FieldError;
+
+/// Optional measurement noise on the state the plant publishes. All default to 0 (off).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SensorNoise {
+    /// Position noise σ, m.
+    pub position_sigma_m: f64,
+    /// Velocity noise σ, m/s.
+    pub velocity_sigma_m_s: f64,
+    /// Attitude noise σ, rad.
+    pub attitude_sigma_rad: f64,
+    /// Angular-rate noise σ (body and Euler rates), rad/s.
+    pub rate_sigma_rad_s: f64,
+    /// Rotor speed measurement noise σ, rad/s.
+    pub rotor_speed_sigma_rad_s: f64,
+}
+
+impl SensorNoise {
+    /// True when any noise is configured.
+    pub fn any(&self) -> bool {
+        self.position_sigma_m > 0.0
+            || self.velocity_sigma_m_s > 0.0
+            || self.attitude_sigma_rad > 0.0
+            || self.rate_sigma_rad_s > 0.0
+            || self.rotor_speed_sigma_rad_s > 0.0
+    }
+}
+
+/// How the metrics (`docs/cli.md`, "The summary") are computed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MetricsConfig {
+    /// Tracking metrics ignore the first `settle_s` seconds (the take-off transient), s.
+    /// Default 5.
+    pub settle_s: f64,
+    /// Smallest recovery band, m. Default 0.005. See [`crate::metrics`] for the rule.
+    pub recovery_band_m: f64,
+    /// The band is also at least this factor times the largest error in the
+    /// `pre_fault_window_s` before the fault. Default 2.
+    pub recovery_band_factor: f64,
+    /// Length of the pre-fault window, s. Default 5.
+    pub pre_fault_window_s: f64,
+}
+
+impl Default for MetricsConfig {
+    fn default() -> Self {
+        Self {
+            settle_s: 5.0,
+            recovery_band_m: 0.005,
+            recovery_band_factor: 2.0,
+            pre_fault_window_s: 5.0,
+        }
+    }
+}
+
+/// What a run writes besides its summary.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputConfig {
+    /// Write one time-series row every this many frames. Default 10 (100 Hz).
+    pub timeseries_every_frames: u32,
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        Self {
+            timeseries_every_frames: 10,
+        }
+    }
+}
+
+/// Each named value must be finite and at least 0.
+fn non_negative(values: &[(&str, f64)]) -> Result<(), FieldError> {
+    for &(name, v) in values {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(FieldError::new(name, format!("must be >= 0, got {v}")));
+        }
+    }
+    Ok(())
+}
+
+impl SensorNoise {
+    /// Every σ finite and at least 0.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        non_negative(&[
+            ("position_sigma_m", self.position_sigma_m),
+            ("velocity_sigma_m_s", self.velocity_sigma_m_s),
+            ("attitude_sigma_rad", self.attitude_sigma_rad),
+            ("rate_sigma_rad_s", self.rate_sigma_rad_s),
+            ("rotor_speed_sigma_rad_s", self.rotor_speed_sigma_rad_s),
+        ])
+    }
+}
+
+impl MetricsConfig {
+    /// Every value finite and at least 0.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        non_negative(&[
+            ("settle_s", self.settle_s),
+            ("recovery_band_m", self.recovery_band_m),
+            ("recovery_band_factor", self.recovery_band_factor),
+            ("pre_fault_window_s", self.pre_fault_window_s),
+        ])
+    }
+}
+
+impl OutputConfig {
+    /// At least one frame between time-series rows.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        if self.timeseries_every_frames == 0 {
+            return Err(FieldError::new(
+                "timeseries_every_frames",
+                "must be at least 1",
+            ));
+        }
+        Ok(())
+    }
+}
