@@ -1,8 +1,12 @@
-//! Flight controllers: the references, the position loop, and the inner loops of the passive
+//! `octo-controller`: flight controllers — the position loop and the inner loops of the passive
 //! methods — super-twisting sliding mode ([`sta`]) and the PID baseline ([`pid`]).
 //!
+//! May depend on: `octo-model` (parameters, trajectories), `shared-types` (without
+//! `zero-copy`), `serde`. No transport, no runtime, no other stage's crate; the process
+//! `octo-controller` lives in `process/`.
+//!
 //! # Layout
-//! - [`reference`]: the helix of eq. (23) and hover-at-point, pure functions of time.
+//! - The references (the helix of eq. 23, hover-at-point) are `octo_model::trajectory`'s.
 //! - [`gains`]: every gain, documented with how it was chosen and what it satisfies.
 //! - [`sta`], [`pid`]: one axis of each inner-loop law, plain structs.
 //! - [`FlightController`]: the cascade. A PD position loop with the reference's acceleration

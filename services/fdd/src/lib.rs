@@ -1,11 +1,15 @@
-//! Fault detection and isolation: a nonlinear Thau observer on the attitude (the seed's
+//! `octo-fdd`: fault detection and isolation: a nonlinear Thau observer on the attitude (the seed's
 //! eqs. 24–26) and a detector that turns its residuals into a fault estimate.
+//!
+//! May depend on: `octo-model` (B, Table II), `shared-types` (without `zero-copy`),
+//! `nalgebra`, `serde`. No transport, no runtime, no other stage's crate; the process
+//! `octo-fdd` lives in `process/`.
 //!
 //! # Layout
 //! - [`observer`]: the Thau observer, its Riccati gain design and the Lipschitz check.
 //! - [`FaultDetector`]: thresholds with a persistence window, isolation by the residual sign
-//!   pattern of the paper's Table II (derived from B, see `octo_model::effectiveness::residual_sign_table`),
-//!   and re-arming on the new baseline after each isolation, so successive faults are found one
+//!   pattern of the paper's Table II (derived from B, see
+//!   `octo_model::effectiveness::residual_sign_table`), and re-arming on the new baseline after each isolation, so successive faults are found one
 //!   after another.
 //!
 //! Pure library: samples in, estimates out; no clock, no I/O, no allocation per frame.

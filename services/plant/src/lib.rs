@@ -1,6 +1,10 @@
-//! The plant: a coaxial octorotor as a full nonlinear 6-DoF rigid body (the seed's eq. 1, not
+//! `octo-plant`: a coaxial octorotor as a full nonlinear 6-DoF rigid body (the seed's eq. 1, not
 //! the small-angle model of eq. 2), first-order motors with speed limits, actuator faults
 //! (effectiveness loss, eq. 15; Gaussian noise on rotor speed) and optional sensor noise.
+//!
+//! May depend on: `octo-model` (parameters, the rotor wrench), `shared-types` (without
+//! `zero-copy`), `nalgebra`, `rand`/`rand_chacha`/`rand_distr`, `csv`, `serde`. No transport,
+//! no runtime, no other stage's crate; the process `octo-plant` lives in `process/`.
 //!
 //! # Layout
 //! - [`PlantState`]: the true state (world position and velocity, body-to-world attitude

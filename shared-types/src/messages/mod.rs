@@ -35,7 +35,7 @@ pub use lifecycle::*;
 pub use validate::{SampleError, Validate};
 
 /// The topics' service names as strings, for code that lists or matches them (the bus's
-/// topology). Derived from [`topics`](super::topics): one definition.
+/// topology). Derived from [`topics`](crate::messages::topics): one definition.
 pub mod service_names {
     use super::topics;
 

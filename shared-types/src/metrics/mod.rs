@@ -1,0 +1,209 @@
+//! The run metrics (`docs/cli.md`, "The summary") and the summary they produce — the one place
+//! where they are defined. Every way of running a scenario feeds a [`MetricsRecorder`] frame by
+//! frame ([`MetricsRecorder::record`]) and reads the summary's parts from it.
+//!
+//! Definitions:
+//! - **Tracking error** e(k) = ‖p(k) − p_ref(k)‖ (true position, not the measured one).
+//!   `tracking.rms_error_m` and `tracking.max_error_m` cover frames with t ≥ `settle_s`.
+//! - **Per fault**: the window runs from the fault's first frame to the next later fault's
+//!   first frame (or the end of the run). `max_deviation_m` is the largest e in the window.
+//!   The **recovery band** is max(`recovery_band_m`, `recovery_band_factor` × the largest e in the
+//!   `pre_fault_window_s` before the fault). `recovery_s` is the time from the fault to the
+//!   first frame after which e stays inside the band for the rest of the window: 0 when e never
+//!   leaves the band, `null` when e is still outside it when the window ends.
+//! - **Effort**: ∫|u_f| dt, ∫|τφ| dt, ∫|τθ| dt, ∫|τψ| dt of the controller's virtual input over
+//!   the whole run (rectangle rule, one frame each).
+//! - **Smoothness**: total variation Σₖ Σᵢ |ωᵢ(k+1) − ωᵢ(k)| of the rotor speed commands and of
+//!   the actual rotor speeds over the run, rad/s. Chattering shows up as a large command value.
+//! - **Crash**: tilt (angle between body z and world z) above 60°, or altitude below
+//!   −[`GROUND_TOLERANCE_M`] (the ground is z = 0). A crashed run stops at the crash frame.
+
+//!
+//! # Layout
+//! - [`summary`]: the summary schema ([`Summary`] and its parts).
+//! - [`report`]: the multi-process run report ([`Incident`], [`Timing`]).
+//! - [`recorder`]: [`MetricsRecorder`], fed frame by frame.
+//! - [`digest`]: [`TrajectoryDigest`].
+
+pub mod digest;
+pub mod recorder;
+pub mod report;
+pub mod summary;
+
+pub use digest::TrajectoryDigest;
+pub use recorder::{FrameRecord, MetricsRecorder, attribute_detections};
+pub use report::{Incident, StageTiming, Timing};
+pub use summary::{
+    ComputeCost, Detection, Effort, FINAL_STATE_FIELDS, FaultReport, InjectionRecord, Smoothness,
+    Summary, Tracking,
+};
+
+/// Tilt beyond which the vehicle counts as crashed, rad (60°).
+pub const CRASH_TILT_RAD: f64 = std::f64::consts::FRAC_PI_3;
+/// How far below the ground plane z = 0 the vehicle may dip before it counts as crashed, m.
+pub const GROUND_TOLERANCE_M: f64 = 0.1;
+
+/// True when the vehicle has crashed (see the module doc).
+pub fn is_crashed(altitude_m: f64, tilt_rad: f64) -> bool {
+    !(altitude_m.is_finite() && tilt_rad.is_finite())
+        || altitude_m < -GROUND_TOLERANCE_M
+        || tilt_rad > CRASH_TILT_RAD
+}
+
+/// ‖a − b‖: the tracking error of a position against its reference, m.
+pub fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Scenario;
+    use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
+
+    fn scenario(faults: &str) -> Scenario {
+        Scenario::from_toml_str(&format!(
+            "name = \"m\"\nduration_s = 30.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 1.0]\n{faults}"
+        ))
+        .unwrap()
+    }
+
+    /// Feeds a recorder an error profile e(k) along x.
+    fn run(s: &Scenario, error_at: impl Fn(f64) -> f64) -> MetricsRecorder {
+        let mut m = MetricsRecorder::new(s);
+        let zero = [0.0; ROTOR_COUNT];
+        for k in 0..s.frames() {
+            let t = k as f64 * FRAME_PERIOD_S;
+            let p = [error_at(t), 0.0, 1.0];
+            m.record(&FrameRecord {
+                position_m: &p,
+                position_ref_m: &[0.0, 0.0, 1.0],
+                thrust_n: -2.0,
+                torque_n_m: &[1.0, -1.0, 0.5],
+                rotor_cmd_rad_s: &zero,
+                rotor_speed_rad_s: &zero,
+            });
+        }
+        m
+    }
+
+    #[test]
+    fn tracking_ignores_the_settle_time() {
+        let s = scenario("");
+        let m = run(&s, |t| if t < 5.0 { 3.0 } else { 0.01 });
+        let tr = m.tracking();
+        assert!((tr.max_error_m - 0.01).abs() < 1e-12);
+        assert!((tr.rms_error_m - 0.01).abs() < 1e-12);
+    }
+
+    #[test]
+    fn effort_integrates_absolute_values() {
+        let s = scenario("");
+        let e = run(&s, |_| 0.0).effort();
+        assert!((e.thrust_n_s - 60.0).abs() < 1e-9);
+        assert!((e.roll_n_m_s - 30.0).abs() < 1e-9);
+        assert!((e.pitch_n_m_s - 30.0).abs() < 1e-9);
+        assert!((e.yaw_n_m_s - 15.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn recovery_is_the_last_exit_from_the_band() {
+        let s = scenario(
+            "[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 1.0\n[[faults]]\nt_s = 20.0\nmotor = 5\nloss = 1.0\n[metrics]\nrecovery_band_m = 0.05\nrecovery_band_factor = 1.5\n",
+        );
+        // Fault 1: deviation 0.3 m for 2 s, back to 0.01; fault 2: never recovers.
+        let m = run(&s, |t| match t {
+            t if (10.0..12.0).contains(&t) => 0.3,
+            t if t >= 20.0 => 0.2,
+            _ => 0.01,
+        });
+        let r = m.fault_reports(&s.faults);
+        assert_eq!(r.len(), 2);
+        assert!((r[0].max_deviation_m - 0.3).abs() < 1e-12);
+        assert!(
+            (r[0].recovery_s.unwrap() - 2.0).abs() < 1e-9,
+            "{:?}",
+            r[0].recovery_s
+        );
+        assert_eq!(r[0].recovery_band_m, 0.05);
+        assert_eq!(r[1].recovery_s, None);
+    }
+
+    #[test]
+    fn recovery_band_scales_with_the_pre_fault_error() {
+        let s = scenario("[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 1.0\n");
+        let m = run(&s, |t| {
+            if (10.0..11.0).contains(&t) {
+                0.5
+            } else {
+                0.075
+            }
+        });
+        let r = m.fault_reports(&s.faults);
+        assert!((r[0].recovery_band_m - 0.15).abs() < 1e-12);
+        assert!((r[0].recovery_s.unwrap() - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_fault_that_never_disturbs_recovers_in_zero() {
+        let s = scenario("[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 0.1\n");
+        let r = run(&s, |_| 0.0).fault_reports(&s.faults);
+        assert_eq!(r[0].recovery_s, Some(0.0));
+    }
+
+    #[test]
+    fn detections_are_attributed_by_motor_and_extra_ones_are_false_alarms() {
+        let s = scenario(
+            "[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 1.0\n[[faults]]\nt_s = 20.0\nmotor = 5\nloss = 1.0\n[[faults]]\nt_s = 25.0\nmotor = 2\nnoise_sigma_rad_s = 40.0\n",
+        );
+        let mut r = run(&s, |_| 0.0).fault_reports(&s.faults);
+        let detections = [
+            Detection {
+                frame: 5_000,
+                motor: 3,
+            }, // before any fault
+            Detection {
+                frame: 10_080,
+                motor: 1,
+            }, // fault 1, right motor
+            Detection {
+                frame: 20_050,
+                motor: 6,
+            }, // fault 2, wrong motor
+            Detection {
+                frame: 26_000,
+                motor: 2,
+            }, // noise is not a loss
+        ];
+        assert_eq!(attribute_detections(&mut r, &detections), 2);
+        assert_eq!(r[0].isolated_motor, Some(1));
+        assert!((r[0].detection_delay_s.unwrap() - 0.08).abs() < 1e-9);
+        assert_eq!(r[1].isolated_motor, Some(6));
+        assert_eq!(r[2].detected_s, None);
+    }
+
+    #[test]
+    fn crash_rule() {
+        assert!(!is_crashed(0.0, 0.0));
+        assert!(!is_crashed(-0.05, 0.2));
+        assert!(is_crashed(-0.2, 0.0));
+        assert!(is_crashed(5.0, 1.1));
+        assert!(is_crashed(f64::NAN, 0.0));
+    }
+
+    #[test]
+    fn digest_changes_with_a_single_bit() {
+        let mut a = TrajectoryDigest::default();
+        let mut b = TrajectoryDigest::default();
+        a.update(&[1.0, 2.0]);
+        b.update(&[1.0, f64::from_bits(2.0f64.to_bits() + 1)]);
+        assert_ne!(a.hex(), b.hex());
+        let mut c = TrajectoryDigest::default();
+        c.update(&[1.0, 2.0]);
+        assert_eq!(a.hex(), c.hex());
+    }
+}

@@ -1,0 +1,209 @@
+//! The metrics recorder: fed frame by frame, it produces the summary's metrics.
+
+use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
+
+use super::distance;
+use super::summary::{Detection, Effort, FaultReport, Smoothness, Tracking};
+use crate::scenario::{FaultSpec, MetricsConfig, Scenario};
+
+/// What the metrics need of one frame.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameRecord<'a> {
+    /// True position, m.
+    pub position_m: &'a [f64; 3],
+    /// Reference position, m.
+    pub position_ref_m: &'a [f64; 3],
+    /// Virtual input the controller asked for: thrust, N, then torques, N·m.
+    pub thrust_n: f64,
+    pub torque_n_m: &'a [f64; 3],
+    /// Rotor speed commands sent to the plant, rad/s.
+    pub rotor_cmd_rad_s: &'a [f64; ROTOR_COUNT],
+    /// Actual rotor speeds, rad/s.
+    pub rotor_speed_rad_s: &'a [f64; ROTOR_COUNT],
+}
+
+/// Attributes FDD decisions to faults and counts false alarms.
+///
+/// Only effectiveness losses (loss > 0) can be detected; noise is a disturbance. A decision is
+/// attributed to the most recent started loss fault not yet attributed (a wrong isolation is
+/// visible as `isolated_motor ≠ motor`). A decision with no such fault left is a
+/// **false alarm**.
+pub fn attribute_detections(reports: &mut [FaultReport], detections: &[Detection]) -> u32 {
+    let mut false_alarms = 0;
+    let mut taken = vec![false; reports.len()];
+    for d in detections {
+        let t = d.frame as f64 * FRAME_PERIOD_S;
+        let candidates = |i: &usize| {
+            let r = &reports[*i];
+            !taken[*i]
+                && r.loss.is_some_and(|l| l > 0.0)
+                && octo_model::frame_at_or_after(r.t_s) <= d.frame
+        };
+        let chosen = (0..reports.len())
+            .filter(candidates)
+            .find(|&i| reports[i].motor == d.motor)
+            .or_else(|| {
+                (0..reports.len())
+                    .filter(candidates)
+                    .max_by(|&a, &b| reports[a].t_s.total_cmp(&reports[b].t_s))
+            });
+        match chosen {
+            Some(i) => {
+                taken[i] = true;
+                let r = &mut reports[i];
+                r.detected_s = Some(t);
+                r.detection_delay_s = Some(t - r.t_s);
+                r.isolated_motor = Some(d.motor);
+            }
+            None => false_alarms += 1,
+        }
+    }
+    false_alarms
+}
+
+/// Accumulates the metrics frame by frame. Allocates once, in [`MetricsRecorder::new`].
+#[derive(Debug, Clone)]
+pub struct MetricsRecorder {
+    config: MetricsConfig,
+    settle_frame: u64,
+    errors_m: Vec<f64>,
+    sum_sq_error: f64,
+    settled_frames: u64,
+    max_error_m: f64,
+    effort: [f64; 4],
+    last_cmd: Option<[f64; ROTOR_COUNT]>,
+    last_speed: Option<[f64; ROTOR_COUNT]>,
+    cmd_tv: f64,
+    speed_tv: f64,
+}
+
+impl MetricsRecorder {
+    /// A recorder for a run of `scenario`.
+    pub fn new(scenario: &Scenario) -> Self {
+        let config = scenario.metrics;
+        Self {
+            config,
+            settle_frame: octo_model::frame_at_or_after(config.settle_s),
+            errors_m: Vec::with_capacity(scenario.frames() as usize + 1),
+            sum_sq_error: 0.0,
+            settled_frames: 0,
+            max_error_m: 0.0,
+            effort: [0.0; 4],
+            last_cmd: None,
+            last_speed: None,
+            cmd_tv: 0.0,
+            speed_tv: 0.0,
+        }
+    }
+
+    /// Records the next frame (frames must come in order, starting at 0).
+    pub fn record(&mut self, r: &FrameRecord<'_>) {
+        let frame = self.errors_m.len() as u64;
+        let e = distance(r.position_m, r.position_ref_m);
+        self.errors_m.push(e);
+        if frame >= self.settle_frame {
+            self.sum_sq_error += e * e;
+            self.settled_frames += 1;
+            self.max_error_m = self.max_error_m.max(e);
+        }
+        self.effort[0] += r.thrust_n.abs() * FRAME_PERIOD_S;
+        for (acc, t) in self.effort[1..].iter_mut().zip(r.torque_n_m) {
+            *acc += t.abs() * FRAME_PERIOD_S;
+        }
+        if let Some(last) = &self.last_cmd {
+            self.cmd_tv += total_variation(last, r.rotor_cmd_rad_s);
+        }
+        if let Some(last) = &self.last_speed {
+            self.speed_tv += total_variation(last, r.rotor_speed_rad_s);
+        }
+        self.last_cmd = Some(*r.rotor_cmd_rad_s);
+        self.last_speed = Some(*r.rotor_speed_rad_s);
+    }
+
+    /// Tracking error of every frame recorded so far, m.
+    pub fn errors_m(&self) -> &[f64] {
+        &self.errors_m
+    }
+
+    /// Per-fault reports over the frames recorded so far (FDD fields left empty).
+    pub fn fault_reports(&self, faults: &[FaultSpec]) -> Vec<FaultReport> {
+        let mut sorted = faults.to_vec();
+        sorted.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
+        let recorded = self.errors_m.len() as u64;
+        let pre_frames = octo_model::frame_at_or_after(self.config.pre_fault_window_s);
+        sorted
+            .iter()
+            .map(|f| {
+                let start = f.start_frame().min(recorded);
+                let end = sorted
+                    .iter()
+                    .map(|g| g.start_frame())
+                    .filter(|&s| s > f.start_frame())
+                    .min()
+                    .unwrap_or(recorded)
+                    .min(recorded);
+                let window = &self.errors_m[start as usize..end as usize];
+                let pre = &self.errors_m[start.saturating_sub(pre_frames) as usize..start as usize];
+                let pre_max = pre.iter().copied().fold(0.0, f64::max);
+                let band = self
+                    .config
+                    .recovery_band_m
+                    .max(self.config.recovery_band_factor * pre_max);
+                let max_deviation_m = window.iter().copied().fold(0.0, f64::max);
+                let recovery_s = match window.iter().rposition(|&e| e > band) {
+                    None => Some(0.0),
+                    Some(last) if last + 1 == window.len() => None,
+                    Some(last) => Some((last + 1) as f64 * FRAME_PERIOD_S),
+                };
+                FaultReport {
+                    t_s: f.t_s,
+                    motor: f.motor,
+                    loss: f.loss,
+                    noise_sigma_rad_s: f.noise_sigma_rad_s,
+                    max_deviation_m,
+                    recovery_band_m: band,
+                    recovery_s,
+                    detected_s: None,
+                    detection_delay_s: None,
+                    isolated_motor: None,
+                }
+            })
+            .collect()
+    }
+
+    /// Tracking metrics over the settled frames recorded so far.
+    pub fn tracking(&self) -> Tracking {
+        let rms = if self.settled_frames > 0 {
+            (self.sum_sq_error / self.settled_frames as f64).sqrt()
+        } else {
+            0.0
+        };
+        Tracking {
+            settle_s: self.config.settle_s,
+            rms_error_m: rms,
+            max_error_m: self.max_error_m,
+        }
+    }
+
+    /// Effort integrals so far.
+    pub fn effort(&self) -> Effort {
+        Effort {
+            thrust_n_s: self.effort[0],
+            roll_n_m_s: self.effort[1],
+            pitch_n_m_s: self.effort[2],
+            yaw_n_m_s: self.effort[3],
+        }
+    }
+
+    /// Smoothness so far.
+    pub fn smoothness(&self) -> Smoothness {
+        Smoothness {
+            rotor_cmd_total_variation_rad_s: self.cmd_tv,
+            rotor_speed_total_variation_rad_s: self.speed_tv,
+        }
+    }
+}
+
+fn total_variation(a: &[f64; ROTOR_COUNT], b: &[f64; ROTOR_COUNT]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum()
+}

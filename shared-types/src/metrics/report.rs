@@ -1,0 +1,77 @@
+//! The multi-process run report: incidents and per-stage timing, added to the summary by the
+//! supervisor.
+
+use serde::{Deserialize, Serialize};
+
+/// A service failure and what the supervisor did about it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Incident {
+    /// Simulation time when the supervisor noticed, s (the plant's frame / 1 kHz).
+    pub t_s: f64,
+    /// The plant's frame at that moment.
+    pub frame: u64,
+    /// The service (`octo-controller`, …).
+    pub service: String,
+    /// `exited` (ended by itself), `killed` (by a signal), `hung` (no output for too many
+    /// frames; the supervisor killed it).
+    pub kind: String,
+    /// Exit status or the reason, readable.
+    pub detail: String,
+    /// `restarted`, `gave-up` (restart limit reached) or `fail-stop` (the plant: the run ends).
+    pub action: String,
+    /// Frames between the service's last output before the failure and its first output
+    /// after the restart (null when it never came back).
+    pub outage_frames: Option<u64>,
+}
+
+/// Timing of one stage of a multi-process run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageTiming {
+    /// Process id of the stage's service.
+    pub pid: u32,
+    /// Frames it handled.
+    pub frames: u64,
+    /// Execution time per frame.
+    pub exec_us: crate::messages::Percentiles,
+    /// Period between successive frames.
+    pub period_us: crate::messages::Percentiles,
+    /// State published → this stage's output published (plant: → motor command received).
+    pub latency_us: crate::messages::Percentiles,
+    /// Real time: frames whose output this stage did not publish by its deadline (the plant:
+    /// frames it started too late itself), as attributed by the plant.
+    pub deadline_misses: u64,
+    /// Incoming samples refused for NaN or infinity (last good value used).
+    pub rejected_samples: u64,
+}
+
+/// The `timing` section of a multi-process run's summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// `lockstep` or `realtime`.
+    pub mode: String,
+    /// Wall time from start to the plant's last frame, s.
+    pub wall_s: f64,
+    /// Frames per second of wall time.
+    pub frames_per_s: f64,
+    /// State published → motor command received by the plant.
+    pub end_to_end_us: crate::messages::Percentiles,
+    /// Real-time mode: lateness of every plant tick against its 1 ms schedule, catch-up
+    /// ticks after a stall included.
+    pub tick_lateness_us: Option<crate::messages::Percentiles>,
+    /// Real-time mode: lateness of the plant ticks it slept for — cyclictest's measure.
+    #[serde(default)]
+    pub wakeup_lateness_us: Option<crate::messages::Percentiles>,
+    /// Real-time mode: ticks whose time had passed before the plant got to them (caught up
+    /// back to back after a stall).
+    pub overruns: u64,
+    /// Sum of every stage's deadline misses (real time; 0 in lockstep).
+    pub deadline_misses: u64,
+    /// Real time: frames the plant flew with the previous motor command because the frame's
+    /// own had not arrived by the tick.
+    #[serde(default)]
+    pub commands_held: u64,
+    /// Sum of every stage's refused samples.
+    pub rejected_samples: u64,
+    /// Per stage: `plant`, `controller`, `fdd`, `allocator`.
+    pub stages: std::collections::BTreeMap<String, StageTiming>,
+}

@@ -1,0 +1,136 @@
+//! The summary schema: what `summary.json` holds for every run.
+
+use serde::{Deserialize, Serialize};
+
+use super::report::{Incident, Timing};
+
+/// Tracking metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Tracking {
+    pub settle_s: f64,
+    pub rms_error_m: f64,
+    pub max_error_m: f64,
+}
+
+/// What happened after one fault.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FaultReport {
+    pub t_s: f64,
+    pub motor: u8,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub loss: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub noise_sigma_rad_s: Option<f64>,
+    pub max_deviation_m: f64,
+    pub recovery_band_m: f64,
+    pub recovery_s: Option<f64>,
+    /// Time the FDD declared a motor failed after this fault, s (null without FDD or detection).
+    pub detected_s: Option<f64>,
+    /// `detected_s − t_s`, s.
+    #[serde(default)]
+    pub detection_delay_s: Option<f64>,
+    /// The motor the FDD isolated for this fault (null without FDD or detection).
+    pub isolated_motor: Option<u8>,
+}
+
+/// One FDD decision: at `frame`, `motor` (1..=8) was declared failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Detection {
+    pub frame: u64,
+    pub motor: u8,
+}
+
+/// Control effort integrals.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Effort {
+    pub thrust_n_s: f64,
+    pub roll_n_m_s: f64,
+    pub pitch_n_m_s: f64,
+    pub yaw_n_m_s: f64,
+}
+
+/// Actuator smoothness: total variations over the run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Smoothness {
+    pub rotor_cmd_total_variation_rad_s: f64,
+    pub rotor_speed_total_variation_rad_s: f64,
+}
+
+/// Mean computation time per frame of each stage, µs (in-process runs measure it around each
+/// library call; it does not influence the trajectory).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ComputeCost {
+    pub plant_us: f64,
+    pub controller_us: f64,
+    /// 0 for methods without FDD.
+    #[serde(default)]
+    pub fdd_us: f64,
+    pub allocator_us: f64,
+}
+
+/// Names of the entries of [`Summary::final_state`], in order.
+pub const FINAL_STATE_FIELDS: [&str; 12] = [
+    "x_m",
+    "y_m",
+    "z_m",
+    "vx_m_s",
+    "vy_m_s",
+    "vz_m_s",
+    "roll_rad",
+    "pitch_rad",
+    "yaw_rad",
+    "p_rad_s",
+    "q_rad_s",
+    "r_rad_s",
+];
+
+/// The summary of one run: `summary.json`, and what `--json` prints. Field names are a stable
+/// interface.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub method: String,
+    pub seed: u64,
+    pub duration_s: f64,
+    /// Frames simulated (fewer than duration / 1 ms when the vehicle crashed).
+    pub steps: u64,
+    pub crashed: bool,
+    /// Simulation time of the crash, s.
+    pub crash_t_s: Option<f64>,
+    pub tracking: Tracking,
+    pub faults: Vec<FaultReport>,
+    pub effort: Effort,
+    pub smoothness: Smoothness,
+    /// Detections the FDD made with no fault active (0 for methods without FDD).
+    pub false_alarms: u32,
+    pub compute: ComputeCost,
+    /// Final true state, ordered as [`FINAL_STATE_FIELDS`].
+    pub final_state: Vec<f64>,
+    /// BLAKE3 over the bits of every frame's full plant state: equal digests mean bit-identical
+    /// trajectories.
+    pub trajectory_digest: String,
+    /// Multi-process runs only: timing, deadline misses, refused samples, process ids.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timing: Option<Timing>,
+    /// Multi-process runs only: every service failure the supervisor handled.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub incidents: Vec<Incident>,
+    /// Multi-process runs only: faults injected with `octo inject`, as applied.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub injections: Vec<InjectionRecord>,
+}
+
+/// A fault injected into a running run and when the plant applied it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct InjectionRecord {
+    /// Simulation time asked for (`--at-s`), s; null for "now".
+    pub requested_t_s: Option<f64>,
+    /// Frame at which the plant applied it.
+    pub applied_frame: u64,
+    /// Motor 1..=8.
+    pub motor: u8,
+    /// `loss`, `noise` or `clear`.
+    pub kind: crate::messages::InjectionKind,
+    /// Loss fraction or noise σ (rad/s); 0 for `clear`.
+    pub value: f64,
+}
