@@ -23,7 +23,7 @@
 //! - [`summary`]: the summary schema ([`Summary`] and its parts).
 //! - [`report`]: the multi-process run report ([`Incident`], [`Timing`]).
 //! - [`recorder`]: [`MetricsRecorder`], fed frame by frame.
-//! - [`digest`]: [`TrajectoryDigest`].
+//! - [`digest`]: the trajectory digest ([`TrajectoryDigest`]).
 
 pub mod digest;
 pub mod recorder;
