@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo bench -p octo --bench allocation                 # prints the table
-//! OCTO_README=README.md cargo bench -p octo --bench allocation   # and updates the README
+//! OCTO_README=docs/results.md cargo bench -p octo --bench allocation   # and updates docs/results.md
 //! ```
 //!
 //! Each case is timed call by call (100 000 calls after 10 000 warm-up calls) with
@@ -124,14 +124,15 @@ fn main() {
     }
     println!("{table_md}");
     let block = format!(
-        "Measured with `OCTO_README=README.md cargo bench -p octo --bench allocation` ({CALLS} calls per row, this machine):\n\n{table_md}"
+        "Measured with `OCTO_README=docs/results.md cargo bench -p octo --bench allocation` ({CALLS} calls per row, this machine):\n\n{table_md}"
     );
     match octo::compare::update_readme_from_env(BEGIN, END, &block) {
         Ok(Some(path)) => eprintln!("updated {}", path.display()),
         Ok(None) => {}
-        Err(e) => eprintln!("cannot update the README: {e:#}"),
+        Err(e) => eprintln!("cannot update the allocation block: {e:#}"),
     }
 }
 
+/// Markers of the block in `docs/results.md` ("Allocation cost per call").
 const BEGIN: &str = "<!-- bench allocation: begin (generated, do not edit) -->";
 const END: &str = "<!-- bench allocation: end -->";

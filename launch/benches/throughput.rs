@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! launch/bench-throughput.sh                 # builds the binaries, prints the table
-//! OCTO_README=README.md launch/bench-throughput.sh   # and updates the README
+//! OCTO_README=docs/runtime.md launch/bench-throughput.sh   # and updates docs/runtime.md
 //! ```
 //!
 //! - in-process: `octo sim`'s loop on the 400 s total-loss scenario (method `sta`), timed
@@ -29,18 +29,19 @@ fn main() {
     let bin_dir = std::env::var_os("CARGO_TARGET_DIR")
         .map_or_else(|| root.join("target"), PathBuf::from)
         .join("release");
-    let scenario = Scenario::load(&root.join("launch/scenarios/total-loss.toml"))
+    let mut scenario = Scenario::load(&root.join("launch/scenarios/total-loss.toml"))
         .expect("total-loss scenario");
+    scenario.method = Method::Sta;
     let frames = scenario.frames() as f64;
 
     let t = Instant::now();
-    let sim = octo::sim::simulate(&scenario, Method::Sta).expect("simulation");
+    let sim = octo::sim::simulate(&scenario, scenario.method).expect("simulation");
     let in_process_fps = frames / t.elapsed().as_secs_f64();
 
     let out_dir = std::env::temp_dir().join(format!("octo-bench-{}", std::process::id()));
     let request = octo_supervisor::RunRequest {
         scenario: scenario.clone(),
-        method: Method::Sta,
+        method: scenario.method,
         mode: Mode::Lockstep,
         out_dir: out_dir.clone(),
         bin_dir: Some(bin_dir.clone()),
@@ -86,14 +87,15 @@ fn main() {
     );
     println!("{table}");
     let block = format!(
-        "Measured with `OCTO_README=README.md launch/bench-throughput.sh` (400 s total-loss, method sta, this machine, one run):\n\n{table}"
+        "Measured with `OCTO_README=docs/runtime.md launch/bench-throughput.sh` (400 s total-loss, method sta, this machine, one run):\n\n{table}"
     );
     match octo::compare::update_readme_from_env(BEGIN, END, &block) {
         Ok(Some(path)) => eprintln!("updated {}", path.display()),
         Ok(None) => {}
-        Err(e) => eprintln!("cannot update the README: {e:#}"),
+        Err(e) => eprintln!("cannot update the throughput block: {e:#}"),
     }
 }
 
+/// Markers of the block in `docs/runtime.md` ("Throughput").
 const BEGIN: &str = "<!-- bench throughput: begin (generated, do not edit) -->";
 const END: &str = "<!-- bench throughput: end -->";

@@ -71,9 +71,12 @@ fn candidates(method: Method) -> Vec<(String, Gains)> {
 }
 
 fn main() -> anyhow::Result<()> {
-    let method = match std::env::args().nth(1).as_deref() {
-        Some("sta") => Method::Sta,
-        Some("pid") => Method::Pid,
+    // The method's command-line name, parsed by its `ValueEnum` (as `octo --method` does).
+    let method = std::env::args()
+        .nth(1)
+        .and_then(|arg| <Method as clap::ValueEnum>::from_str(&arg, false).ok());
+    let method = match method {
+        Some(m @ (Method::Sta | Method::Pid)) => m,
         _ => anyhow::bail!("usage: tune sta|pid"),
     };
     let fault_free = Scenario::from_toml_str(FAULT_FREE)?;

@@ -1,17 +1,33 @@
-//! `octo`, the octoftc command line, as a library so tests drive it directly.
+//! `octo`, the octoftc command line, as a library so tests, benches and examples drive it
+//! directly: the subcommands (`sim`, `run`, `compare`, `monitor`, `inject`, `diff`,
+//! `alloc-table`), the in-process simulator every multi-process run is compared with, the
+//! comparison of the five methods and the attach monitor.
 //!
 //! # Layout
-//! - [`cli`]: the command-line interface (clap) and the dispatch of each subcommand.
-//! - [`sim`]: the in-process simulator — plant, controller and allocator libraries composed in
-//!   the frame order of `docs/runtime.md` ("One frame").
+//! - [`cli`]: the command-line interface (clap): `cli/mod.rs` holds [`cli::Cli`], the
+//!   dispatch [`cli::run()`] and the shared flags; one module per subcommand holds its `Args` and
+//!   its `run_*`; [`cli::CliError`] maps every failure to its exit code.
+//! - [`sim`]: the in-process simulator — plant, controller, FDD and allocator libraries
+//!   composed in the frame order of `docs/runtime.md` ("One frame").
 //! - [`timeseries`]: the per-run time series (re-exported from the plant crate).
-//! - [`compare`]: every method over the paper's scenarios and the comparison table.
+//! - [`compare`]: every method over the paper's scenarios — the flights (`campaign`), the
+//!   Table III rule (`scoring`), the Markdown and JSON (`tables`), the generated blocks of the
+//!   documentation (`readme`).
 //! - [`figures`]: SVG figures of a run (trajectory, errors, rotors, torques, residuals).
-//! - [`monitor`]: `octo monitor`: app state (pure), the TUI (ratatui) and the attach loops.
-//! - [`output`]: run folders (`summary.json`, `timeseries.csv`) and the readable summary.
+//! - [`monitor`]: `octo monitor`: the reducer (`state`, pure), what it shows (`snapshot`), its
+//!   text and JSON (`text`), the TUI (`tui`, ratatui) and the attach loops (`attach`).
+//! - [`output`]: run folders (through `shared_types::run_folder::RunFolder`), the readable
+//!   summary, the difference of two trajectories.
 //!
-//! The algorithms live in `services/*` (pure libraries); the definitions shared by every run
-//! (scenario, parameters, metrics, summary) in `shared-types`.
+//! # Dependencies
+//! The top of the crate graph: it may depend on every workspace crate — `octo-model`,
+//! `shared-types` (with its `clap` feature), the algorithm libraries (`octo-plant`,
+//! `octo-controller`, `octo-fdd`, `octo-allocator`), `octo-runtime` and `octo-supervisor` —
+//! and on the CLI, terminal, plotting and reporting crates (clap, ratatui, plotters,
+//! indicatif, rayon, csv, serde_json, jiff, signal-hook, tracing). No other workspace crate
+//! depends on it except the end-to-end tests (`tests/`). The algorithms live in `services/*`
+//! (pure libraries); the definitions shared by every run (scenario, parameters, messages,
+//! metrics, summary, run folder) in `shared-types`.
 
 pub mod cli;
 pub mod compare;

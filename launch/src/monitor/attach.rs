@@ -13,7 +13,8 @@ use shared_types::messages::{
     service_names as n,
 };
 
-use super::state::{MonitorState, render_text};
+use super::state::MonitorState;
+use super::text::{render_json, render_text};
 use super::tui::{Action, UiState, action_for, draw};
 
 /// Subscribers to everything the monitor shows. Read-only: it publishes nothing, and every
@@ -125,7 +126,7 @@ fn print_until_done(
             next_print += interval;
             let snap = m.snapshot();
             if json {
-                writeln!(stdout, "{}", serde_json::to_string(&snap)?)?;
+                writeln!(stdout, "{}", render_json(&snap)?)?;
             } else {
                 writeln!(stdout, "{}", render_text(&snap))?;
             }

@@ -5,13 +5,19 @@
 //! telemetry, event and frame topics (every topic drops the oldest sample of a full queue, so
 //! a slow or stopped monitor never holds a stage back) and publishes nothing.
 //!
-//! - [`state`]: the app state ([`MonitorState`], pure, fed sample by sample) and what it shows
-//!   ([`Snapshot`], JSON or text).
+//! # Layout
+//! - [`state`]: the reducer — the app state ([`MonitorState`], pure, fed sample by sample).
+//! - [`snapshot`]: what it shows ([`Snapshot`]) and every label of a wire code, in one place.
+//! - [`text`]: a snapshot as text or one JSON line.
 //! - [`tui`]: the ratatui screen, a pure function of a snapshot (tested on a test backend).
 //! - [`attach`]: the subscriptions ([`attach::Source`]) and the output loops.
 
 pub mod attach;
+pub mod snapshot;
 pub mod state;
+pub mod text;
 pub mod tui;
 
-pub use state::{EventView, MonitorState, Snapshot, StageView, VehicleView, render_text};
+pub use snapshot::{EventClass, EventView, Snapshot, StageState, StageView, VehicleView};
+pub use state::MonitorState;
+pub use text::{render_json, render_text};

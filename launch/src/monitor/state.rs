@@ -1,113 +1,33 @@
-//! The monitor's app state: [`MonitorState`] is fed sample by sample (and a clock reading) and
-//! is pure otherwise; [`Snapshot`] is what it shows, serialisable as JSON and rendered as text
-//! by [`render_text`] (the TUI renders it in [`super::tui`]).
-
-use std::collections::{BTreeMap, VecDeque};
+//! The monitor's reducer: [`MonitorState`] is fed sample by sample (and a clock reading) and is
+//! pure otherwise; [`MonitorState::snapshot`] says what it shows ([`Snapshot`], in
+//! [`super::snapshot`]). Wire codes are read through their typed enums; an unknown one is
+//! refused (events) or ignored (status, telemetry of no known stage).
 
 use octo_model::FRAME_PERIOD_S;
-use serde::Serialize;
 use shared_types::messages::{
-    ACTION_FAIL_STOP, ACTION_GAVE_UP, ACTION_RESTART, EVENT_FAULT, EVENT_INCIDENT, EVENT_INJECTION,
-    EVENT_RESTART, Event, FaultEstimate, INJECT_CLEAR, INJECT_LOSS, INJECT_NOISE, MotorCommand,
-    NOT_DETECTED, STATUS_FAILED, STATUS_FINISHED, STATUS_READY, STATUS_RUNNING, Stage, StateSample,
-    Status, Telemetry, Validate, VirtualInput,
+    Event, EventKind, FaultEstimate, IncidentAction, LifecycleState, MotorCommand, NOT_DETECTED,
+    Stage, StateSample, Status, Telemetry, Validate, VirtualInput,
 };
 use shared_types::metrics::distance;
+use std::collections::VecDeque;
 
-/// One stage as the monitor sees it.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct StageView {
-    /// `plant`, `controller`, `fdd`, `allocator`.
-    pub name: String,
-    /// `starting`, `ready`, `running`, `finished`, `failed` (as the stage reports itself);
-    /// `restarting` (it died and the supervisor restarts it), `dead` (it died for good), or
-    /// `silent` (running but no heartbeat for a second).
-    pub state: String,
-    pub pid: u32,
-    /// Last frame it reported.
-    pub frame: u64,
-    /// Frames per second over the last two heartbeats.
-    pub rate_hz: f64,
-    pub period_p50_us: f64,
-    pub period_p99_us: f64,
-    pub period_max_us: f64,
-    pub exec_p50_us: f64,
-    pub exec_p99_us: f64,
-    /// Real time: deadline misses charged to it (from the plant's telemetry).
-    pub deadline_misses: u64,
-    pub rejected_samples: u64,
-    /// Restarts by the supervisor.
-    pub restarts: u32,
-}
+use super::snapshot::{
+    EventClass, EventView, MAX_EVENTS, Snapshot, StageState, StageView, VehicleView, action_phrase,
+    fault_phrase,
+};
 
-/// The vehicle as the monitor sees it.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct VehicleView {
-    pub frame: u64,
-    pub t_s: f64,
-    pub position_m: [f64; 3],
-    pub position_ref_m: [f64; 3],
-    /// ‖p − p_ref‖ of the measured position, m.
-    pub error_m: f64,
-    pub attitude_rad: [f64; 3],
-    pub attitude_ref_rad: [f64; 3],
-    pub rotor_speed_rad_s: [f64; 8],
-    pub rotor_cmd_rad_s: [f64; 8],
-    pub residual_rad: [f64; 3],
-    pub threshold_rad: [f64; 3],
-    /// Motors the FDD has declared failed.
-    pub failed_motors: Vec<u8>,
-    /// The vehicle's highest rotor speed, rad/s (scale of the rotor bars).
-    pub rotor_speed_max_rad_s: f64,
-}
+/// A stage without a heartbeat for this long is shown as `silent`, ns.
+pub const SILENT_AFTER_NS: u64 = 1_000_000_000;
 
-/// Something that happened to the run, as the monitor shows it.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct EventView {
-    /// Simulation time, s.
-    pub t_s: f64,
-    /// The plant's frame.
-    pub frame: u64,
-    /// `injection` (by `octo inject`), `fault` (planned by the scenario), `incident` (a
-    /// service failed), `restart` (the supervisor restarted it), `isolation` (the FDD declared
-    /// a motor failed), `reset` (the FDD no longer declares motors failed: it restarted).
-    pub kind: String,
-    /// The stage concerned (incidents, restarts).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub stage: Option<String>,
-    /// The motor concerned (injections, faults, isolations).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub motor: Option<u8>,
-    /// What happened, readable.
-    pub text: String,
-}
-
-/// What `octo monitor` shows at one moment.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct Snapshot {
-    pub run_id: String,
-    pub scenario: String,
-    pub method: String,
-    pub mode: String,
-    pub stages: Vec<StageView>,
-    pub vehicle: VehicleView,
-    /// The most recent events, oldest first (up to [`MAX_EVENTS`]).
-    pub events: Vec<EventView>,
-    /// Events that were malformed (a non-finite value) and dropped.
-    pub rejected_events: u64,
-}
-
-/// Events a snapshot keeps.
-pub const MAX_EVENTS: usize = 32;
-
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 struct StageTrack {
+    stage: Stage,
     view: StageView,
     last_seen_ns: u64,
     last_rate_sample: Option<(u64, u64)>,
-    /// `restarting` or `dead`, from the supervisor, until a process other than `dead_pid`
-    /// reports.
-    override_state: Option<&'static str>,
+    /// [`StageState::Restarting`] or [`StageState::Dead`], from the supervisor, until a process
+    /// other than `dead_pid` reports.
+    override_state: Option<StageState>,
     dead_pid: u32,
 }
 
@@ -115,7 +35,8 @@ struct StageTrack {
 #[derive(Debug, Clone, Default)]
 pub struct MonitorState {
     header: Snapshot,
-    stages: BTreeMap<u32, StageTrack>,
+    /// One per stage, in [`Stage::ALL`] order.
+    stages: Vec<StageTrack>,
     vehicle: VehicleView,
     events: VecDeque<EventView>,
     rejected_events: u64,
@@ -123,19 +44,6 @@ pub struct MonitorState {
     seen_estimate: bool,
     now_ns: u64,
 }
-
-fn state_name(state: u32) -> &'static str {
-    match state {
-        STATUS_READY => "ready",
-        STATUS_RUNNING => "running",
-        STATUS_FINISHED => "finished",
-        STATUS_FAILED => "failed",
-        _ => "starting",
-    }
-}
-
-/// A stage without a heartbeat for this long is shown as `silent`, ns.
-pub const SILENT_AFTER_NS: u64 = 1_000_000_000;
 
 impl MonitorState {
     /// A state for the run described by the arguments.
@@ -147,21 +55,20 @@ impl MonitorState {
             mode: mode.to_string(),
             ..Snapshot::default()
         };
-        let mut stages = BTreeMap::new();
-        for s in Stage::ALL {
-            let view = StageView {
-                name: s.name().to_string(),
-                state: "starting".to_string(),
-                ..StageView::default()
-            };
-            stages.insert(
-                s as u32,
-                StageTrack {
-                    view,
-                    ..StageTrack::default()
+        let stages = Stage::ALL
+            .into_iter()
+            .map(|stage| StageTrack {
+                stage,
+                view: StageView {
+                    name: stage.name().to_string(),
+                    ..StageView::default()
                 },
-            );
-        }
+                last_seen_ns: 0,
+                last_rate_sample: None,
+                override_state: None,
+                dead_pid: 0,
+            })
+            .collect();
         Self {
             header,
             stages,
@@ -172,6 +79,14 @@ impl MonitorState {
             },
             ..Self::default()
         }
+    }
+
+    fn track(&self, stage: Stage) -> Option<&StageTrack> {
+        self.stages.iter().find(|t| t.stage == stage)
+    }
+
+    fn track_mut(&mut self, stage: Stage) -> Option<&mut StageTrack> {
+        self.stages.iter_mut().find(|t| t.stage == stage)
     }
 
     /// Sets the rotor bars' full scale, rad/s.
@@ -195,69 +110,67 @@ impl MonitorState {
         }
     }
 
-    /// An event of the run (plant, supervisor).
+    /// An event of the run (plant, supervisor). A malformed one (a non-finite value, an
+    /// unknown kind or stage) is counted and dropped.
     pub fn event(&mut self, e: &Event) {
-        if e.validate().is_err() {
+        let (Ok(()), Ok(kind), Ok(stage)) = (e.validate(), e.kind(), e.stage()) else {
             self.rejected_events += 1;
             return;
-        }
-        let stage = Stage::from_id(e.stage);
-        let stage_name = stage.map_or("?", Stage::name);
-        let motor = u8::try_from(e.motor).ok().filter(|m| (1..=8).contains(m));
-        let m = e.motor;
-        let what = match e.code {
-            INJECT_LOSS => format!("motor {m} loss {:.2}", e.value),
-            INJECT_NOISE => format!("motor {m} noise σ {:.1} rad/s", e.value),
-            INJECT_CLEAR => format!("motor {m} faults cleared"),
-            _ => format!("motor {m}"),
         };
-        let (kind, text) = match e.kind {
-            EVENT_INJECTION => ("injection", format!("{what} (injected)")),
-            EVENT_FAULT => ("fault", format!("{what} (scenario)")),
-            EVENT_INCIDENT => {
-                let action = match e.code {
-                    ACTION_RESTART => "restarting",
-                    ACTION_GAVE_UP => "gave up (restart limit)",
-                    ACTION_FAIL_STOP => "fail-stop",
-                    _ => "?",
-                };
-                if let Some(t) = stage.and_then(|s| self.stages.get_mut(&(s as u32))) {
-                    t.override_state = Some(if e.code == ACTION_RESTART {
-                        "restarting"
+        let motor_event = |class: EventClass, origin: &str| {
+            let what = match e.injection_kind() {
+                Ok(k) => fault_phrase(e.motor, k, e.value),
+                Err(_) => format!("motor {}", e.motor),
+            };
+            (
+                class,
+                None,
+                u8::try_from(e.motor).ok().filter(|m| (1..=8).contains(m)),
+                format!("{what} ({origin})"),
+            )
+        };
+        let (class, stage_name, motor, text) = match kind {
+            EventKind::Injection => motor_event(EventClass::Injection, "injected"),
+            EventKind::Fault => motor_event(EventClass::Fault, "scenario"),
+            EventKind::Incident => {
+                let action = e.action();
+                if let Some(t) = self.track_mut(stage) {
+                    t.override_state = Some(if action == Ok(IncidentAction::Restart) {
+                        StageState::Restarting
                     } else {
-                        "dead"
+                        StageState::Dead
                     });
                     t.dead_pid = e.pid;
                     // Restarts before this failure (a monitor that attached late may not have
                     // seen their events).
                     t.view.restarts = t.view.restarts.max(e.count);
                 }
-                ("incident", format!("{stage_name} {} → {action}", e.text()))
+                let phrase = action.map_or("?", action_phrase);
+                (
+                    EventClass::Incident,
+                    Some(stage.name()),
+                    None,
+                    format!("{stage} {} → {phrase}", e.text()),
+                )
             }
-            EVENT_RESTART => {
-                if let Some(t) = stage.and_then(|s| self.stages.get_mut(&(s as u32))) {
+            EventKind::Restart => {
+                if let Some(t) = self.track_mut(stage) {
                     t.view.restarts = t.view.restarts.max(e.count);
                 }
                 (
-                    "restart",
-                    format!(
-                        "{stage_name} restarted (pid {}, restart {})",
-                        e.pid, e.count
-                    ),
+                    EventClass::Restart,
+                    Some(stage.name()),
+                    None,
+                    format!("{stage} restarted (pid {}, restart {})", e.pid, e.count),
                 )
             }
-            _ => {
-                self.rejected_events += 1;
-                return;
-            }
         };
-        let is_motor_event = matches!(e.kind, EVENT_INJECTION | EVENT_FAULT);
         self.push_event(EventView {
             t_s: e.frame as f64 * FRAME_PERIOD_S,
             frame: e.frame,
-            kind: kind.to_string(),
-            stage: (!is_motor_event).then(|| stage_name.to_string()),
-            motor: if is_motor_event { motor } else { None },
+            kind: class,
+            stage: stage_name.map(str::to_string),
+            motor,
             text,
         });
     }
@@ -267,48 +180,54 @@ impl MonitorState {
         self.now_ns = now_ns;
     }
 
-    /// A status report.
+    /// A status report (of no known stage: ignored; an unknown state shows as `starting`).
     pub fn status(&mut self, s: &Status) {
         let now = self.now_ns;
-        if let Some(t) = self.stages.get_mut(&s.stage) {
-            if t.override_state.is_some() {
-                if s.pid == t.dead_pid {
-                    // A heartbeat the dead process sent before it died.
-                    return;
-                }
-                t.override_state = None;
+        let Some(t) = s.stage().ok().and_then(|stage| self.track_mut(stage)) else {
+            return;
+        };
+        if t.override_state.is_some() {
+            if s.pid == t.dead_pid {
+                // A heartbeat the dead process sent before it died.
+                return;
             }
-            if t.view.pid != s.pid {
-                t.last_rate_sample = None;
-                t.view.rate_hz = 0.0;
-            }
-            t.view.pid = s.pid;
-            t.view.state = state_name(s.state).to_string();
-            if let Some((f0, t0)) = t.last_rate_sample
-                && s.stamp_ns > t0
-                && s.frame >= f0
-            {
-                t.view.rate_hz = (s.frame - f0) as f64 / ((s.stamp_ns - t0) as f64 / 1e9);
-            }
-            // Rates only between heartbeats of a running loop: a (re)started stage's first
-            // report carries frame 0 and would count its catch-up as speed.
-            t.last_rate_sample =
-                (s.state == STATUS_RUNNING && s.frame > 0).then_some((s.frame, s.stamp_ns));
-            t.view.frame = s.frame;
-            t.last_seen_ns = now;
+            t.override_state = None;
         }
+        if t.view.pid != s.pid {
+            t.last_rate_sample = None;
+            t.view.rate_hz = 0.0;
+        }
+        let state = s.state();
+        t.view.pid = s.pid;
+        t.view.state = state.map_or(StageState::Starting, StageState::from);
+        if let Some((f0, t0)) = t.last_rate_sample
+            && s.stamp_ns > t0
+            && s.frame >= f0
+        {
+            t.view.rate_hz = (s.frame - f0) as f64 / ((s.stamp_ns - t0) as f64 / 1e9);
+        }
+        // Rates only between heartbeats of a running loop: a (re)started stage's first
+        // report carries frame 0 and would count its catch-up as speed.
+        t.last_rate_sample =
+            (state == Ok(LifecycleState::Running) && s.frame > 0).then_some((s.frame, s.stamp_ns));
+        t.view.frame = s.frame;
+        t.last_seen_ns = now;
     }
 
-    /// A telemetry report.
+    /// A telemetry report (of no known stage: ignored).
     pub fn telemetry(&mut self, t: &Telemetry) {
-        if t.stage == Stage::Plant as u32 {
-            for (stage, misses) in t.attributed_misses.iter().enumerate() {
-                if let Some(track) = self.stages.get_mut(&(stage as u32)) {
-                    track.view.deadline_misses = *misses;
+        let Ok(stage) = t.stage() else {
+            return;
+        };
+        if stage == Stage::Plant {
+            // Indexed by stage code, i.e. in `Stage::ALL` order.
+            for (stage, misses) in Stage::ALL.into_iter().zip(t.attributed_misses) {
+                if let Some(track) = self.track_mut(stage) {
+                    track.view.deadline_misses = misses;
                 }
             }
         }
-        if let Some(track) = self.stages.get_mut(&t.stage) {
+        if let Some(track) = self.track_mut(stage) {
             let v = &mut track.view;
             v.period_p50_us = t.period.p50_us;
             v.period_p99_us = t.period.p99_us;
@@ -366,7 +285,7 @@ impl MonitorState {
             self.push_event(EventView {
                 t_s: frame as f64 * FRAME_PERIOD_S,
                 frame,
-                kind: "isolation".to_string(),
+                kind: EventClass::Isolation,
                 stage: None,
                 motor: (new.len() == 1).then(|| new[0]),
                 text: format!(
@@ -379,7 +298,7 @@ impl MonitorState {
                 self.push_event(EventView {
                     t_s: frame as f64 * FRAME_PERIOD_S,
                     frame,
-                    kind: "isolation".to_string(),
+                    kind: EventClass::Isolation,
                     stage: None,
                     motor: Some(m),
                     text: format!("FDD declared motor {m} failed"),
@@ -398,8 +317,8 @@ impl MonitorState {
             self.push_event(EventView {
                 t_s: e.header.frame as f64 * FRAME_PERIOD_S,
                 frame: e.header.frame,
-                kind: "reset".to_string(),
-                stage: Some("fdd".to_string()),
+                kind: EventClass::Reset,
+                stage: Some(Stage::Fdd.name().to_string()),
                 motor: None,
                 text: format!(
                     "FDD no longer declares motor {} failed (its estimate restarted)",
@@ -421,15 +340,15 @@ impl MonitorState {
         let mut snap = self.header.clone();
         snap.stages = self
             .stages
-            .values()
+            .iter()
             .map(|t| {
                 let mut v = t.view.clone();
                 let silent = t.last_seen_ns == 0
                     || self.now_ns.saturating_sub(t.last_seen_ns) > SILENT_AFTER_NS;
                 if let Some(o) = t.override_state {
-                    v.state = o.to_string();
-                } else if silent && v.state == "running" {
-                    v.state = "silent".to_string();
+                    v.state = o;
+                } else if silent && v.state == StageState::Running {
+                    v.state = StageState::Silent;
                 }
                 v
             })
@@ -442,86 +361,22 @@ impl MonitorState {
 
     /// True once the plant reported the end of the run or died.
     pub fn finished(&self) -> bool {
-        self.stages.get(&(Stage::Plant as u32)).is_some_and(|t| {
-            t.view.state == "finished"
-                || t.view.state == "failed"
-                || t.override_state == Some("dead")
+        self.track(Stage::Plant).is_some_and(|t| {
+            matches!(t.view.state, StageState::Finished | StageState::Failed)
+                || t.override_state == Some(StageState::Dead)
         })
     }
-}
-
-/// The snapshot as readable text.
-pub fn render_text(s: &Snapshot) -> String {
-    use std::fmt::Write as _;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "run {} · {} · {} · {}",
-        s.run_id, s.scenario, s.method, s.mode
-    );
-    let _ = writeln!(
-        out,
-        "{:<11}{:<10}{:>8}{:>10}{:>9}{:>10}{:>10}{:>10}{:>9}{:>8}{:>9}",
-        "stage",
-        "state",
-        "pid",
-        "frame",
-        "rate Hz",
-        "per p50",
-        "per p99",
-        "exec p99",
-        "misses",
-        "refused",
-        "restarts"
-    );
-    for st in &s.stages {
-        let _ = writeln!(
-            out,
-            "{:<11}{:<10}{:>8}{:>10}{:>9.0}{:>10.1}{:>10.1}{:>10.1}{:>9}{:>8}{:>9}",
-            st.name,
-            st.state,
-            st.pid,
-            st.frame,
-            st.rate_hz,
-            st.period_p50_us,
-            st.period_p99_us,
-            st.exec_p99_us,
-            st.deadline_misses,
-            st.rejected_samples,
-            st.restarts
-        );
-    }
-    let v = &s.vehicle;
-    let _ = writeln!(
-        out,
-        "t = {:.3} s, error {:.1} mm, failed motors {:?}",
-        v.t_s,
-        v.error_m * 1000.0,
-        v.failed_motors
-    );
-    let _ = writeln!(
-        out,
-        "rotors (rad/s): {}",
-        v.rotor_speed_rad_s
-            .iter()
-            .map(|w| format!("{w:.0}"))
-            .collect::<Vec<_>>()
-            .join(" ")
-    );
-    for e in s.events.iter().rev().take(5) {
-        let _ = writeln!(out, "{:>10.3} s  {:<10} {}", e.t_s, e.kind, e.text);
-    }
-    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use shared_types::messages::InjectionKind;
 
-    fn status(stage: Stage, state: u32, pid: u32, frame: u64, stamp_ns: u64) -> Status {
+    fn status(stage: Stage, state: LifecycleState, pid: u32, frame: u64, stamp_ns: u64) -> Status {
         Status {
-            stage: stage as u32,
-            state,
+            stage: stage.code(),
+            state: state.code(),
             pid,
             reserved: 0,
             frame,
@@ -533,8 +388,15 @@ mod tests {
     fn rates_come_from_successive_heartbeats() {
         let mut m = MonitorState::new("r", "s", "sta", "realtime");
         m.set_time(1);
-        let beat =
-            |pid, frame, stamp_ns| status(Stage::Controller, STATUS_RUNNING, pid, frame, stamp_ns);
+        let beat = |pid, frame, stamp_ns| {
+            status(
+                Stage::Controller,
+                LifecycleState::Running,
+                pid,
+                frame,
+                stamp_ns,
+            )
+        };
         let rate = |m: &MonitorState| m.snapshot().stages[Stage::Controller as usize].rate_hz;
         m.status(&beat(10, 1000, 1_000_000_000));
         m.status(&beat(10, 1100, 1_100_000_000));
@@ -548,12 +410,12 @@ mod tests {
         assert!((rate(&m) - 500.0).abs() < 1e-6, "{}", rate(&m));
     }
 
-    fn incident(stage: Stage, pid: u32, code: u32) -> Event {
+    fn incident(stage: Stage, pid: u32, action: IncidentAction) -> Event {
         Event {
-            kind: EVENT_INCIDENT,
-            stage: stage as u32,
+            kind: EventKind::Incident.code(),
+            stage: stage.code(),
             frame: 2500,
-            code,
+            code: action.code(),
             pid,
             ..Event::default()
         }
@@ -564,35 +426,35 @@ mod tests {
     fn an_incident_shows_restarting_until_the_new_process_reports() {
         let mut m = MonitorState::new("r", "s", "sta", "realtime");
         m.set_time(1);
-        m.status(&status(Stage::Fdd, STATUS_RUNNING, 10, 2400, 1));
-        m.event(&incident(Stage::Fdd, 10, ACTION_RESTART));
+        m.status(&status(Stage::Fdd, LifecycleState::Running, 10, 2400, 1));
+        m.event(&incident(Stage::Fdd, 10, IncidentAction::Restart));
         // A heartbeat the dead process sent before dying changes nothing.
-        m.status(&status(Stage::Fdd, STATUS_RUNNING, 10, 2450, 2));
+        m.status(&status(Stage::Fdd, LifecycleState::Running, 10, 2450, 2));
         let s = m.snapshot();
-        assert_eq!(s.stages[Stage::Fdd as usize].state, "restarting");
+        assert_eq!(s.stages[Stage::Fdd as usize].state, StageState::Restarting);
         assert_eq!(s.events.len(), 1);
-        assert_eq!(s.events[0].kind, "incident");
+        assert_eq!(s.events[0].kind, EventClass::Incident);
         assert_eq!(s.events[0].stage.as_deref(), Some("fdd"));
         assert!(s.events[0].text.contains("SIGKILL"), "{:?}", s.events[0]);
         assert!(s.events[0].text.contains("restarting"), "{:?}", s.events[0]);
         m.event(&Event {
-            kind: EVENT_RESTART,
-            stage: Stage::Fdd as u32,
+            kind: EventKind::Restart.code(),
+            stage: Stage::Fdd.code(),
             frame: 2600,
             pid: 11,
             count: 1,
             ..Event::default()
         });
-        m.status(&status(Stage::Fdd, STATUS_READY, 11, 0, 3));
+        m.status(&status(Stage::Fdd, LifecycleState::Ready, 11, 0, 3));
         let s = m.snapshot();
-        assert_eq!(s.stages[Stage::Fdd as usize].state, "ready");
+        assert_eq!(s.stages[Stage::Fdd as usize].state, StageState::Ready);
         assert_eq!(s.stages[Stage::Fdd as usize].restarts, 1);
-        assert_eq!(s.events[1].kind, "restart");
+        assert_eq!(s.events[1].kind, EventClass::Restart);
         assert!(!m.finished());
         // Attached late: the incident's count tells the restarts before it.
         m.event(&Event {
             count: 2,
-            ..incident(Stage::Allocator, 20, ACTION_RESTART)
+            ..incident(Stage::Allocator, 20, IncidentAction::Restart)
         });
         assert_eq!(m.snapshot().stages[Stage::Allocator as usize].restarts, 2);
     }
@@ -600,10 +462,13 @@ mod tests {
     #[test]
     fn a_dead_plant_ends_the_run() {
         let mut m = MonitorState::new("r", "s", "sta", "realtime");
-        m.status(&status(Stage::Plant, STATUS_RUNNING, 7, 10, 1));
+        m.status(&status(Stage::Plant, LifecycleState::Running, 7, 10, 1));
         assert!(!m.finished());
-        m.event(&incident(Stage::Plant, 7, ACTION_FAIL_STOP));
-        assert_eq!(m.snapshot().stages[Stage::Plant as usize].state, "dead");
+        m.event(&incident(Stage::Plant, 7, IncidentAction::FailStop));
+        assert_eq!(
+            m.snapshot().stages[Stage::Plant as usize].state,
+            StageState::Dead
+        );
         assert!(m.finished());
     }
 
@@ -611,23 +476,23 @@ mod tests {
     fn injections_faults_and_isolations_become_events_and_bad_ones_are_counted() {
         let mut m = MonitorState::new("r", "s", "hybrid", "realtime");
         m.event(&Event {
-            kind: EVENT_FAULT,
+            kind: EventKind::Fault.code(),
             frame: 100_000,
             motor: 1,
-            code: INJECT_LOSS,
+            code: InjectionKind::Loss.code(),
             value: 1.0,
             ..Event::default()
         });
         m.event(&Event {
-            kind: EVENT_INJECTION,
+            kind: EventKind::Injection.code(),
             frame: 120_000,
             motor: 3,
-            code: INJECT_NOISE,
+            code: InjectionKind::Noise.code(),
             value: 20.0,
             ..Event::default()
         });
         m.event(&Event {
-            kind: EVENT_INJECTION,
+            kind: EventKind::Injection.code(),
             value: f64::NAN,
             ..Event::default()
         });
@@ -646,7 +511,7 @@ mod tests {
         // The same mask again is not a new isolation.
         m.fault_estimate(&e);
         let s = m.snapshot();
-        let kinds: Vec<&str> = s.events.iter().map(|e| e.kind.as_str()).collect();
+        let kinds: Vec<&str> = s.events.iter().map(|e| e.kind.name()).collect();
         assert_eq!(kinds, ["fault", "isolation", "injection"]);
         assert_eq!(s.events[0].text, "motor 1 loss 1.00 (scenario)");
         assert_eq!(s.events[2].text, "motor 3 noise σ 20.0 rad/s (injected)");
@@ -660,20 +525,20 @@ mod tests {
     fn events_are_kept_in_frame_order_and_late_isolations_say_so() {
         let mut m = MonitorState::new("r", "s", "hybrid", "realtime");
         // History arrives per publisher: the supervisor's, then the plant's.
-        m.event(&incident(Stage::Controller, 5, ACTION_RESTART));
+        m.event(&incident(Stage::Controller, 5, IncidentAction::Restart));
         m.event(&Event {
-            kind: EVENT_FAULT,
+            kind: EventKind::Fault.code(),
             frame: 75_000,
             motor: 1,
-            code: INJECT_LOSS,
+            code: InjectionKind::Loss.code(),
             value: 1.0,
             ..Event::default()
         });
         m.event(&Event {
-            kind: EVENT_INJECTION,
+            kind: EventKind::Injection.code(),
             frame: 1_000,
             motor: 6,
-            code: INJECT_NOISE,
+            code: InjectionKind::Noise.code(),
             value: 20.0,
             ..Event::default()
         });
@@ -694,7 +559,8 @@ mod tests {
         m.fault_estimate(&fresh);
         let s2 = m.snapshot();
         let last = s2.events.last().unwrap();
-        assert_eq!(last.kind, "reset");
+        assert_eq!(last.kind, EventClass::Reset);
+        assert_eq!(last.stage.as_deref(), Some("fdd"));
         assert!(last.text.contains("motor 1, 5"), "{last:?}");
         assert!(s2.vehicle.failed_motors.is_empty());
         let late = &s.events[3];
@@ -711,10 +577,10 @@ mod tests {
         let mut m = MonitorState::new("r", "s", "sta", "realtime");
         for k in 0..(MAX_EVENTS as u64 + 5) {
             m.event(&Event {
-                kind: EVENT_INJECTION,
+                kind: EventKind::Injection.code(),
                 frame: k,
                 motor: 2,
-                code: INJECT_CLEAR,
+                code: InjectionKind::Clear.code(),
                 ..Event::default()
             });
         }
@@ -728,10 +594,16 @@ mod tests {
     fn a_stage_without_heartbeat_shows_silent() {
         let mut m = MonitorState::new("r", "s", "sta", "realtime");
         m.set_time(5);
-        m.status(&status(Stage::Fdd, STATUS_RUNNING, 3, 10, 5));
-        assert_eq!(m.snapshot().stages[Stage::Fdd as usize].state, "running");
+        m.status(&status(Stage::Fdd, LifecycleState::Running, 3, 10, 5));
+        assert_eq!(
+            m.snapshot().stages[Stage::Fdd as usize].state,
+            StageState::Running
+        );
         m.set_time(5 + 2 * SILENT_AFTER_NS);
-        assert_eq!(m.snapshot().stages[Stage::Fdd as usize].state, "silent");
+        assert_eq!(
+            m.snapshot().stages[Stage::Fdd as usize].state,
+            StageState::Silent
+        );
     }
 
     #[test]
@@ -752,14 +624,13 @@ mod tests {
         let v = m.snapshot().vehicle;
         assert!((v.error_m - 0.003).abs() < 1e-12);
         assert_eq!(v.failed_motors, vec![1, 3]);
-        assert!(render_text(&m.snapshot()).contains("failed motors [1, 3]"));
     }
 
     #[test]
     fn plant_telemetry_charges_deadline_misses_to_each_stage() {
         let mut m = MonitorState::new("r", "s", "sta", "realtime");
         m.telemetry(&Telemetry {
-            stage: Stage::Plant as u32,
+            stage: Stage::Plant.code(),
             attributed_misses: [1, 2, 3, 4],
             ..Default::default()
         });

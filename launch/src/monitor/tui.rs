@@ -9,7 +9,7 @@ use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, Cell, List, ListItem, Paragraph, Row, Table};
 
-use super::state::{Snapshot, StageView};
+use super::snapshot::{EventClass, Snapshot, StageState, StageView};
 
 /// What the UI shows besides the snapshot.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -44,11 +44,15 @@ pub fn action_for(key: KeyEvent) -> Action {
 /// The keys line at the bottom of the screen.
 pub const KEYS: &str = " q quit   p pause/resume ";
 
-fn state_style(state: &str) -> Style {
+fn state_style(state: StageState) -> Style {
     match state {
-        "running" | "finished" => Style::new().fg(Color::Green),
-        "ready" | "starting" | "restarting" => Style::new().fg(Color::Yellow),
-        _ => Style::new().fg(Color::Red).add_modifier(Modifier::BOLD),
+        StageState::Running | StageState::Finished => Style::new().fg(Color::Green),
+        StageState::Ready | StageState::Starting | StageState::Restarting => {
+            Style::new().fg(Color::Yellow)
+        }
+        StageState::Failed | StageState::Dead | StageState::Silent => {
+            Style::new().fg(Color::Red).add_modifier(Modifier::BOLD)
+        }
     }
 }
 
@@ -65,7 +69,7 @@ fn stage_row(s: &StageView) -> Row<'static> {
     });
     Row::new(vec![
         Cell::from(s.name.clone()),
-        Cell::from(s.state.clone()).style(state_style(&s.state)),
+        Cell::from(s.state.name()).style(state_style(s.state)),
         Cell::from(s.pid.to_string()),
         Cell::from(s.frame.to_string()),
         Cell::from(format!("{:.0}", s.rate_hz)),
@@ -225,14 +229,16 @@ fn event_items(snap: &Snapshot, rows: usize) -> Vec<ListItem<'static>> {
         .rev()
         .take(rows)
         .map(|e| {
-            let style = match e.kind.as_str() {
-                "incident" => Style::new().fg(Color::Red),
-                "restart" | "isolation" => Style::new().fg(Color::Yellow),
-                _ => Style::new().fg(Color::Magenta),
+            let style = match e.kind {
+                EventClass::Incident => Style::new().fg(Color::Red),
+                EventClass::Restart | EventClass::Isolation => Style::new().fg(Color::Yellow),
+                EventClass::Injection | EventClass::Fault | EventClass::Reset => {
+                    Style::new().fg(Color::Magenta)
+                }
             };
             ListItem::new(Line::from(vec![
                 Span::raw(format!("{:>10.3} s  ", e.t_s)),
-                Span::styled(format!("{:<10}", e.kind), style),
+                Span::styled(format!("{:<10}", e.kind.name()), style),
                 Span::raw(e.text.clone()),
             ]))
         })
@@ -297,7 +303,7 @@ pub fn draw(frame: &mut Frame, snap: &Snapshot, ui: &UiState) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::monitor::state::{EventView, VehicleView};
+    use crate::monitor::snapshot::{EventView, VehicleView};
     use ratatui::Terminal;
     use ratatui::backend::TestBackend;
 
@@ -323,9 +329,9 @@ mod tests {
     }
 
     fn snapshot() -> Snapshot {
-        let stage = |name: &str, state: &str, misses: u64, restarts: u32| StageView {
+        let stage = |name: &str, state: StageState, misses: u64, restarts: u32| StageView {
             name: name.to_string(),
-            state: state.to_string(),
+            state,
             pid: 4242,
             frame: 12_345,
             rate_hz: 1000.0,
@@ -346,10 +352,10 @@ mod tests {
             method: "hybrid".to_string(),
             mode: "realtime".to_string(),
             stages: vec![
-                stage("plant", "running", 3, 0),
-                stage("controller", "restarting", 17, 1),
-                stage("fdd", "running", 0, 0),
-                stage("allocator", "running", 0, 0),
+                stage("plant", StageState::Running, 3, 0),
+                stage("controller", StageState::Restarting, 17, 1),
+                stage("fdd", StageState::Running, 0, 0),
+                stage("allocator", StageState::Running, 0, 0),
             ],
             vehicle: VehicleView {
                 frame: 12_345,
@@ -366,7 +372,7 @@ mod tests {
                 EventView {
                     t_s: 10.0,
                     frame: 10_000,
-                    kind: "injection".to_string(),
+                    kind: EventClass::Injection,
                     motor: Some(3),
                     text: "motor 3 loss 1.00 (injected)".to_string(),
                     ..EventView::default()
@@ -374,7 +380,7 @@ mod tests {
                 EventView {
                     t_s: 10.051,
                     frame: 10_051,
-                    kind: "isolation".to_string(),
+                    kind: EventClass::Isolation,
                     motor: Some(3),
                     text: "FDD declared motor 3 failed".to_string(),
                     ..EventView::default()

@@ -65,11 +65,9 @@ fn main() {
         wait: None,
         sched_fifo_priority: None,
     };
-    match run(&request, interrupt) {
-        Ok(outcome) => println!(
-            "{}",
-            serde_json::to_string_pretty(&outcome.summary).unwrap_or_default()
-        ),
-        Err(e) => fail(e.to_string(), 1),
+    let outcome = run(&request, interrupt).unwrap_or_else(|e| fail(e.to_string(), 1));
+    match serde_json::to_string_pretty(&outcome.summary) {
+        Ok(json) => println!("{json}"),
+        Err(e) => fail(format!("cannot write the summary as JSON: {e}"), 1),
     }
 }

@@ -214,6 +214,15 @@ impl Scenario {
         Ok(())
     }
 
+    /// The scenario cut (or stretched) to `duration_s` (the `--duration-s` override): the
+    /// faults after it are dropped and the result is validated again.
+    pub fn with_duration_s(mut self, duration_s: f64) -> Result<Self, ScenarioError> {
+        self.duration_s = duration_s;
+        self.faults.retain(|f| f.t_s <= duration_s);
+        self.validate()?;
+        Ok(self)
+    }
+
     /// Number of frames the run steps.
     pub fn frames(&self) -> u64 {
         frame_at_or_after(self.duration_s)
@@ -290,6 +299,21 @@ mod tests {
         assert!(e.contains("spiral"), "{e}");
         let e = error_of("name = \"x\"\nduration_s = 1.0\n");
         assert!(e.contains("trajectory"), "{e}");
+    }
+
+    #[test]
+    fn a_shorter_duration_drops_later_faults_and_a_bad_one_is_refused() {
+        let s = Scenario::from_toml_str(
+            "name = \"x\"\nduration_s = 400.0\n[trajectory]\nkind = \"helix\"\n\
+             [[faults]]\nt_s = 75.0\nmotor = 1\nloss = 1.0\n\
+             [[faults]]\nt_s = 150.0\nmotor = 5\nloss = 1.0\n",
+        )
+        .unwrap();
+        let short = s.clone().with_duration_s(80.0).unwrap();
+        assert_eq!(short.duration_s, 80.0);
+        assert_eq!(short.faults.len(), 1);
+        assert!(s.clone().with_duration_s(-1.0).is_err());
+        assert!(s.with_duration_s(f64::NAN).is_err());
     }
 
     /// Each section validates itself and the error names the section's field in full.

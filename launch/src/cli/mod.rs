@@ -1,0 +1,188 @@
+//! The `octo` command line: [`Cli`] and its [`Command`]s, the flags `octo sim` and `octo run`
+//! share ([`ScenarioArgs`]), and [`run()`], which hands each subcommand to its module and turns
+//! its [`CliError`] into the exit code.
+//!
+//! # Layout
+//! One module per subcommand, each holding its `Args` and its `run_*`:
+//! [`sim`], [`mod@run`], [`compare`], [`monitor`], [`inject`], [`diff`], [`alloc_table`];
+//! [`error`] holds [`CliError`].
+
+pub mod alloc_table;
+pub mod compare;
+pub mod diff;
+pub mod error;
+pub mod inject;
+pub mod monitor;
+pub mod run;
+pub mod sim;
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use clap::{Parser, Subcommand};
+use shared_types::scenario::{Method, Scenario};
+
+pub use alloc_table::AllocTableArgs;
+pub use compare::CompareArgs;
+pub use diff::DiffArgs;
+pub use error::{CliError, OrCli};
+pub use inject::InjectArgs;
+pub use monitor::MonitorArgs;
+pub use run::RunArgs;
+pub use sim::SimArgs;
+
+/// octoftc: fault-tolerant flight control for a coaxial octorotor.
+///
+/// Runs the seed paper's scenarios (fault-free, partial-loss, total-loss, motor-noise; see
+/// launch/scenarios/) with the passive super-twisting controller or the PID baseline, and
+/// writes a run folder with summary.json and timeseries.csv.
+#[derive(Debug, Parser)]
+#[command(name = "octo", version, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scenario in-process (one process, as fast as possible: the reference result).
+    Sim(SimArgs),
+    /// Run a scenario multi-process: plant, controller, FDD and allocator as separate
+    /// processes over iceoryx2 shared memory, under the supervisor.
+    Run(RunArgs),
+    /// Fly every method through the paper's four scenarios in-process (in parallel) and write
+    /// the comparison table (Markdown and JSON) with each run's folder.
+    Compare(CompareArgs),
+    /// Attach read-only to a live run: every stage's health, the vehicle's state and the recent
+    /// injections, faults and incidents.
+    ///
+    /// On a terminal it opens a full-screen view refreshed every interval (keys: q quit,
+    /// p pause/resume); with --once, --follow or --json, or when stdout is not a terminal, it
+    /// prints snapshots instead. The JSON fields are listed in docs/monitor.md ("The JSON
+    /// snapshot"). Exit code 1 when there is no live run to attach to.
+    Monitor(MonitorArgs),
+    /// Inject an actuator fault into a running run (`octo run`, lockstep or real time): the
+    /// plant applies it at a frame boundary and records it in the summary's `injections`.
+    Inject(InjectArgs),
+    /// Compare the trajectories of two run folders: largest position difference over the
+    /// frames both recorded (e.g. a real-time run against its lockstep twin).
+    Diff(DiffArgs),
+    /// Regenerate the offline allocation table (all 256 failed-motor subsets) for the
+    /// reference vehicle, or check that the stored one is current.
+    AllocTable(AllocTableArgs),
+}
+
+/// What `octo sim` and `octo run` share: the scenario, the method, the output.
+#[derive(Debug, clap::Args)]
+pub struct ScenarioArgs {
+    /// Scenario file (TOML), e.g. launch/scenarios/total-loss.toml.
+    #[arg(long, short = 's', value_name = "FILE")]
+    pub scenario: PathBuf,
+    /// Control method; overrides the scenario's `method`.
+    #[arg(long, short = 'm', value_enum)]
+    pub method: Option<Method>,
+    /// Print only the summary JSON on stdout (logs stay on stderr).
+    #[arg(long)]
+    pub json: bool,
+    /// Run folder to write (default: runs/<scenario>-<method>-<UTC time>/).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Override the scenario's duration, s (faults after it are dropped).
+    #[arg(long, value_name = "S")]
+    pub duration_s: Option<f64>,
+}
+
+impl ScenarioArgs {
+    /// The scenario to fly: loaded and validated, `--duration-s` and `--method` applied (the
+    /// method is resolved here, once: fly `scenario.method`).
+    pub fn load_scenario(&self) -> Result<Scenario, CliError> {
+        let mut scenario = Scenario::load(&self.scenario).or_bad_input("")?;
+        if let Some(d) = self.duration_s {
+            scenario = scenario.with_duration_s(d).or_bad_input("--duration-s")?;
+        }
+        if let Some(method) = self.method {
+            scenario.method = method;
+        }
+        Ok(scenario)
+    }
+
+    /// The run folder: `--out`, or `runs/<scenario>-<method>-<UTC time>/`.
+    pub fn run_dir(&self, scenario: &Scenario) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| {
+            crate::output::default_run_dir(&scenario.name, scenario.method.name())
+        })
+    }
+}
+
+/// Runs the command line; returns the process exit code. A failed subcommand prints its error
+/// chain once on stderr (`error: …`, or the interruption alone).
+pub fn run(cli: Cli) -> i32 {
+    let result = match cli.command {
+        Command::Sim(args) => sim::run_sim(args),
+        Command::Run(args) => run::run_multi(args),
+        Command::Compare(args) => compare::run_compare(args),
+        Command::AllocTable(args) => alloc_table::run_alloc_table(args),
+        Command::Diff(args) => diff::run_diff(args),
+        Command::Inject(args) => inject::run_inject(args),
+        Command::Monitor(args) => monitor::run_monitor(args),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            match e {
+                CliError::Interrupted { .. } => eprintln!("{}", e.report()),
+                _ => eprintln!("error: {}", e.report()),
+            }
+            e.exit_code()
+        }
+    }
+}
+
+/// Why no single live run could be picked.
+#[derive(Debug, thiserror::Error)]
+pub enum PickRunError {
+    /// `--run ID` names no live run.
+    #[error("no live run {0}")]
+    NoSuchRun(String),
+    /// No run is live.
+    #[error("no live run (start one with `octo run`)")]
+    NoRun,
+    /// Several are live and no `--run` was given; the listing names them.
+    #[error("several live runs; pick one with --run ID:\n{0}")]
+    Several(String),
+}
+
+/// The live run named by `id`, or the only one.
+pub fn pick_run(id: Option<&str>) -> Result<octo_supervisor::LiveRun, PickRunError> {
+    let mut runs = octo_supervisor::live_runs();
+    if let Some(id) = id {
+        return runs
+            .into_iter()
+            .find(|r| r.run_id == id)
+            .ok_or_else(|| PickRunError::NoSuchRun(id.to_string()));
+    }
+    match runs.len() {
+        0 => Err(PickRunError::NoRun),
+        1 => runs.pop().ok_or(PickRunError::NoRun),
+        _ => {
+            let list: Vec<String> = runs
+                .iter()
+                .map(|r| format!("  {}  {} {} {}", r.run_id, r.scenario, r.method, r.mode))
+                .collect();
+            Err(PickRunError::Several(list.join("\n")))
+        }
+    }
+}
+
+/// A flag set by SIGINT and SIGTERM (a refused registration leaves the default handler).
+pub fn interrupt_flag() -> Arc<AtomicBool> {
+    let interrupt = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&interrupt)) {
+            tracing::warn!(signal = sig, error = %e, "cannot handle the signal; it will kill octo");
+        }
+    }
+    interrupt
+}

@@ -1,0 +1,100 @@
+//! One run from request to outcome: the run folder, the service binaries, the run spec, the
+//! supervision, and the removal of the namespace afterwards.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use octo_runtime::bus::{namespace_leftovers, remove_namespace};
+use octo_runtime::spec::{Mode, RunSpec, WaitStrategy};
+use shared_types::messages::Stage;
+use shared_types::metrics::{Detection, Summary};
+use shared_types::scenario::{Method, Scenario};
+
+use crate::children::binary_path;
+use crate::discovery::fresh_namespace;
+use crate::error::SupervisorError;
+use crate::supervise::supervise;
+
+/// A run to make.
+#[derive(Debug, Clone)]
+pub struct RunRequest {
+    pub scenario: Scenario,
+    pub method: Method,
+    pub mode: Mode,
+    /// The run folder (created).
+    pub out_dir: PathBuf,
+    /// Where the service binaries are (default: next to the current executable).
+    pub bin_dir: Option<PathBuf>,
+    /// Wait strategy (default: spin-and-yield in lockstep, block in real time).
+    pub wait: Option<WaitStrategy>,
+    /// SCHED_FIFO priority to request for the services.
+    pub sched_fifo_priority: Option<i32>,
+}
+
+/// The outcome of a run.
+#[derive(Debug, Clone)]
+pub struct RunOutcome {
+    pub summary: Summary,
+    pub detections: Vec<Detection>,
+    pub run_dir: PathBuf,
+    /// Files of the namespace still present after cleanup (empty when clean).
+    pub leftovers: Vec<String>,
+}
+
+/// Makes the run described by `request`; `interrupt` is polled (set it from a signal handler
+/// to stop the run cleanly).
+pub fn run(
+    request: &RunRequest,
+    interrupt: Arc<AtomicBool>,
+) -> Result<RunOutcome, SupervisorError> {
+    let out_dir = &request.out_dir;
+    let run_dir_error = |source| SupervisorError::RunDir {
+        path: out_dir.display().to_string(),
+        source,
+    };
+    std::fs::create_dir_all(out_dir).map_err(run_dir_error)?;
+    let out_dir = out_dir.canonicalize().map_err(run_dir_error)?;
+    let bin_dir = match &request.bin_dir {
+        Some(d) => d.clone(),
+        None => std::env::current_exe()
+            .ok()
+            .and_then(|p| p.parent().map(Path::to_path_buf))
+            .unwrap_or_else(|| PathBuf::from(".")),
+    };
+    let binaries: Vec<(Stage, PathBuf)> = Stage::ALL
+        .iter()
+        .map(|s| binary_path(&bin_dir, *s).map(|p| (*s, p)))
+        .collect::<Result<_, _>>()?;
+
+    let (run_id, namespace) = fresh_namespace();
+    let spec = RunSpec {
+        run_id: run_id.clone(),
+        run_dir: out_dir.clone(),
+        namespace: namespace.clone(),
+        scenario: request.scenario.clone(),
+        method: request.method,
+        mode: request.mode,
+        wait: request.wait.unwrap_or(match request.mode {
+            Mode::Lockstep => WaitStrategy::SpinYield { spin_us: 20_000 },
+            Mode::Realtime => WaitStrategy::Block,
+        }),
+        sched_fifo_priority: request.sched_fifo_priority,
+        supervisor_pid: std::process::id(),
+    };
+    spec.store().map_err(|source| SupervisorError::RunDir {
+        path: out_dir.display().to_string(),
+        source,
+    })?;
+    let result = supervise(&spec, &binaries, &interrupt);
+    // The node is gone once `supervise` returns; remove what the run left.
+    let _ = remove_namespace(&namespace);
+    let leftovers = namespace_leftovers(&namespace);
+    let (summary, detections) = result?;
+    Ok(RunOutcome {
+        summary,
+        detections,
+        run_dir: out_dir,
+        leftovers,
+    })
+}
