@@ -41,7 +41,6 @@ fn main() {
     let out_dir = std::env::temp_dir().join(format!("octo-bench-{}", std::process::id()));
     let request = octo_supervisor::RunRequest {
         scenario: scenario.clone(),
-        method: scenario.method,
         mode: Mode::Lockstep,
         out_dir: out_dir.clone(),
         bin_dir: Some(bin_dir.clone()),

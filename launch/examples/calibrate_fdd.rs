@@ -4,17 +4,24 @@
 //! cargo run --release --example calibrate_fdd
 //! ```
 //!
-//! Flies the 400 s fault-free and motor-noise scenarios with every FDD method, with detection
-//! disabled (infinite thresholds, so no reallocation changes the flight), and prints the largest
-//! |residual| per axis; the thresholds are three times the largest over all of them.
+//! Flies the calibration flights — the 400 s fault-free and motor-noise scenarios with the
+//! calibration seeds, `CALIBRATION_SEEDS` of `tests/fdd_flights.rs` — with every FDD method,
+//! with detection disabled (infinite thresholds, so no reallocation changes the flight), and
+//! prints the largest |residual| per axis (time-series rows, 100 Hz, from 1 s); the thresholds
+//! are three times the largest over all of them, rounded up. Only these flights: the held-out
+//! flights of the same file (`evaluation_flights`) are what `tests/fdd_results.rs` judges the
+//! thresholds on, so none of them may be used here.
 
-use anyhow::Context;
 use octo::sim::{SimConfig, simulate_with};
 use octo_fdd::DetectorConfig;
-use shared_types::scenario::{Method, Scenario};
+use shared_types::scenario::Method;
+
+// The evaluation set in this file is the test's, not ours.
+#[allow(dead_code)]
+#[path = "../../tests/fdd_flights.rs"]
+mod fdd_flights;
 
 fn main() -> anyhow::Result<()> {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios");
     let config = SimConfig {
         fdd: DetectorConfig {
             threshold_rad: [f64::INFINITY; 3],
@@ -23,8 +30,7 @@ fn main() -> anyhow::Result<()> {
         ..Default::default()
     };
     let mut overall = [0.0f64; 3];
-    for name in ["fault-free", "motor-noise"] {
-        let scenario = Scenario::load(&root.join(format!("{name}.toml"))).context("scenario")?;
+    for scenario in fdd_flights::calibration_flights() {
         for method in Method::ALL.into_iter().filter(|m| m.has_fdd()) {
             let r = simulate_with(&scenario, method, &config)?;
             let mut peak = [0.0f64; 3];
@@ -35,7 +41,8 @@ fn main() -> anyhow::Result<()> {
                 }
             }
             println!(
-                "{name:12} {:13} peak |r| roll {:.3e} pitch {:.3e} yaw {:.3e} rad",
+                "{:19} {:13} peak |r| roll {:.3e} pitch {:.3e} yaw {:.3e} rad",
+                scenario.name,
                 method.name(),
                 peak[0],
                 peak[1],

@@ -7,6 +7,8 @@
 //!   plant-record.json     the plant's summary (without timing) and FDD decisions; the
 //!                         supervisor completes it into summary.json
 //!   summary.json          the summary (metrics, digest; timing for multi-process runs)
+//!   failure.json          instead of the summary when a multi-process run failed: the error
+//!                         and the incidents
 //!   timeseries.csv        the time series
 //!   deadline-misses.csv   frame,stage of every deadline miss (real-time runs)
 //!   figure.svg            the run's figure (`octo compare`, `octo sim` with figures)
@@ -62,6 +64,16 @@ pub struct PlantRecord {
     pub wall_s: f64,
 }
 
+/// What a failed multi-process run leaves instead of a summary (`failure.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FailureReport {
+    /// Why the run failed.
+    pub error: String,
+    /// The service failures up to then.
+    pub incidents: Vec<crate::metrics::Incident>,
+}
+
 /// A run folder.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RunFolder {
@@ -75,6 +87,8 @@ impl RunFolder {
     pub const PLANT_RECORD: &'static str = "plant-record.json";
     /// The summary.
     pub const SUMMARY: &'static str = "summary.json";
+    /// What a failed multi-process run leaves instead of a summary.
+    pub const FAILURE: &'static str = "failure.json";
     /// The time series.
     pub const TIMESERIES: &'static str = "timeseries.csv";
     /// The deadline-miss ledger.
@@ -150,6 +164,11 @@ impl RunFolder {
     /// Reads `summary.json`.
     pub fn read_summary(&self) -> Result<Summary, RunFolderError> {
         self.read_json(Self::SUMMARY)
+    }
+
+    /// Writes `failure.json`.
+    pub fn write_failure(&self, report: &FailureReport) -> Result<(), RunFolderError> {
+        self.write_json(Self::FAILURE, report)
     }
 
     /// Writes `plant-record.json`.

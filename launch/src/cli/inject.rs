@@ -5,7 +5,7 @@
 use std::time::Duration;
 
 use octo_supervisor::LiveRun;
-use shared_types::messages::{INJECT_NOW, Injection, InjectionKind, service_names};
+use shared_types::messages::{INJECT_NOW, Injection, InjectionKind, topics};
 
 use super::{CliError, OrCli, pick_run};
 
@@ -69,7 +69,7 @@ pub fn run_inject(args: InjectArgs) -> Result<(), CliError> {
 fn send(run: &LiveRun, request: Injection) -> anyhow::Result<()> {
     octo_runtime::bus::quiet_iceoryx2_logs();
     let bus = octo_runtime::bus::Bus::join(&run.namespace, "octo-inject")?;
-    let out = bus.outbox::<Injection>(service_names::INJECTION)?;
+    let out = bus.outbox(topics::INJECTION)?;
     out.send(request)?;
     // The sample lives in this publisher's memory: stay until the plant has taken it (it
     // polls every frame).

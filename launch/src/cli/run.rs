@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use octo_runtime::spec::{Mode, Wait, WaitStrategy};
+use octo_runtime::spec::{Mode, Wait};
 use octo_supervisor::{RunRequest, SupervisorError};
 
 use crate::output;
@@ -45,10 +45,9 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
     let request = RunRequest {
         out_dir: args.common.run_dir(&scenario),
         scenario,
-        method,
         mode,
         bin_dir: args.bin_dir,
-        wait: Some(WaitStrategy::resolve(args.wait, mode)),
+        wait: args.wait,
         sched_fifo_priority: args.sched_fifo,
     };
     let interrupt = interrupt_flag();

@@ -9,8 +9,7 @@ use octo_runtime::clock::monotonic_ns;
 use octo_supervisor::LiveRun;
 use ratatui::crossterm::event;
 use shared_types::messages::{
-    Event, FaultEstimate, MotorCommand, StateSample, Status, Telemetry, VirtualInput,
-    service_names as n,
+    Event, FaultEstimate, MotorCommand, StateSample, Status, Telemetry, VirtualInput, topics,
 };
 
 use super::state::MonitorState;
@@ -37,13 +36,13 @@ impl Source {
         octo_runtime::bus::quiet_iceoryx2_logs();
         let bus = Bus::join(&run.namespace, "octo-monitor")?;
         Ok(Self {
-            status: bus.inbox(n::STATUS)?,
-            telemetry: bus.inbox(n::TELEMETRY)?,
-            state: bus.inbox(n::STATE)?,
-            virtual_input: bus.inbox(n::VIRTUAL_INPUT)?,
-            fault_estimate: bus.inbox(n::FAULT_ESTIMATE)?,
-            motor_command: bus.inbox(n::MOTOR_COMMAND)?,
-            events: bus.inbox(n::EVENTS)?,
+            status: bus.inbox(topics::STATUS)?,
+            telemetry: bus.inbox(topics::TELEMETRY)?,
+            state: bus.inbox(topics::STATE)?,
+            virtual_input: bus.inbox(topics::VIRTUAL_INPUT)?,
+            fault_estimate: bus.inbox(topics::FAULT_ESTIMATE)?,
+            motor_command: bus.inbox(topics::MOTOR_COMMAND)?,
+            events: bus.inbox(topics::EVENTS)?,
             _bus: bus,
         })
     }

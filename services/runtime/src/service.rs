@@ -242,6 +242,21 @@ impl ServiceContext {
     }
 }
 
+/// `error` and its causes, `: `-separated (each cause adds what its parent does not say).
+pub fn error_chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        let cause_text = cause.to_string();
+        if !text.contains(&cause_text) {
+            text.push_str(": ");
+            text.push_str(&cause_text);
+        }
+        source = cause.source();
+    }
+    text
+}
+
 /// The standard `main` of a service: join, run `body`, map errors to a clear message on
 /// stderr naming the service and an exit code.
 pub fn main_of(
@@ -251,7 +266,7 @@ pub fn main_of(
     let mut ctx = match ServiceContext::join(stage) {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("{}: {e}", stage.binary());
+            eprintln!("{}: {}", stage.binary(), error_chain(&e));
             return e.exit_code();
         }
     };
@@ -261,7 +276,7 @@ pub fn main_of(
         Ok(()) => 0,
         Err(e) => {
             ctx.fail(&e);
-            eprintln!("{}: {e}", stage.binary());
+            eprintln!("{}: {}", stage.binary(), error_chain(&e));
             e.exit_code()
         }
     }

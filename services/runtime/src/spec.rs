@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use shared_types::messages::Stage;
 use shared_types::run_folder::RunFolder;
-use shared_types::scenario::{Method, Scenario, StageFaultSpec};
+use shared_types::scenario::{Scenario, StageFaultSpec};
 
 /// Lockstep or real-time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -104,7 +104,6 @@ pub struct RunSpec {
     pub run_dir: PathBuf,
     pub namespace: Namespace,
     pub scenario: Scenario,
-    pub method: Method,
     pub mode: Mode,
     pub wait: WaitStrategy,
     /// SCHED_FIFO priority to request (None: normal scheduling).

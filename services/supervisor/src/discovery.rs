@@ -7,9 +7,6 @@ use octo_runtime::clock::monotonic_ns;
 use octo_runtime::spec::{Namespace, RunSpec};
 use serde::Deserialize;
 
-/// Where the namespaces of runs are rooted.
-const RUNS_ROOT: &str = "/tmp/octoftc";
-
 /// File of a live run's discovery record, inside its namespace root (removed with it).
 pub const DISCOVERY_FILE: &str = "octo-run.json";
 
@@ -40,7 +37,7 @@ impl LiveRun {
             run_dir: spec.run_dir.clone(),
             namespace: spec.namespace.clone(),
             scenario: spec.scenario.name.clone(),
-            method: spec.method.name().to_string(),
+            method: spec.scenario.method.name().to_string(),
             mode: spec.mode.name().to_string(),
             supervisor_pid: std::process::id(),
             rotor_speed_max_rad_s: spec.scenario.vehicle.rotor_speed_max_rad_s,
@@ -63,16 +60,13 @@ impl LiveRun {
 
     /// True while the run's supervisor process exists.
     pub fn is_alive(&self) -> bool {
-        // SAFETY: kill with signal 0 only checks that the process exists.
-        #[allow(unsafe_code)]
-        let alive = unsafe { libc::kill(self.supervisor_pid as i32, 0) } == 0;
-        alive
+        octo_runtime::sys::process_exists(self.supervisor_pid)
     }
 }
 
 /// The runs alive on this machine (their supervisor still running), oldest first.
 pub fn live_runs() -> Vec<LiveRun> {
-    let mut runs: Vec<LiveRun> = std::fs::read_dir(RUNS_ROOT)
+    let mut runs: Vec<LiveRun> = std::fs::read_dir(Namespace::RUNS_ROOT)
         .into_iter()
         .flatten()
         .flatten()
@@ -85,11 +79,10 @@ pub fn live_runs() -> Vec<LiveRun> {
 }
 
 /// A fresh namespace for one run: a unique prefix (pid and clock) and its own root folder
-/// under /tmp/octoftc. Kept short on purpose: iceoryx2 places unix sockets in the root
+/// under [`Namespace::RUNS_ROOT`]. Kept short on purpose: iceoryx2 places unix sockets in the root
 /// folder, and a socket path may not exceed 107 bytes.
 pub fn fresh_namespace() -> (String, Namespace) {
     let id = format!("{}-{:x}", std::process::id(), monotonic_ns() & 0xffff_ffff);
-    let prefix = format!("octo_{}_", id.replace('-', "_"));
-    let root_path = PathBuf::from(RUNS_ROOT).join(&id);
-    (id, Namespace { root_path, prefix })
+    let namespace = Namespace::for_run(&id);
+    (id, namespace)
 }

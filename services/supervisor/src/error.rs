@@ -4,6 +4,7 @@
 use std::process::ExitStatus;
 
 use octo_runtime::bus::BusError;
+use shared_types::run_folder::RunFolderError;
 
 /// Why a run failed. Every variant says which service and what happened.
 #[derive(Debug, thiserror::Error)]
@@ -49,22 +50,10 @@ pub enum SupervisorError {
     Failed { service: &'static str, frame: u64 },
     #[error("interrupted: stopped the run at frame {frame}")]
     Interrupted { frame: u64 },
-    #[error("the plant's record {path} is missing or malformed: {source}")]
-    Record { path: String, source: RecordError },
-    #[error("cannot write {what} as JSON: {source}")]
-    Json {
-        what: &'static str,
-        source: serde_json::Error,
-    },
-}
-
-/// Why the plant's record could not be used.
-#[derive(Debug, thiserror::Error)]
-pub enum RecordError {
-    /// The file could not be read (missing: the plant did not finish writing it).
-    #[error(transparent)]
-    Read(std::io::Error),
-    /// The file is not a plant record.
-    #[error(transparent)]
-    Parse(serde_json::Error),
+    /// The plant's record is missing (the plant did not finish writing it) or malformed.
+    #[error("the plant's record is missing or malformed")]
+    Record(#[source] RunFolderError),
+    /// `summary.json` could not be written.
+    #[error("cannot write the run's summary")]
+    Summary(#[source] RunFolderError),
 }

@@ -21,7 +21,7 @@
 //! - `discovery`: a fresh namespace per run and the live-run record tools find.
 //! - `summary`: completing the plant's record into `summary.json`, or `failure.json`.
 //! - `run`: one run from [`RunRequest`] to [`RunOutcome`].
-//! - `error`: [`SupervisorError`] and [`RecordError`].
+//! - `error`: [`SupervisorError`].
 //!
 //! # Dependencies
 //! The crate may depend on the workspace's `octo-model` (constants, vehicle defaults),
@@ -40,8 +40,7 @@ mod summary;
 mod supervise;
 
 pub use discovery::{DISCOVERY_FILE, LiveRun, fresh_namespace, live_runs};
-pub use error::{RecordError, SupervisorError};
+pub use error::SupervisorError;
 pub use policy::READY_TIMEOUT;
 pub use run::{RunOutcome, RunRequest, run};
-pub use summary::PLANT_RECORD_FILE;
 pub use supervise::STOP_TIMEOUT;

@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 
 use octo_runtime::bus::{Bus, BusError, EventOutbox, Inbox, Outbox};
 use shared_types::messages::{
-    Control, FaultEstimate, MotorCommand, Stage, StateSample, Status, Telemetry, VirtualInput,
-    service_names as names,
+    Control, ControlCommand, FaultEstimate, MotorCommand, Stage, StateSample, Status, Telemetry,
+    Validate, VirtualInput, topics,
 };
 
 use crate::policy::Report;
@@ -19,6 +19,8 @@ pub(crate) struct Link {
     outputs: Outputs,
     seq: u64,
     last_status: BTreeMap<u32, Status>,
+    /// Status and telemetry samples refused (unknown stage or state).
+    pub(crate) refused: u64,
     pub(crate) last_telemetry: BTreeMap<u32, Telemetry>,
     /// Telemetry of service instances that died (their counts still belong to the run).
     pub(crate) lost_telemetry: Vec<Telemetry>,
@@ -56,18 +58,19 @@ impl Link {
     /// Opens the supervisor's ports on `bus`.
     pub(crate) fn open(bus: &Bus) -> Result<Self, BusError> {
         Ok(Link {
-            control: bus.outbox(names::CONTROL)?,
-            status: bus.inbox(names::STATUS)?,
-            telemetry: bus.inbox(names::TELEMETRY)?,
+            control: bus.outbox(topics::CONTROL)?,
+            status: bus.inbox(topics::STATUS)?,
+            telemetry: bus.inbox(topics::TELEMETRY)?,
             outputs: Outputs {
-                state: bus.inbox(names::STATE)?,
-                virtual_input: bus.inbox(names::VIRTUAL_INPUT)?,
-                fault_estimate: bus.inbox(names::FAULT_ESTIMATE)?,
-                motor_command: bus.inbox(names::MOTOR_COMMAND)?,
+                state: bus.inbox(topics::STATE)?,
+                virtual_input: bus.inbox(topics::VIRTUAL_INPUT)?,
+                fault_estimate: bus.inbox(topics::FAULT_ESTIMATE)?,
+                motor_command: bus.inbox(topics::MOTOR_COMMAND)?,
                 last_frame: [None; 4],
             },
             seq: 0,
             last_status: BTreeMap::new(),
+            refused: 0,
             last_telemetry: BTreeMap::new(),
             lost_telemetry: Vec::new(),
             events: EventOutbox::open(bus)?,
@@ -75,23 +78,34 @@ impl Link {
     }
 
     /// Sends the control command `command` (`CONTROL_*`).
-    pub(crate) fn command(&mut self, command: u32, start_stamp_ns: u64) -> Result<(), BusError> {
+    pub(crate) fn command(
+        &mut self,
+        command: ControlCommand,
+        start_stamp_ns: u64,
+    ) -> Result<(), BusError> {
         self.seq += 1;
-        self.control.send(Control {
-            seq: self.seq,
-            command,
-            reserved: 0,
-            start_stamp_ns,
-        })
+        self.control
+            .send(Control::new(self.seq, command, start_stamp_ns))
     }
 
     /// Takes in everything published since the last call.
     pub(crate) fn drain(&mut self) -> Result<(), BusError> {
+        // A report with an unknown stage or state is refused (counted), never guessed at.
         while let Some(s) = self.status.next()? {
-            self.last_status.insert(s.stage, s);
+            match s.validate() {
+                Ok(()) => {
+                    self.last_status.insert(s.stage, s);
+                }
+                Err(_) => self.refused += 1,
+            }
         }
         while let Some(t) = self.telemetry.next()? {
-            self.last_telemetry.insert(t.stage, t);
+            match t.validate() {
+                Ok(()) => {
+                    self.last_telemetry.insert(t.stage, t);
+                }
+                Err(_) => self.refused += 1,
+            }
         }
         self.outputs.drain()
     }
@@ -107,8 +121,9 @@ impl Link {
     /// Each stage's last status report (by `Stage as usize`).
     pub(crate) fn reports(&self) -> [Option<Report>; 4] {
         Stage::ALL.map(|stage| {
-            self.last_status.get(&(stage as u32)).map(|s| Report {
-                state: s.state,
+            let s = self.last_status.get(&stage.code())?;
+            Some(Report {
+                state: s.state().ok()?,
                 frame: s.frame,
             })
         })

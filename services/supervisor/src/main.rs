@@ -6,7 +6,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use clap::Parser;
-use octo_runtime::spec::Mode;
+use octo_runtime::spec::{Mode, Wait};
 use octo_supervisor::{RunRequest, run};
 use shared_types::scenario::{Method, Scenario};
 
@@ -17,12 +17,15 @@ struct Args {
     /// Scenario file (TOML).
     #[arg(long)]
     scenario: PathBuf,
-    /// Method (pid, sta, aftc-online, aftc-offline, hybrid); default: the scenario's.
-    #[arg(long)]
-    method: Option<String>,
-    /// lockstep or realtime.
-    #[arg(long, default_value = "lockstep")]
-    mode: String,
+    /// Control method; overrides the scenario's `method`.
+    #[arg(long, value_enum)]
+    method: Option<Method>,
+    /// Lockstep (as fast as the chain allows) or real time at 1 kHz.
+    #[arg(long, value_enum, default_value = "lockstep")]
+    mode: Mode,
+    /// How the stages wait for their inputs (default: spin in lockstep, block in real time).
+    #[arg(long, value_enum)]
+    wait: Option<Wait>,
     /// Run folder.
     #[arg(long)]
     out: PathBuf,
@@ -39,33 +42,25 @@ fn main() {
         std::process::exit(code)
     };
     let mut scenario = Scenario::load(&args.scenario).unwrap_or_else(|e| fail(e.to_string(), 2));
-    let method = match args.method.as_deref() {
-        None => scenario.method,
-        Some(m) => Method::ALL
-            .into_iter()
-            .find(|x| x.name() == m)
-            .unwrap_or_else(|| fail(format!("unknown method {m}"), 2)),
-    };
-    scenario.method = method;
-    let mode = match args.mode.as_str() {
-        "lockstep" => Mode::Lockstep,
-        "realtime" => Mode::Realtime,
-        other => fail(format!("unknown mode {other} (lockstep or realtime)"), 2),
-    };
+    if let Some(method) = args.method {
+        scenario.method = method;
+    }
     let interrupt = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        let _ = signal_hook::flag::register(sig, Arc::clone(&interrupt));
+        if let Err(e) = signal_hook::flag::register(sig, Arc::clone(&interrupt)) {
+            tracing::warn!("cannot watch signal {sig}: {e}");
+        }
     }
     let request = RunRequest {
         scenario,
-        method,
-        mode,
+        mode: args.mode,
         out_dir: args.out,
         bin_dir: args.bin_dir,
-        wait: None,
+        wait: args.wait,
         sched_fifo_priority: None,
     };
-    let outcome = run(&request, interrupt).unwrap_or_else(|e| fail(e.to_string(), 1));
+    let outcome = run(&request, interrupt)
+        .unwrap_or_else(|e| fail(octo_runtime::service::error_chain(&e), 1));
     match serde_json::to_string_pretty(&outcome.summary) {
         Ok(json) => println!("{json}"),
         Err(e) => fail(format!("cannot write the summary as JSON: {e}"), 1),

@@ -23,11 +23,9 @@
 use std::process::ExitStatus;
 use std::time::Duration;
 
-use shared_types::messages::{
-    ACTION_FAIL_STOP, ACTION_GAVE_UP, ACTION_RESTART, EVENT_INCIDENT, EVENT_RESTART, Event,
-    STATUS_FAILED, STATUS_FINISHED, STATUS_READY, STATUS_RUNNING, Stage,
-};
+use shared_types::messages::{Event, EventKind, LifecycleState, Stage};
 use shared_types::metrics::Incident;
+use shared_types::metrics::{IncidentAction, IncidentKind};
 use shared_types::scenario::SupervisionConfig;
 
 use crate::error::SupervisorError;
@@ -54,8 +52,8 @@ pub const RESTARTABLE: [Stage; 3] = [Stage::Controller, Stage::Fdd, Stage::Alloc
 /// What a service last reported on the status topic.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Report {
-    /// One of the `STATUS_*` values.
-    pub state: u32,
+    /// The lifecycle state it reported.
+    pub state: LifecycleState,
     /// The last frame the service handled.
     pub frame: u64,
 }
@@ -111,11 +109,11 @@ impl ServiceState {
     /// The state of a live process that last reported `report`.
     pub fn reported(report: Option<Report>) -> Self {
         match report.map(|r| r.state) {
-            Some(STATUS_READY) => Self::Ready,
-            Some(STATUS_RUNNING) => Self::Running,
-            Some(STATUS_FINISHED) => Self::Finished,
-            Some(STATUS_FAILED) => Self::Failed,
-            _ => Self::Starting,
+            Some(LifecycleState::Ready) => Self::Ready,
+            Some(LifecycleState::Running) => Self::Running,
+            Some(LifecycleState::Finished) => Self::Finished,
+            Some(LifecycleState::Failed) => Self::Failed,
+            None => Self::Starting,
         }
     }
 
@@ -147,67 +145,15 @@ pub struct Service {
     pub outage: Option<Outage>,
 }
 
-/// How a service died.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum IncidentKind {
-    /// It ended by itself (an exit code).
-    Exited,
-    /// A signal ended it.
-    Killed,
-    /// The supervisor killed it for hanging.
-    Hung,
-}
-
-impl IncidentKind {
-    /// The name in summaries and events (`exited`, `killed`, `hung`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Exited => "exited",
-            Self::Killed => "killed",
-            Self::Hung => "hung",
-        }
-    }
-}
-
-/// What the supervisor does about an incident.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Remedy {
-    /// Restart the service after the backoff.
-    Restart,
-    /// The restart limit is reached: the run ends.
-    GiveUp,
-    /// The plant died: the run ends.
-    FailStop,
-}
-
-impl Remedy {
-    /// What a death of `stage` calls for after `restarts` restarts.
-    pub fn for_death(stage: Stage, restarts: u32, max_restarts: u32) -> Self {
-        if stage == Stage::Plant {
-            Self::FailStop
-        } else if restarts >= max_restarts {
-            Self::GiveUp
-        } else {
-            Self::Restart
-        }
-    }
-
-    /// The name in summaries (`restarted`, `gave-up`, `fail-stop`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Restart => "restarted",
-            Self::GiveUp => "gave-up",
-            Self::FailStop => "fail-stop",
-        }
-    }
-
-    /// The `ACTION_*` code of the incident event.
-    pub fn code(self) -> u32 {
-        match self {
-            Self::Restart => ACTION_RESTART,
-            Self::GiveUp => ACTION_GAVE_UP,
-            Self::FailStop => ACTION_FAIL_STOP,
-        }
+/// What a death of `stage` calls for after `restarts` restarts: the plant is fail-stop; any
+/// other stage is restarted until `max_restarts`, then the supervisor gives up.
+pub fn remedy_for_death(stage: Stage, restarts: u32, max_restarts: u32) -> IncidentAction {
+    if stage == Stage::Plant {
+        IncidentAction::FailStop
+    } else if restarts >= max_restarts {
+        IncidentAction::GaveUp
+    } else {
+        IncidentAction::Restart
     }
 }
 
@@ -284,7 +230,7 @@ pub fn restart_delay(config: &SupervisionConfig, restarts: u32) -> Duration {
 /// The event that tells monitors `stage` was restarted (`pid`: the new process).
 pub fn restart_event(stage: Stage, frame: u64, pid: u32, restarts: u32) -> Event {
     Event {
-        kind: EVENT_RESTART,
+        kind: EventKind::Restart.code(),
         stage: stage as u32,
         frame,
         pid,
@@ -298,7 +244,10 @@ fn ns(d: Duration) -> u64 {
 }
 
 /// The first stage (in frame order) whose report has state `state`.
-fn first_reporting(reports: &[Option<Report>; 4], state: u32) -> Option<(Stage, Report)> {
+fn first_reporting(
+    reports: &[Option<Report>; 4],
+    state: LifecycleState,
+) -> Option<(Stage, Report)> {
     Stage::ALL.into_iter().find_map(|s| {
         reports[s as usize]
             .filter(|r| r.state == state)
@@ -382,14 +331,15 @@ impl Supervision {
             };
             return self.end(Vec::new(), Ending::Abandon(error));
         }
-        if let Some((stage, _)) = first_reporting(&seen.reports, STATUS_FAILED) {
+        if let Some((stage, _)) = first_reporting(&seen.reports, LifecycleState::Failed) {
             let error = SupervisorError::Failed {
                 service: stage.binary(),
                 frame: 0,
             };
             return self.end(Vec::new(), Ending::Abandon(error));
         }
-        let ready = |s: &Stage| seen.reports[*s as usize].is_some_and(|r| r.state >= STATUS_READY);
+        // Every lifecycle state comes at or after ready.
+        let ready = |s: &Stage| seen.reports[*s as usize].is_some();
         if Stage::ALL.iter().all(ready) {
             let start_ns = seen.now_ns.saturating_add(ns(START_LEAD));
             self.phase = Phase::Running {
@@ -424,10 +374,10 @@ impl Supervision {
         let now_ns = seen.now_ns;
         let plant_frame = seen.output_frames[Stage::Plant as usize].unwrap_or(0);
         let mut reports = seen.reports;
-        if reports[Stage::Plant as usize].is_some_and(|r| r.state == STATUS_FINISHED) {
+        if reports[Stage::Plant as usize].is_some_and(|r| r.state == LifecycleState::Finished) {
             return self.end(Vec::new(), Ending::Stop(Ok(())));
         }
-        if let Some((stage, report)) = first_reporting(&reports, STATUS_FAILED) {
+        if let Some((stage, report)) = first_reporting(&reports, LifecycleState::Failed) {
             let error = SupervisorError::Failed {
                 service: stage.binary(),
                 frame: report.frame,
@@ -476,7 +426,11 @@ impl Supervision {
             }
         }
         // A restarted service needs the start command again.
-        if reports.iter().flatten().any(|r| r.state == STATUS_READY) {
+        if reports
+            .iter()
+            .flatten()
+            .any(|r| r.state == LifecycleState::Ready)
+        {
             actions.push(Action::Start {
                 start_ns: *start_ns,
                 first: false,
@@ -486,7 +440,7 @@ impl Supervision {
         for service in &mut self.services {
             let stage = service.stage as usize;
             if let Some(outage) = service.outage
-                && reports[stage].is_some_and(|r| r.state == STATUS_RUNNING)
+                && reports[stage].is_some_and(|r| r.state == LifecycleState::Running)
                 && let Some(frame) = seen.output_frames[stage].filter(|f| *f > outage.last_frame)
             {
                 self.incidents[outage.incident].outage_frames = Some(frame - outage.last_frame);
@@ -528,19 +482,19 @@ impl Supervision {
         } else {
             IncidentKind::Exited
         };
-        let remedy = Remedy::for_death(exit.stage, service.restarts, self.config.max_restarts);
+        let remedy = remedy_for_death(exit.stage, service.restarts, self.config.max_restarts);
         let incident = Incident {
             t_s: plant_frame as f64 * octo_model::FRAME_PERIOD_S,
             frame: plant_frame,
             service: exit.stage.binary().to_string(),
-            kind: kind.name().to_string(),
+            kind,
             detail: exit.status.to_string(),
-            action: remedy.name().to_string(),
+            action: remedy,
             outage_frames: None,
         };
         let event = Event {
-            kind: EVENT_INCIDENT,
-            stage: exit.stage as u32,
+            kind: EventKind::Incident.code(),
+            stage: exit.stage.code(),
             frame: plant_frame,
             code: remedy.code(),
             pid: exit.pid,
@@ -557,7 +511,7 @@ impl Supervision {
         actions.push(Action::ReapDeadNodes);
         actions.push(Action::Forget(exit.stage));
         match remedy {
-            Remedy::FailStop => {
+            IncidentAction::FailStop => {
                 service.state = ServiceState::Dead;
                 Some(SupervisorError::PlantDied {
                     service: exit.stage.binary(),
@@ -565,7 +519,7 @@ impl Supervision {
                     frame: plant_frame,
                 })
             }
-            Remedy::GiveUp => {
+            IncidentAction::GaveUp => {
                 service.state = ServiceState::GaveUp;
                 Some(SupervisorError::GaveUp {
                     service: exit.stage.binary(),
@@ -573,7 +527,7 @@ impl Supervision {
                     frame: plant_frame,
                 })
             }
-            Remedy::Restart => {
+            IncidentAction::Restart => {
                 let delay = restart_delay(&self.config, service.restarts);
                 service.state = ServiceState::Restarting {
                     due_ns: now_ns.saturating_add(ns(delay)),

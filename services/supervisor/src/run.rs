@@ -6,10 +6,10 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use octo_runtime::bus::{namespace_leftovers, remove_namespace};
-use octo_runtime::spec::{Mode, RunSpec, WaitStrategy};
+use octo_runtime::spec::{Mode, RunSpec, Wait, WaitStrategy};
 use shared_types::messages::Stage;
 use shared_types::metrics::{Detection, Summary};
-use shared_types::scenario::{Method, Scenario};
+use shared_types::scenario::Scenario;
 
 use crate::children::binary_path;
 use crate::discovery::fresh_namespace;
@@ -19,15 +19,15 @@ use crate::supervise::supervise;
 /// A run to make.
 #[derive(Debug, Clone)]
 pub struct RunRequest {
+    /// The scenario, its `method` the one that flies (resolved once, by the caller).
     pub scenario: Scenario,
-    pub method: Method,
     pub mode: Mode,
     /// The run folder (created).
     pub out_dir: PathBuf,
     /// Where the service binaries are (default: next to the current executable).
     pub bin_dir: Option<PathBuf>,
-    /// Wait strategy (default: spin-and-yield in lockstep, block in real time).
-    pub wait: Option<WaitStrategy>,
+    /// How the stages wait (default: spin-and-yield in lockstep, block in real time).
+    pub wait: Option<Wait>,
     /// SCHED_FIFO priority to request for the services.
     pub sched_fifo_priority: Option<i32>,
 }
@@ -73,12 +73,8 @@ pub fn run(
         run_dir: out_dir.clone(),
         namespace: namespace.clone(),
         scenario: request.scenario.clone(),
-        method: request.method,
         mode: request.mode,
-        wait: request.wait.unwrap_or(match request.mode {
-            Mode::Lockstep => WaitStrategy::SpinYield { spin_us: 20_000 },
-            Mode::Realtime => WaitStrategy::Block,
-        }),
+        wait: WaitStrategy::resolve(request.wait, request.mode),
         sched_fifo_priority: request.sched_fifo_priority,
         supervisor_pid: std::process::id(),
     };

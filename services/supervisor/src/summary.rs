@@ -5,37 +5,23 @@
 use std::collections::BTreeMap;
 
 use octo_runtime::spec::{Mode, RunSpec};
-use serde::Deserialize;
 use shared_types::messages::{Stage, Telemetry};
 use shared_types::metrics::{Detection, Incident, StageTiming, Summary, Timing};
+use shared_types::run_folder::{FailureReport, RunFolder};
 
 use crate::children::Children;
-use crate::error::{RecordError, SupervisorError};
+use crate::error::SupervisorError;
 use crate::link::Link;
-
-/// The plant's record file (see `octo-plant`).
-pub const PLANT_RECORD_FILE: &str = "plant-record.json";
-
-/// What the plant leaves in the run folder when it has finished.
-#[derive(Debug, Deserialize)]
-struct PlantRecord {
-    summary: Summary,
-    detections: Vec<Detection>,
-    wall_s: f64,
-}
 
 /// Writes `failure.json` (the error and the incidents) into the run folder. The run has
 /// failed already and its error is what is returned, so a failure to write is only logged.
 pub(crate) fn write_failure(spec: &RunSpec, error: &SupervisorError, incidents: &[Incident]) {
-    let path = spec.run_dir.join("failure.json");
-    let report = serde_json::json!({ "error": error.to_string(), "incidents": incidents });
-    match serde_json::to_string_pretty(&report) {
-        Ok(text) => {
-            if let Err(e) = std::fs::write(&path, text + "\n") {
-                tracing::warn!("cannot write {}: {e}", path.display());
-            }
-        }
-        Err(e) => tracing::warn!("cannot serialize the failure report: {e}"),
+    let report = FailureReport {
+        error: error.to_string(),
+        incidents: incidents.to_vec(),
+    };
+    if let Err(e) = RunFolder::at(&spec.run_dir).write_failure(&report) {
+        tracing::warn!("{e}");
     }
 }
 
@@ -47,28 +33,17 @@ pub(crate) fn complete(
     children: &Children,
     incidents: Vec<Incident>,
 ) -> Result<(Summary, Vec<Detection>), SupervisorError> {
-    let path = spec.run_dir.join(PLANT_RECORD_FILE);
-    let record_error = |source| SupervisorError::Record {
-        path: path.display().to_string(),
-        source,
-    };
-    let text = std::fs::read_to_string(&path).map_err(|e| record_error(RecordError::Read(e)))?;
-    let record: PlantRecord =
-        serde_json::from_str(&text).map_err(|e| record_error(RecordError::Parse(e)))?;
+    let folder = RunFolder::at(&spec.run_dir);
+    let record = folder
+        .read_plant_record()
+        .map_err(SupervisorError::Record)?;
     let mut summary = record.summary;
     summary.timing = Some(timing(spec, link, children, record.wall_s, summary.steps));
     summary.incidents = incidents;
-    let _ = std::fs::remove_file(&path);
-    let json = serde_json::to_string_pretty(&summary).map_err(|source| SupervisorError::Json {
-        what: "summary.json",
-        source,
-    })?;
-    std::fs::write(spec.run_dir.join("summary.json"), json + "\n").map_err(|source| {
-        SupervisorError::RunDir {
-            path: spec.run_dir.display().to_string(),
-            source,
-        }
-    })?;
+    let _ = std::fs::remove_file(folder.file(RunFolder::PLANT_RECORD));
+    folder
+        .write_summary(&summary)
+        .map_err(SupervisorError::Summary)?;
     Ok((summary, record.detections))
 }
 
@@ -85,7 +60,8 @@ fn last_telemetry(link: &Link, stage: Stage) -> Telemetry {
 fn timing(spec: &RunSpec, link: &Link, children: &Children, wall_s: f64, steps: u64) -> Timing {
     let plant = last_telemetry(link, Stage::Plant);
     let mut stages = BTreeMap::new();
-    let mut rejected = 0;
+    // Status and telemetry the supervisor itself refused count with the stages' refusals.
+    let mut rejected = link.refused;
     for stage in Stage::ALL {
         let t = last_telemetry(link, stage);
         // Refusals of instances that died still belong to the run.

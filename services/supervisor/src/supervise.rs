@@ -10,7 +10,7 @@ use std::time::Duration;
 use octo_runtime::bus::{Bus, reap_dead_nodes};
 use octo_runtime::clock::monotonic_ns;
 use octo_runtime::spec::RunSpec;
-use shared_types::messages::{CONTROL_START, CONTROL_STOP, Stage};
+use shared_types::messages::{ControlCommand, Stage};
 use shared_types::metrics::{Detection, Incident, Summary};
 
 use crate::children::Children;
@@ -73,7 +73,7 @@ impl Io<'_> {
     fn carry_out(&mut self, action: Action) -> Result<Option<Ending>, SupervisorError> {
         match action {
             Action::Start { start_ns, first } => {
-                self.link.command(CONTROL_START, start_ns)?;
+                self.link.command(ControlCommand::Start, start_ns)?;
                 if first {
                     tracing::info!(mode = self.spec.mode.name(), "started the run");
                 }
@@ -84,8 +84,8 @@ impl Io<'_> {
                 incident: i,
             } => {
                 self.children.take(stage);
-                tracing::warn!(service = %i.service, status = %i.detail, kind = %i.kind,
-                    action = %i.action, frame = i.frame, "service failure");
+                tracing::warn!(service = %i.service, status = %i.detail, kind = i.kind.name(),
+                    action = i.action.name(), frame = i.frame, "service failure");
                 self.link.events.publish(event);
             }
             // Remove what the dead process left in shared memory: iceoryx2 sees its node dead
@@ -138,13 +138,13 @@ impl Io<'_> {
         let result = match ending {
             Ending::Abandon(e) => return Err(e),
             Ending::Cancel(e) => {
-                self.link.command(CONTROL_STOP, 0)?;
+                self.link.command(ControlCommand::Stop, 0)?;
                 self.children.reap(STOP_TIMEOUT);
                 return Err(e);
             }
             Ending::Stop(result) => result,
         };
-        self.link.command(CONTROL_STOP, 0)?;
+        self.link.command(ControlCommand::Stop, 0)?;
         self.children.reap(STOP_TIMEOUT);
         self.link.drain()?;
         if let Err(e) = result {

@@ -6,12 +6,6 @@ use iceoryx2::prelude::ZeroCopySend;
 
 use super::codes::{EventKind, IncidentAction, InjectionKind, Stage, UnknownCode};
 
-/// [`InjectionKind::Loss`] as carried on the wire.
-pub const INJECT_LOSS: u32 = InjectionKind::Loss.code();
-/// [`InjectionKind::Noise`] as carried on the wire.
-pub const INJECT_NOISE: u32 = InjectionKind::Noise.code();
-/// [`InjectionKind::Clear`] as carried on the wire.
-pub const INJECT_CLEAR: u32 = InjectionKind::Clear.code();
 /// [`Injection::at_frame`] for "at the next frame boundary".
 pub const INJECT_NOW: u64 = u64::MAX;
 
@@ -35,21 +29,6 @@ pub struct Injection {
     /// First frame at which it applies, or [`INJECT_NOW`].
     pub at_frame: u64,
 }
-
-/// [`EventKind::Injection`] as carried on the wire.
-pub const EVENT_INJECTION: u32 = EventKind::Injection.code();
-/// [`EventKind::Incident`] as carried on the wire.
-pub const EVENT_INCIDENT: u32 = EventKind::Incident.code();
-/// [`EventKind::Restart`] as carried on the wire.
-pub const EVENT_RESTART: u32 = EventKind::Restart.code();
-/// [`EventKind::Fault`] as carried on the wire.
-pub const EVENT_FAULT: u32 = EventKind::Fault.code();
-/// [`IncidentAction::Restart`] as carried on the wire.
-pub const ACTION_RESTART: u32 = IncidentAction::Restart.code();
-/// [`IncidentAction::GaveUp`] as carried on the wire.
-pub const ACTION_GAVE_UP: u32 = IncidentAction::GaveUp.code();
-/// [`IncidentAction::FailStop`] as carried on the wire.
-pub const ACTION_FAIL_STOP: u32 = IncidentAction::FailStop.code();
 
 /// Bytes of [`Event::text`].
 pub const EVENT_TEXT_BYTES: usize = 96;

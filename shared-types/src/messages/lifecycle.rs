@@ -6,13 +6,6 @@ use iceoryx2::prelude::ZeroCopySend;
 
 use super::codes::{ControlCommand, LifecycleState, Stage, UnknownCode};
 
-/// [`ControlCommand::None`] as carried on the wire.
-pub const CONTROL_NONE: u32 = ControlCommand::None.code();
-/// [`ControlCommand::Start`] as carried on the wire.
-pub const CONTROL_START: u32 = ControlCommand::Start.code();
-/// [`ControlCommand::Stop`] as carried on the wire.
-pub const CONTROL_STOP: u32 = ControlCommand::Stop.code();
-
 /// A command from the supervisor; services keep the latest.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[cfg_attr(
@@ -30,15 +23,6 @@ pub struct Control {
     /// Monotonic clock at which frame 0 starts (real-time mode), ns.
     pub start_stamp_ns: u64,
 }
-
-/// [`LifecycleState::Ready`] as carried on the wire.
-pub const STATUS_READY: u32 = LifecycleState::Ready.code();
-/// [`LifecycleState::Running`] as carried on the wire.
-pub const STATUS_RUNNING: u32 = LifecycleState::Running.code();
-/// [`LifecycleState::Finished`] as carried on the wire.
-pub const STATUS_FINISHED: u32 = LifecycleState::Finished.code();
-/// [`LifecycleState::Failed`] as carried on the wire.
-pub const STATUS_FAILED: u32 = LifecycleState::Failed.code();
 
 /// A service's lifecycle state; published on every change and as a heartbeat.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

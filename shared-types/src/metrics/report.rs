@@ -3,6 +3,31 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::messages::IncidentAction;
+
+/// How a service died.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IncidentKind {
+    /// It ended by itself (an exit code).
+    Exited,
+    /// A signal ended it.
+    Killed,
+    /// The supervisor killed it for hanging.
+    Hung,
+}
+
+impl IncidentKind {
+    /// The name in summaries and events (`exited`, `killed`, `hung`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Exited => "exited",
+            Self::Killed => "killed",
+            Self::Hung => "hung",
+        }
+    }
+}
+
 /// A service failure and what the supervisor did about it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Incident {
@@ -14,11 +39,11 @@ pub struct Incident {
     pub service: String,
     /// `exited` (ended by itself), `killed` (by a signal), `hung` (no output for too many
     /// frames; the supervisor killed it).
-    pub kind: String,
+    pub kind: IncidentKind,
     /// Exit status or the reason, readable.
     pub detail: String,
     /// `restarted`, `gave-up` (restart limit reached) or `fail-stop` (the plant: the run ends).
-    pub action: String,
+    pub action: IncidentAction,
     /// Frames between the service's last output before the failure and its first output
     /// after the restart (null when it never came back).
     pub outage_frames: Option<u64>,

@@ -9,7 +9,8 @@ use shared_types::messages::{Stage, StateSample, topics};
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let s = &ctx.spec;
-    let mut controller = FlightController::new(s.method, s.scenario.vehicle, s.scenario.trajectory);
+    let mut controller =
+        FlightController::new(s.scenario.method, s.scenario.vehicle, s.scenario.trajectory);
     // In real time the controller may skip frames (it takes the newest state): its
     // integrators step over the time actually spanned. In lockstep every step is one frame.
     let mut gap = FrameGap::default();

@@ -11,6 +11,7 @@ use shared_types::messages::{FaultEstimate, Stage, StateSample, topics};
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let s = &ctx.spec;
     let mut detector = s
+        .scenario
         .method
         .has_fdd()
         .then(|| FaultDetector::new(s.scenario.vehicle, DetectorConfig::default()));

@@ -350,7 +350,7 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         .collect();
     let mut record = flight.recorder.finish_with(
         scenario,
-        spec.method,
+        spec.scenario.method,
         &flight.plant,
         ComputeCost::default(),
         &injected_faults,

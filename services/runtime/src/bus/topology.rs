@@ -17,13 +17,6 @@ impl<T> TopicOf<T> for Topic<T> {
     }
 }
 
-/// Transitional: a bare service name (the payload type unchecked).
-impl<T> TopicOf<T> for &'static str {
-    fn topic_name(&self) -> &'static str {
-        self
-    }
-}
-
 /// Limits of one topic.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TopicSettings {

@@ -51,23 +51,23 @@ impl Bench {
     fn running(config: SupervisionConfig) -> Self {
         let mut b = Self::spawned(config);
         for stage in Stage::ALL {
-            b.report(stage, STATUS_READY);
+            b.report(stage, LifecycleState::Ready);
         }
         let actions = b.step_at_ns(T0_NS);
         assert!(matches!(actions[..], [Action::Start { first: true, .. }]));
         for stage in Stage::ALL {
-            b.report(stage, STATUS_RUNNING);
+            b.report(stage, LifecycleState::Running);
             b.seen.output_frames[stage as usize] = Some(0);
         }
         assert!(b.step_at_ms(1).is_empty());
         b
     }
 
-    fn report(&mut self, stage: Stage, state: u32) {
+    fn report(&mut self, stage: Stage, state: LifecycleState) {
         self.report_at_frame(stage, state, 0);
     }
 
-    fn report_at_frame(&mut self, stage: Stage, state: u32, frame: u64) {
+    fn report_at_frame(&mut self, stage: Stage, state: LifecycleState, frame: u64) {
         self.seen.reports[stage as usize] = Some(Report { state, frame });
     }
 
@@ -189,22 +189,29 @@ fn a_zero_backoff_restarts_at_once_and_a_fractional_one_is_exact() {
 /// while it has had fewer than `max_restarts` restarts, then given up on.
 #[test]
 fn the_remedy_is_fail_stop_for_the_plant_and_restart_until_the_limit_for_the_others() {
-    assert_eq!(Remedy::for_death(Stage::Plant, 0, 3), Remedy::FailStop);
+    assert_eq!(
+        remedy_for_death(Stage::Plant, 0, 3),
+        IncidentAction::FailStop
+    );
     for stage in RESTARTABLE {
-        assert_eq!(Remedy::for_death(stage, 0, 3), Remedy::Restart);
-        assert_eq!(Remedy::for_death(stage, 2, 3), Remedy::Restart);
-        assert_eq!(Remedy::for_death(stage, 3, 3), Remedy::GiveUp);
-        assert_eq!(Remedy::for_death(stage, 0, 0), Remedy::GiveUp);
+        assert_eq!(remedy_for_death(stage, 0, 3), IncidentAction::Restart);
+        assert_eq!(remedy_for_death(stage, 2, 3), IncidentAction::Restart);
+        assert_eq!(remedy_for_death(stage, 3, 3), IncidentAction::GaveUp);
+        assert_eq!(remedy_for_death(stage, 0, 0), IncidentAction::GaveUp);
     }
-    let names: Vec<_> = [Remedy::Restart, Remedy::GiveUp, Remedy::FailStop]
-        .map(|r| (r.name(), r.code()))
-        .into();
+    let names: Vec<_> = [
+        IncidentAction::Restart,
+        IncidentAction::GaveUp,
+        IncidentAction::FailStop,
+    ]
+    .map(|r| (r.name(), r.code()))
+    .into();
     assert_eq!(
         names,
         [
-            ("restarted", ACTION_RESTART),
-            ("gave-up", ACTION_GAVE_UP),
-            ("fail-stop", ACTION_FAIL_STOP)
+            ("restarted", IncidentAction::Restart.code()),
+            ("gave-up", IncidentAction::GaveUp.code()),
+            ("fail-stop", IncidentAction::FailStop.code())
         ]
     );
 }
@@ -223,7 +230,7 @@ fn spawned_services_are_starting_until_they_report_ready() {
             .all(|s| b.state(*s) == ServiceState::Starting)
     );
     for stage in [Stage::Plant, Stage::Controller, Stage::Fdd] {
-        b.report(stage, STATUS_READY);
+        b.report(stage, LifecycleState::Ready);
     }
     assert!(b.step_at_ms(2).is_empty(), "three of four ready: no start");
     assert_eq!(b.state(Stage::Fdd), ServiceState::Ready);
@@ -237,7 +244,7 @@ fn spawned_services_are_starting_until_they_report_ready() {
 fn the_run_starts_when_all_four_report_ready_with_frame_zero_twenty_ms_ahead() {
     let mut b = Bench::spawned(config());
     for stage in Stage::ALL {
-        b.report(stage, STATUS_READY);
+        b.report(stage, LifecycleState::Ready);
     }
     let actions = b.step_at_ms(7);
     let expected_ns = T0_NS + 27 * MS;
@@ -255,7 +262,7 @@ fn the_run_starts_when_all_four_report_ready_with_frame_zero_twenty_ms_ahead() {
 #[test]
 fn a_child_that_exits_before_the_start_abandons_the_run() {
     let mut b = Bench::spawned(config());
-    b.report(Stage::Plant, STATUS_READY);
+    b.report(Stage::Plant, LifecycleState::Ready);
     b.die(Stage::Fdd, exit_code(2));
     let actions = b.step_at_ms(3);
     assert_eq!(actions.len(), 1);
@@ -276,10 +283,10 @@ fn a_child_that_exits_before_the_start_abandons_the_run() {
 fn a_failure_report_before_the_start_abandons_the_run_at_frame_zero() {
     let mut b = Bench::spawned(config());
     for stage in Stage::ALL {
-        b.report(stage, STATUS_READY);
+        b.report(stage, LifecycleState::Ready);
     }
-    b.report_at_frame(Stage::Allocator, STATUS_FAILED, 9);
-    b.report_at_frame(Stage::Controller, STATUS_FAILED, 9);
+    b.report_at_frame(Stage::Allocator, LifecycleState::Failed, 9);
+    b.report_at_frame(Stage::Controller, LifecycleState::Failed, 9);
     let actions = b.step_at_ms(1);
     assert!(matches!(
         ending(&actions),
@@ -296,7 +303,7 @@ fn a_failure_report_before_the_start_abandons_the_run_at_frame_zero() {
 #[test]
 fn an_interrupt_before_the_start_cancels_the_run_at_frame_zero() {
     let mut b = Bench::spawned(config());
-    b.report(Stage::Plant, STATUS_READY);
+    b.report(Stage::Plant, LifecycleState::Ready);
     b.seen.interrupted = true;
     let actions = b.step_at_ms(1);
     assert!(matches!(
@@ -311,7 +318,7 @@ fn an_interrupt_before_the_start_cancels_the_run_at_frame_zero() {
 fn services_not_ready_in_time_abandon_the_run_naming_the_first_late_one() {
     let mut b = Bench::spawned(config());
     for stage in [Stage::Plant, Stage::Controller, Stage::Allocator] {
-        b.report(stage, STATUS_READY);
+        b.report(stage, LifecycleState::Ready);
     }
     let deadline_ns = T0_NS + ns(READY_TIMEOUT);
     assert!(b.step_at_ns(deadline_ns - 1).is_empty());
@@ -344,7 +351,7 @@ fn running_services_follow_reports_and_a_ready_one_is_sent_the_start_again() {
     let Phase::Running { start_ns, .. } = *b.policy.phase() else {
         panic!("not running");
     };
-    b.report(Stage::Allocator, STATUS_READY);
+    b.report(Stage::Allocator, LifecycleState::Ready);
     let actions = b.step_at_ms(2);
     assert_eq!(b.state(Stage::Allocator), ServiceState::Ready);
     assert!(
@@ -357,7 +364,7 @@ fn running_services_follow_reports_and_a_ready_one_is_sent_the_start_again() {
 #[test]
 fn a_plant_that_reports_finished_ends_the_run_successfully() {
     let mut b = Bench::running(config());
-    b.report(Stage::Plant, STATUS_FINISHED);
+    b.report(Stage::Plant, LifecycleState::Finished);
     let actions = b.step_at_ms(2);
     assert!(matches!(actions[..], [Action::End(Ending::Stop(Ok(())))]));
     assert_eq!(b.state(Stage::Plant), ServiceState::Finished);
@@ -372,8 +379,8 @@ fn a_plant_that_reports_finished_ends_the_run_successfully() {
 #[test]
 fn a_failure_report_while_running_ends_the_run_at_the_reported_frame() {
     let mut b = Bench::running(config());
-    b.report_at_frame(Stage::Allocator, STATUS_FAILED, 77);
-    b.report_at_frame(Stage::Fdd, STATUS_FAILED, 55);
+    b.report_at_frame(Stage::Allocator, LifecycleState::Failed, 77);
+    b.report_at_frame(Stage::Fdd, LifecycleState::Failed, 55);
     let actions = b.step_at_ms(2);
     assert!(
         matches!(
@@ -398,8 +405,8 @@ fn a_failure_report_arriving_after_the_death_still_ends_the_run() {
         b.state(Stage::Controller),
         ServiceState::Restarting { .. }
     ));
-    assert_eq!(incident_of(&actions).2.kind, "exited");
-    b.report_at_frame(Stage::Controller, STATUS_FAILED, 3);
+    assert_eq!(incident_of(&actions).2.kind, IncidentKind::Exited);
+    b.report_at_frame(Stage::Controller, LifecycleState::Failed, 3);
     let actions = b.step_at_ms(3);
     assert!(matches!(
         ending(&actions),
@@ -432,15 +439,15 @@ fn finish_failure_and_interrupt_take_precedence_over_a_death_in_the_same_turn() 
     let mut b = Bench::running(config());
     b.die(Stage::Controller, sigkill());
     b.seen.interrupted = true;
-    b.report_at_frame(Stage::Fdd, STATUS_FAILED, 5);
-    b.report(Stage::Plant, STATUS_FINISHED);
+    b.report_at_frame(Stage::Fdd, LifecycleState::Failed, 5);
+    b.report(Stage::Plant, LifecycleState::Finished);
     let actions = b.step_at_ms(2);
     assert!(matches!(actions[..], [Action::End(Ending::Stop(Ok(())))]));
 
     let mut b = Bench::running(config());
     b.die(Stage::Controller, sigkill());
     b.seen.interrupted = true;
-    b.report_at_frame(Stage::Fdd, STATUS_FAILED, 5);
+    b.report_at_frame(Stage::Fdd, LifecycleState::Failed, 5);
     let actions = b.step_at_ms(2);
     assert!(matches!(
         actions[..],
@@ -501,16 +508,16 @@ fn a_killed_stage_is_an_incident_and_is_scheduled_for_restart() {
             t_s: 2.5,
             frame: 2500,
             service: "octo-controller".to_string(),
-            kind: "killed".to_string(),
+            kind: IncidentKind::Killed,
             detail: "signal: 9 (SIGKILL)".to_string(),
-            action: "restarted".to_string(),
+            action: IncidentAction::Restart,
             outage_frames: None,
         }
     );
-    assert_eq!(event.kind, EVENT_INCIDENT);
+    assert_eq!(event.kind, EventKind::Incident.code());
     assert_eq!(event.stage, Stage::Controller as u32);
     assert_eq!(event.frame, 2500);
-    assert_eq!(event.code, ACTION_RESTART);
+    assert_eq!(event.code, IncidentAction::Restart.code());
     assert_eq!(event.pid, 101);
     assert_eq!(event.count, 0);
     assert_eq!(event.text(), "killed: signal: 9 (SIGKILL)");
@@ -536,7 +543,7 @@ fn a_killed_stage_is_an_incident_and_is_scheduled_for_restart() {
 #[test]
 fn a_dead_stages_report_is_forgotten_in_the_turn_of_its_death() {
     let mut b = Bench::running(config());
-    b.report(Stage::Controller, STATUS_READY);
+    b.report(Stage::Controller, LifecycleState::Ready);
     b.die(Stage::Controller, sigkill());
     let actions = b.step_at_ms(2);
     assert!(
@@ -558,7 +565,7 @@ fn a_stage_that_exits_by_itself_is_an_incident_of_kind_exited() {
     let mut b = Bench::running(config());
     b.die(Stage::Allocator, exit_code(3));
     let (_, event, incident) = incident_of(&b.step_at_ms(2));
-    assert_eq!(incident.kind, "exited");
+    assert_eq!(incident.kind, IncidentKind::Exited);
     assert_eq!(incident.detail, "exit status: 3");
     assert_eq!(event.text(), "exited: exit status: 3");
 }
@@ -589,10 +596,10 @@ fn a_respawned_stage_follows_its_reports_again() {
     b.die(Stage::Fdd, sigkill());
     b.step_at_ms(10);
     b.step_at_ms(30);
-    b.report(Stage::Fdd, STATUS_READY);
+    b.report(Stage::Fdd, LifecycleState::Ready);
     b.step_at_ms(31);
     assert_eq!(b.state(Stage::Fdd), ServiceState::Ready);
-    b.report(Stage::Fdd, STATUS_RUNNING);
+    b.report(Stage::Fdd, LifecycleState::Running);
     b.step_at_ms(32);
     assert_eq!(b.state(Stage::Fdd), ServiceState::Running);
 }
@@ -612,7 +619,7 @@ fn successive_deaths_of_one_stage_wait_twice_as_long_each_time() {
             .find(|t| !respawns(&b.step_at_ms(*t)).is_empty())
             .expect("never respawned");
         waits_ms.push(t_ms - died_ms);
-        b.report(Stage::Controller, STATUS_RUNNING);
+        b.report(Stage::Controller, LifecycleState::Running);
         t_ms += 5;
         b.step_at_ms(t_ms);
     }
@@ -620,7 +627,7 @@ fn successive_deaths_of_one_stage_wait_twice_as_long_each_time() {
 }
 
 /// Proves a service is restarted `max_restarts` times and its next death gives up: the run
-/// ends naming it and its restarts, the incident says `gave-up` (event code `ACTION_GAVE_UP`,
+/// ends naming it and its restarts, the incident says `gave-up` (event code `IncidentAction::GaveUp.code()`,
 /// count 3), and the service is `GaveUp`.
 #[test]
 fn the_death_after_max_restarts_gives_up_and_ends_the_run() {
@@ -637,8 +644,11 @@ fn the_death_after_max_restarts_gives_up_and_ends_the_run() {
     b.die(Stage::Allocator, sigkill());
     let actions = b.step_at_ms(t_ms);
     let (_, event, incident) = incident_of(&actions);
-    assert_eq!(incident.action, "gave-up");
-    assert_eq!((event.code, event.count), (ACTION_GAVE_UP, 3));
+    assert_eq!(incident.action, IncidentAction::GaveUp);
+    assert_eq!(
+        (event.code, event.count),
+        (IncidentAction::GaveUp.code(), 3)
+    );
     assert!(matches!(
         actions[1..],
         [
@@ -683,12 +693,12 @@ fn restart_counts_are_kept_per_stage() {
     b.step_at_ms(100);
     b.die(Stage::Controller, sigkill());
     let actions = b.step_at_ms(200);
-    assert_eq!(incident_of(&actions).2.action, "restarted");
+    assert_eq!(incident_of(&actions).2.action, IncidentAction::Restart);
     assert!(!matches!(actions.last(), Some(Action::End(_))));
 }
 
 /// Proves the plant's death is fail-stop even with restarts left: an incident with action
-/// `fail-stop` (event code `ACTION_FAIL_STOP`), then the run ends naming the plant, its status
+/// `fail-stop` (event code `IncidentAction::FailStop.code()`), then the run ends naming the plant, its status
 /// and the frame; the plant is `Dead` and never respawned.
 #[test]
 fn the_plants_death_is_fail_stop_and_ends_the_run() {
@@ -698,8 +708,8 @@ fn the_plants_death_is_fail_stop_and_ends_the_run() {
     let actions = b.step_at_ms(2);
     let (stage, event, incident) = incident_of(&actions);
     assert_eq!(stage, Stage::Plant);
-    assert_eq!(incident.action, "fail-stop");
-    assert_eq!(event.code, ACTION_FAIL_STOP);
+    assert_eq!(incident.action, IncidentAction::FailStop);
+    assert_eq!(event.code, IncidentAction::FailStop.code());
     assert!(matches!(
         actions[1..],
         [
@@ -733,7 +743,7 @@ fn the_outage_closes_with_the_first_output_after_the_restart() {
     b.die(Stage::Controller, sigkill());
     b.step_at_ms(2);
     b.step_at_ms(22);
-    b.report(Stage::Controller, STATUS_READY);
+    b.report(Stage::Controller, LifecycleState::Ready);
     b.publish(Stage::Controller, 1040);
     b.step_at_ms(23);
     assert_eq!(
@@ -741,7 +751,7 @@ fn the_outage_closes_with_the_first_output_after_the_restart() {
         None,
         "not running yet"
     );
-    b.report(Stage::Controller, STATUS_RUNNING);
+    b.report(Stage::Controller, LifecycleState::Running);
     b.publish(Stage::Controller, 1000);
     b.step_at_ms(24);
     assert_eq!(b.policy.incidents()[0].outage_frames, None, "no new output");
@@ -787,7 +797,7 @@ fn a_stage_behind_the_plant_and_silent_too_long_is_killed_as_hung() {
     let (stage, _, incident) = incident_of(&b.step_at_ms(401));
     assert_eq!(stage, Stage::Fdd);
     assert_eq!(
-        (incident.kind.as_str(), incident.action.as_str()),
+        (incident.kind.name(), incident.action.name()),
         ("hung", "restarted")
     );
 }
@@ -903,7 +913,7 @@ fn a_respawn_starts_the_stages_silence_afresh() {
     assert_eq!(t_ms, 10);
     let (t_ms, actions) = b.turns(11, 100, &ALL_BUT_FDD).expect("no respawn");
     assert_eq!((t_ms, respawns(&actions)), (30, vec![(Stage::Fdd, 1, 30)]));
-    b.report(Stage::Fdd, STATUS_RUNNING);
+    b.report(Stage::Fdd, LifecycleState::Running);
     let (t_ms, actions) = b.turns(31, 1000, &ALL_BUT_FDD).expect("never hung");
     assert_eq!(t_ms, 281);
     assert_eq!(kill_of(&actions), (Stage::Fdd, 281 - 9));
@@ -919,9 +929,9 @@ fn a_stage_that_has_not_reported_running_is_never_killed_as_hung() {
     let (t_ms, _) = b.turns(3, 100, &ALL_BUT_FDD).expect("no respawn");
     assert_eq!(t_ms, 22);
     assert!(b.turns(23, 1000, &ALL_BUT_FDD).is_none(), "starting");
-    b.report(Stage::Fdd, STATUS_READY);
+    b.report(Stage::Fdd, LifecycleState::Ready);
     let (_, actions) = b.turns(1001, 1001, &ALL_BUT_FDD).expect("the start again");
     assert!(matches!(actions[..], [Action::Start { first: false, .. }]));
-    b.report(Stage::Fdd, 0);
-    assert!(b.turns(1002, 2000, &ALL_BUT_FDD).is_none(), "unknown state");
+    // A report with an unknown state never gets this far: the link refuses it (counted) and
+    // keeps the last valid one; shared-types tests the refusal.
 }
