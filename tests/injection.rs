@@ -1,59 +1,114 @@
 //! `octo inject`: faults injected into a live run are applied by the plant at a frame
-//! boundary, recorded, and handled by the FDD like the scenario's own; bad requests change
-//! nothing. (The real-time injection, watched with `octo monitor`, is in `monitor.rs`.)
+//! boundary — the one asked for, or in real time the first after a late request's arrival —
+//! recorded as applied, and handled by the FDD like the scenario's own; bad requests change
+//! nothing. (The real-time injection watched with `octo monitor` is in `monitor.rs`.)
 
 use octo_tests::{
     assert_namespace_gone, hover_scenario, octo, octo_json, one_run_at_a_time, scratch, spawn_run,
     wait_until_started,
 };
 
-/// One lockstep `hybrid` hover of 600 s with a total loss of motor 5 injected by `octo inject
-/// --at-s 500` right after the start; its summary, or `None` when the injection reached the
-/// plant only after frame 500 000 (the machine stalled for seconds: a precondition, not a
-/// result).
-fn lockstep_run_with_injection(dir: &std::path::Path) -> Option<serde_json::Value> {
-    let f = hover_scenario(dir, "hover", 600.0, "");
-    let out = dir.join("run");
-    let _ = std::fs::remove_dir_all(&out);
-    let child = spawn_run(&f, &["-m", "hybrid", "--json"], &out);
-    wait_until_started(&out, "octo-plant");
-    let spec = octo_runtime::spec::RunSpec::load(&out).unwrap();
+/// The plant's frame as a `--once` snapshot of the monitor shows it: the newest state it had
+/// published when the snapshot was taken.
+fn plant_frame(run_id: &str) -> u64 {
+    let out = octo(&["monitor", "--once", "--json", "--run", run_id]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let snap: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    snap["vehicle"]["frame"].as_u64().unwrap()
+}
+
+/// Sends `octo inject --motor MOTOR --loss LOSS --at-s AT_S` to the run and returns the
+/// plant's frame before it was sent and after `octo inject` returned.
+fn inject_between_snapshots(run_id: &str, motor: u8, loss: f64, at_s: f64) -> (u64, u64) {
+    let before = plant_frame(run_id);
+    let (motor, loss, at_s) = (motor.to_string(), loss.to_string(), at_s.to_string());
     let inject = octo(&[
-        "inject",
-        "--motor",
-        "5",
-        "--loss",
-        "1",
-        "--at-s",
-        "500",
-        "--run",
-        &spec.run_id,
+        "inject", "--motor", &motor, "--loss", &loss, "--at-s", &at_s, "--run", run_id,
     ]);
     assert!(
         inject.status.success(),
         "{}",
         String::from_utf8_lossy(&inject.stderr)
     );
-    let output = child.wait_with_output().unwrap();
-    assert!(output.status.success());
-    assert_namespace_gone(&out);
-    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
-    (s["injections"][0]["applied_frame"] == 500_000).then_some(s)
+    (before, plant_frame(run_id))
+}
+
+/// The record of the injection on `motor` in a summary.
+fn injection_of(summary: &serde_json::Value, motor: u8) -> &serde_json::Value {
+    summary["injections"]
+        .as_array()
+        .and_then(|all| all.iter().find(|i| i["motor"] == motor))
+        .unwrap_or_else(|| panic!("no injection on motor {motor}: {summary}"))
+}
+
+/// Asserts the property of an injection asked for frame `at_frame`: the plant applies it at
+/// that frame when the request reached it in time, otherwise at the first frame after it
+/// arrived — and reports the frame it was applied at. The request arrived after the plant had
+/// published frame `before` and before `after + 1` (the snapshot taken once `octo inject`
+/// returned showed frame `after`; the request may have come between the plant taking its
+/// injections for that frame and publishing the next), so the applied frame lies in
+/// [max(at_frame, before), max(at_frame, after + 1)]: exactly `at_frame` when asked ahead.
+fn assert_applied_as_asked(
+    summary: &serde_json::Value,
+    motor: u8,
+    at_frame: u64,
+    (before, after): (u64, u64),
+) {
+    let i = injection_of(summary, motor);
+    let applied = i["applied_frame"].as_u64().unwrap();
+    let (lo, hi) = (at_frame.max(before), at_frame.max(after + 1));
+    assert!(
+        (lo..=hi).contains(&applied),
+        "motor {motor}: asked for frame {at_frame}, sent while the plant was between frames \
+         {before} and {after}, applied at {applied}"
+    );
+    if at_frame > after + 1 {
+        assert_eq!(applied, at_frame, "motor {motor}: asked ahead");
+    }
+    // Times are frames × 1 ms; compared to within rounding.
+    let near = |v: &serde_json::Value, frame: u64| {
+        v.as_f64()
+            .is_some_and(|t| (t - frame as f64 * 1e-3).abs() < 1e-9)
+    };
+    assert!(near(&i["requested_t_s"], at_frame), "motor {motor}: {i}");
+    let fault = summary["faults"]
+        .as_array()
+        .and_then(|all| all.iter().find(|f| f["motor"] == motor))
+        .unwrap_or_else(|| panic!("no fault on motor {motor}: {summary}"));
+    assert!(near(&fault["t_s"], applied), "motor {motor}: {fault}");
 }
 
 /// Proves an injection in lockstep is applied exactly at the frame boundary asked for and is
 /// indistinguishable from the same fault written in the scenario: the trajectory digest equals
 /// the in-process simulator's with `[[faults]] t_s = 500, motor = 5, loss = 1`. It is recorded
-/// in `injections`, reported as a fault and isolated as motor 5.
+/// in `injections`, reported as a fault and isolated as motor 5. One run, no retry: the
+/// request is sent right after the start, about 13 s of wall time before the lockstep run
+/// reaches frame 500 000.
 #[test]
 fn an_injection_in_lockstep_equals_the_scenario_fault() {
     let _serial = one_run_at_a_time();
     let dir = scratch("inject-lockstep");
-    let s = (0..3)
-        .find_map(|_| lockstep_run_with_injection(&dir))
-        .expect("three runs in a row reached frame 500 000 before the injection arrived");
-    let i = &s["injections"][0];
-    assert_eq!(i["motor"], 5);
+    let f = hover_scenario(&dir, "hover", 600.0, "");
+    let out = dir.join("run");
+    let child = spawn_run(&f, &["-m", "hybrid", "--json"], &out);
+    wait_until_started(&out, "octo-plant");
+    let spec = octo_runtime::spec::RunSpec::load(&out).unwrap();
+    let sent = inject_between_snapshots(&spec.run_id, 5, 1.0, 500.0);
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success());
+    assert_namespace_gone(&out);
+    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let i = injection_of(&s, 5);
+    assert_eq!(
+        i["applied_frame"], 500_000,
+        "the request was sent while the plant was between frames {} and {}",
+        sent.0, sent.1
+    );
+    assert_applied_as_asked(&s, 5, 500_000, sent);
     assert_eq!(i["kind"], "loss");
     assert_eq!(i["requested_t_s"], 500.0);
     let fault = &s["faults"][0];
@@ -81,22 +136,53 @@ fn an_injection_in_lockstep_equals_the_scenario_fault() {
     assert_eq!(s["faults"][0]["detected_s"], sim["faults"][0]["detected_s"]);
 }
 
+/// Proves, in real time, where the requested frame can be missed, that an injection is
+/// applied at the frame asked for when it is asked ahead, and otherwise at the first frame
+/// after the request arrives, reported as such: an 8 s `hybrid` hover receives a 10 % loss of
+/// motor 2 asked for at 0.2 s (already past when sent) and a total loss of motor 5 asked for
+/// at 6 s (ahead); each is checked against the plant frames seen before and after its request
+/// (see `assert_applied_as_asked`).
+#[test]
+fn in_real_time_an_injection_is_applied_at_the_frame_asked_or_the_first_after_it_arrives() {
+    let _serial = one_run_at_a_time();
+    let dir = scratch("inject-realtime");
+    let f = hover_scenario(&dir, "hover", 8.0, "");
+    let out = dir.join("run");
+    let child = spawn_run(&f, &["-m", "hybrid", "--mode", "realtime", "--json"], &out);
+    wait_until_started(&out, "octo-plant");
+    let id = octo_runtime::spec::RunSpec::load(&out).unwrap().run_id;
+    let past = inject_between_snapshots(&id, 2, 0.1, 0.2);
+    assert!(past.0 > 200, "frame 200 is past when asked for: {past:?}");
+    let ahead = inject_between_snapshots(&id, 5, 1.0, 6.0);
+    let output = child.wait_with_output().unwrap();
+    assert!(output.status.success());
+    assert_namespace_gone(&out);
+    let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(s["injections"].as_array().map(Vec::len), Some(2), "{s}");
+    assert_applied_as_asked(&s, 2, 200, past);
+    assert_applied_as_asked(&s, 5, 6000, ahead);
+    assert_eq!(injection_of(&s, 2)["value"], 0.1);
+    assert_eq!(injection_of(&s, 5)["value"], 1.0);
+    assert_eq!(s["crashed"], false);
+}
+
 /// Proves bad requests are refused with exit code 2 and a clear message, before anything is
 /// sent.
 #[test]
 fn bad_injections_are_refused() {
+    // Each message names the bad value and the allowed range (or the missing run).
     for (args, expected) in [
         (
             vec!["inject", "--motor", "9", "--loss", "1"],
-            "--motor must be 1..=8",
+            ["9", "1..=8"],
         ),
         (
             vec!["inject", "--motor", "2", "--loss", "2"],
-            "--loss must be within 0..=1",
+            ["2", "0..=1"],
         ),
         (
             vec!["inject", "--motor", "2", "--noise-sigma=-3"],
-            "--noise-sigma must be >= 0",
+            ["noise", "-3"],
         ),
         (
             vec![
@@ -108,14 +194,14 @@ fn bad_injections_are_refused() {
                 "--run",
                 "no-such-run",
             ],
-            "no live run",
+            ["no live run", "no-such-run"],
         ),
     ] {
         let out = octo(&args);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(
-            stderr.contains(expected) && stderr.contains("nothing was injected"),
+            expected.iter().all(|e| stderr.contains(e)) && stderr.contains("nothing was injected"),
             "{args:?}: {stderr}"
         );
     }

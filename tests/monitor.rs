@@ -164,11 +164,7 @@ fn monitors_attaching_and_detaching_do_not_change_the_run() {
         .unwrap();
     let snap: serde_json::Value = serde_json::from_str(&line).unwrap();
     assert_eq!(snap["run_id"], id.as_str());
-    // SAFETY: signalling our own child.
-    #[allow(unsafe_code)]
-    unsafe {
-        libc::kill(first.id() as i32, libc::SIGINT);
-    }
+    octo_runtime::sys::send_signal(first.id(), libc::SIGINT).unwrap();
     assert!(first.wait().unwrap().success(), "Ctrl-C detaches cleanly");
     drop(lines);
     let once = octo(&["monitor", "--once", "--json", "--run", &id]);

@@ -65,26 +65,37 @@ fn lockstep_equals_in_process_bit_for_bit() {
         ]);
         assert_eq!(digest_of(&sim), digest_of(&run), "{method} on {f}");
         assert_eq!(run["timing"]["mode"], "lockstep");
-        assert_eq!(run["timing"]["deadline_misses"], 0);
+        // Lockstep: every stage handled every frame of the scenario, and the plant received
+        // every frame's command.
+        let frames = 1000 * duration.parse::<u64>().unwrap();
+        assert_eq!(run["steps"], frames, "{method}");
+        assert_eq!(sim["steps"], frames, "{method}");
+        let stages = &run["timing"]["stages"];
         for stage in ["plant", "controller", "fdd", "allocator"] {
-            assert!(
-                run["timing"]["stages"][stage]["pid"].as_u64().unwrap() > 0,
-                "{stage}"
-            );
-            assert!(
-                run["timing"]["stages"][stage]["frames"].as_u64().unwrap() > 0,
-                "{stage}"
+            assert!(stages[stage]["pid"].as_u64().unwrap() > 0, "{stage}");
+        }
+        for stage in ["controller", "fdd", "allocator"] {
+            assert_eq!(stages[stage]["frames"], frames, "{method} {stage}");
+            assert_eq!(
+                stages[stage]["exec_us"]["count"], frames,
+                "{method} {stage}"
             );
         }
+        assert_eq!(stages["plant"]["exec_us"]["count"], frames, "{method}");
+        assert_eq!(run["timing"]["end_to_end_us"]["count"], frames, "{method}");
         assert!(run_dir.join("summary.json").exists() && run_dir.join("timeseries.csv").exists());
         assert!(run_dir.join("logs").join("octo-plant.jsonl").exists());
         assert_namespace_gone(&run_dir);
     }
 }
 
-/// Proves a real-time run completes with its timing section filled (tick lateness, per-stage
-/// percentiles, end-to-end latency) and leaves nothing behind. Deadline misses are counted,
-/// not asserted.
+/// Proves a real-time run completes with a timing section that adds up, and leaves nothing
+/// behind. How many deadlines are missed depends on the machine and is not asserted; what is
+/// asserted holds whatever the load: every tick of the 3000 frames is timed (slept for or
+/// overrun); every frame ended with its own command, a held one or a refused one; every
+/// deadline miss is attributed to a stage and listed in `deadline-misses.csv`, the stages'
+/// counts summing to the total; every frame flown with a held command is among the frames
+/// charged; no stage handled more frames than there were.
 #[test]
 fn a_realtime_run_completes_with_timing() {
     let _serial = one_run_at_a_time();
@@ -104,13 +115,67 @@ fn a_realtime_run_completes_with_timing() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert_eq!(s["steps"], 3000);
+    let steps = 3000;
+    assert_eq!(s["steps"], steps);
     assert_eq!(s["crashed"], false);
     let t = &s["timing"];
+    let count = |v: &serde_json::Value| v.as_u64().unwrap_or_else(|| panic!("{v} in {t}"));
     assert_eq!(t["mode"], "realtime");
-    assert!(t["tick_lateness_us"]["count"].as_u64().unwrap() >= 2999);
+    // Every tick timed: slept until (wakeup lateness) or reached late (an overrun).
+    assert_eq!(count(&t["tick_lateness_us"]["count"]), steps, "{t}");
+    assert_eq!(
+        count(&t["wakeup_lateness_us"]["count"]) + count(&t["overruns"]),
+        steps,
+        "{t}"
+    );
+    // Every frame ended with its command (its latency recorded), a held one or a refused one.
+    let stages = &t["stages"];
+    assert_eq!(count(&stages["plant"]["exec_us"]["count"]), steps, "{t}");
+    assert_eq!(
+        count(&t["end_to_end_us"]["count"])
+            + count(&t["commands_held"])
+            + count(&stages["plant"]["rejected_samples"]),
+        steps,
+        "{t}"
+    );
     assert!(t["end_to_end_us"]["p50_us"].as_f64().unwrap() > 0.0);
-    assert!(t["deadline_misses"].is_u64());
+    // Misses: the stages' attributed counts sum to the total, and the ledger lists each.
+    let ledger = std::fs::read_to_string(out.join("deadline-misses.csv")).unwrap();
+    let mut lines = ledger.lines();
+    assert_eq!(lines.next(), Some("frame,stage"));
+    let charged: Vec<(u64, String)> = lines
+        .map(|l| {
+            let (frame, stage) = l.split_once(',').unwrap();
+            (frame.parse().unwrap(), stage.to_string())
+        })
+        .collect();
+    let mut total = 0;
+    for stage in ["plant", "controller", "fdd", "allocator"] {
+        let misses = count(&stages[stage]["deadline_misses"]);
+        let listed = charged.iter().filter(|(_, s)| s == stage).count() as u64;
+        assert_eq!(misses, listed, "{stage}: {t}");
+        total += misses;
+        if stage != "plant" {
+            // A stage that fell behind skips frames (it takes the newest sample); it never
+            // handles one twice, and publishes an output for each it handles.
+            let frames = count(&stages[stage]["frames"]);
+            assert!(frames > 0 && frames <= steps, "{stage}: {frames} frames");
+            assert_eq!(count(&stages[stage]["exec_us"]["count"]), frames, "{stage}");
+        }
+    }
+    assert_eq!(count(&t["deadline_misses"]), total, "{t}");
+    assert_eq!(charged.len() as u64, total, "every miss listed once");
+    assert!(charged.iter().all(|(f, _)| *f < steps), "{charged:?}");
+    // A frame flown on a held command was charged to some stage.
+    let mut frames_charged: Vec<u64> = charged.iter().map(|(f, _)| *f).collect();
+    frames_charged.sort_unstable();
+    frames_charged.dedup();
+    assert!(
+        count(&t["commands_held"]) <= frames_charged.len() as u64,
+        "{} held, {} frames charged",
+        t["commands_held"],
+        frames_charged.len()
+    );
     assert_namespace_gone(&out);
 }
 
@@ -193,11 +258,7 @@ fn ctrl_c_stops_a_run_and_leaves_nothing_behind() {
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-    // SAFETY: sending SIGINT to our own child.
-    #[allow(unsafe_code)]
-    unsafe {
-        libc::kill(child.id() as i32, libc::SIGINT);
-    }
+    octo_runtime::sys::send_signal(child.id(), libc::SIGINT).unwrap();
     let status = child.wait().unwrap();
     let mut stderr = String::new();
     std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut stderr).unwrap();
@@ -260,7 +321,6 @@ fn a_service_meeting_another_message_version_says_so() {
         run_dir: dir.clone(),
         namespace: namespace.clone(),
         scenario: shared_types::scenario::Scenario::load(&scenario("fault-free")).unwrap(),
-        method: shared_types::scenario::Method::Sta,
         mode: octo_runtime::spec::Mode::Lockstep,
         wait: octo_runtime::spec::WaitStrategy::Block,
         sched_fifo_priority: None,
@@ -291,10 +351,7 @@ fn octo_supervisor_free_namespace() -> (String, octo_runtime::spec::Namespace) {
         std::process::id(),
         octo_runtime::clock::monotonic_ns() & 0xffff_ffff
     );
-    let ns = octo_runtime::spec::Namespace {
-        root_path: PathBuf::from("/tmp/octoftc").join(&id),
-        prefix: format!("octo_{}_", id.replace('-', "_")),
-    };
+    let ns = octo_runtime::spec::Namespace::for_run(&id);
     (id, ns)
 }
 

@@ -13,46 +13,56 @@ fn run(name: &str, method: Method) -> Summary {
     simulate(&s, method).unwrap().summary
 }
 
-/// Proves the STA tracks the fault-free helix within 2 cm after the take-off transient.
+/// Proves the STA tracks the fault-free helix within 0.15 mm after the take-off transient.
 #[test]
-fn sta_tracks_the_fault_free_helix_within_2_cm() {
+fn sta_tracks_the_fault_free_helix_within_0_15_mm() {
     let s = run("fault-free", Method::Sta);
     assert!(!s.crashed);
-    assert!(s.tracking.max_error_m < 0.02, "{:?}", s.tracking);
+    // measured 0.073 mm (octo sim, fault-free, sta, seed 1); bound 2×.
+    assert!(s.tracking.max_error_m < 0.000_15, "{:?}", s.tracking);
 }
 
 /// Proves the STA survives the four successive total losses (motors 1, 5, 3, 7), deviating
-/// less than 25 cm after each and returning into the recovery band every time.
+/// less than 3.1 cm after each and returning into the recovery band within 4.1 s every time.
 #[test]
 fn sta_survives_four_successive_total_losses() {
     let s = run("total-loss", Method::Sta);
     assert!(!s.crashed, "crashed at {:?}", s.crash_t_s);
     assert_eq!(s.faults.len(), 4);
     for f in &s.faults {
-        assert!(f.max_deviation_m < 0.25, "{f:?}");
-        assert!(f.recovery_s.is_some(), "never recovered: {f:?}");
+        // measured 15.54, 15.61, 15.55, 15.57 mm (octo sim, total-loss, sta, seed 1); bound 2×.
+        assert!(f.max_deviation_m < 0.031, "{f:?}");
+        // measured 2.055, 2.057, 2.050, 2.051 s; bound 2×.
+        let recovery = f
+            .recovery_s
+            .unwrap_or_else(|| panic!("never recovered: {f:?}"));
+        assert!(recovery < 4.1, "{f:?}");
     }
-    // The faults really happened: the deviations are visible above fault-free tracking.
+    // The faults really happened: the deviations are visible above fault-free tracking
+    // (0.073 mm); bound half the measured 15.5 mm.
     assert!(
-        s.faults.iter().all(|f| f.max_deviation_m > 0.005),
+        s.faults.iter().all(|f| f.max_deviation_m > 0.0078),
         "{:?}",
         s.faults
     );
 }
 
-/// Proves the STA stays within 15 cm through partial losses and a noisy motor.
+/// Proves the STA stays within 2 cm through the partial losses and within 1 mm with a noisy
+/// motor.
 #[test]
-fn sta_stays_within_15_cm_under_partial_loss_and_motor_noise() {
-    for name in ["partial-loss", "motor-noise"] {
+fn sta_stays_within_2_cm_under_partial_loss_and_1_mm_under_motor_noise() {
+    // measured 10.14 mm (partial-loss) and 0.484 mm (motor-noise) (octo sim, sta, seed 1);
+    // bounds 2×.
+    for (name, bound_m) in [("partial-loss", 0.020), ("motor-noise", 0.000_97)] {
         let s = run(name, Method::Sta);
         assert!(!s.crashed, "{name}");
-        assert!(s.tracking.max_error_m < 0.15, "{name}: {:?}", s.tracking);
+        assert!(s.tracking.max_error_m < bound_m, "{name}: {:?}", s.tracking);
     }
 }
 
 /// Proves the errata of `docs/paper-errata.md` §7: with the paper's gains (γ₁ = γ₂ = 5,
 /// α = diag(42, 26, 26, 26), δ = 0.05) the reference vehicle does not survive the first total
-/// loss — which is why this project tunes its own gains.
+/// loss (at 75 s) — which is why this project tunes its own gains.
 #[test]
 fn the_papers_gains_lose_the_vehicle_after_a_total_loss() {
     let mut s = Scenario::load(&scenario("total-loss")).unwrap();
@@ -69,6 +79,9 @@ fn the_papers_gains_lose_the_vehicle_after_a_total_loss() {
     assert!(r.crashed, "{:?}", r.faults);
     let t = r.crash_t_s.unwrap();
     assert!(t > 75.0, "crashed at {t} s, before the fault");
+    // measured 75.681 s, 0.681 s after the loss (octo sim, total-loss cut to 90 s, sta);
+    // bound 2× the time after the loss.
+    assert!(t < 75.0 + 1.36, "crashed at {t} s");
 }
 
 /// Proves the in-process simulator is deterministic: two runs of a noisy scenario produce
@@ -89,4 +102,182 @@ fn in_process_runs_replay_bit_for_bit() {
         a.trajectory_digest, c.trajectory_digest,
         "the seed reaches the noise"
     );
+}
+
+/// Column `name` of the time series.
+fn column(name: &str) -> usize {
+    octo::timeseries::header()
+        .iter()
+        .position(|h| h == name)
+        .unwrap_or_else(|| panic!("no column {name}"))
+}
+
+/// |ρ̇| per frame and inner axis (z, φ, θ, ψ) of the STA flight `r` of `scenario`, recorded
+/// every frame; m/s³ for z, rad/s³ for the angles. ρ is the perturbation of the sliding
+/// variable's dynamics ṡ = −w + ρ, with w = γ₁|s|^½ sign(s) + γ₂∫sign(s) the STA's action,
+/// reconstructed as the controller sees it: s = ė + αe from the state and the reference
+/// (e = x₁d − x₁; the attitude references taken as constant, as the controller does), w = v −
+/// αė − ẍ₁d from the commanded acceleration v recovered from the commanded thrust and torques
+/// through the model inversion, then ρₖ = (sₖ₊₁ − sₖ)/dt + wₖ and |ρ̇ₖ| = |ρₖ₊₁ − ρₖ|/dt.
+/// ρ collects everything the controller's model leaves out: the fault, the motor lag, the
+/// allocation, the gyroscopic and kinematic terms it approximates, the reference's motion.
+fn sta_perturbation_rates(scenario: &Scenario, r: &octo::sim::SimResult) -> Vec<[f64; 4]> {
+    let gains = Gains::default();
+    let p = scenario.vehicle;
+    let [ixx, iyy, izz] = p.inertia_kg_m2;
+    let trajectory = octo_model::trajectory::Trajectory::new(scenario.trajectory);
+    let c = |n: &str| column(n);
+    let (z, vz, roll, pitch, yaw) = (
+        c("z_m"),
+        c("vz_m_s"),
+        c("roll_rad"),
+        c("pitch_rad"),
+        c("yaw_rad"),
+    );
+    let (roll_ref, pitch_ref, yaw_ref) = (c("roll_ref_rad"), c("pitch_ref_rad"), c("yaw_ref_rad"));
+    let (p_rate, thrust, tau_roll) = (c("p_rad_s"), c("thrust_n"), c("tau_roll_n_m"));
+    let (t_col, frame_col) = (c("t_s"), c("frame"));
+    let dt = octo_model::FRAME_PERIOD_S;
+    let mut s = Vec::with_capacity(r.timeseries.rows.len());
+    let mut w = Vec::with_capacity(r.timeseries.rows.len());
+    for (k, row) in r.timeseries.rows.iter().enumerate() {
+        let x = &row.0;
+        assert_eq!(x[frame_col] as usize, k, "one row per frame");
+        let att = [x[roll], x[pitch], x[yaw]];
+        let body = [x[p_rate], x[p_rate + 1], x[p_rate + 2]];
+        let rate = octo_fdd::observer::euler_rates(&att, &body);
+        let reference = trajectory.at(x[t_col]);
+        // z: e = z_ref − z, ė = ż_ref − ż; the inversion thrust = m(v + g)/max(cosφcosθ, ½).
+        let (e, e_dot) = (
+            reference.position_m[2] - x[z],
+            reference.velocity_m_s[2] - x[vz],
+        );
+        let alpha = gains.sta[0].alpha;
+        let v = x[thrust] * (att[0].cos() * att[1].cos()).max(0.5) / p.mass_kg - p.gravity_m_s2;
+        let mut sk = [e_dot + alpha * e, 0.0, 0.0, 0.0];
+        let mut wk = [
+            v - alpha * e_dot - reference.acceleration_m_s2[2],
+            0.0,
+            0.0,
+            0.0,
+        ];
+        // Attitude: e = ref − angle (yaw wrapped), ė = −rate; τ = I·v − gyroscopic term.
+        let gyro = [
+            (iyy - izz) * rate[1] * rate[2],
+            (izz - ixx) * rate[0] * rate[2],
+            (ixx - iyy) * rate[0] * rate[1],
+        ];
+        let refs = [x[roll_ref], x[pitch_ref], x[yaw_ref]];
+        for ax in 0..3 {
+            let alpha = gains.sta[ax + 1].alpha;
+            let e = octo_fdd::observer::wrap_angle(refs[ax] - att[ax]);
+            let v = (x[tau_roll + ax] + gyro[ax]) / p.inertia_kg_m2[ax];
+            sk[ax + 1] = -rate[ax] + alpha * e;
+            wk[ax + 1] = v + alpha * rate[ax];
+        }
+        s.push(sk);
+        w.push(wk);
+    }
+    let rho: Vec<[f64; 4]> = (0..s.len() - 1)
+        .map(|k| std::array::from_fn(|ax| (s[k + 1][ax] - s[k][ax]) / dt + w[k][ax]))
+        .collect();
+    rho.windows(2)
+        .map(|pair| std::array::from_fn(|ax| (pair[1][ax] - pair[0][ax]).abs() / dt))
+        .collect()
+}
+
+/// The bound β on |ρ̇| the STA's γ₂ condition (γ₂ > β) is checked against, per inner axis
+/// (z, φ, θ, ψ), outside the first 0.5 s after a total loss: 2× the measured 0.93 m/s³,
+/// 6.57, 6.58 and 0.79 rad/s³ (octo sim, total-loss, sta, seed 1, every frame from 5 s).
+/// `services/controller/src/gains.rs` checks the shipped γ₂ against these values.
+const STA_BETA: [f64; 4] = [1.9, 13.2, 13.2, 1.6];
+
+/// Proves the STA's γ₂ condition of `docs/paper-errata.md` §3 — γ₂ > β, β bounding the rate
+/// of the perturbation ρ of the sliding variable's dynamics — on the worst shipped fault, the
+/// total loss: over the four successive losses, |ρ̇| stays below [`STA_BETA`] (so below γ₂ =
+/// 200) everywhere except in the first 0.5 s after each loss. There the condition does not
+/// hold, and this test documents it: the loss itself is a step of ρ (≈ 16 rad/s² in one
+/// frame: a new initial condition for the STA, not a rate), and in the following frames the
+/// rotors, lagging the STA's reaction, drive |ρ̇| on roll and pitch to 2449 rad/s³ (measured,
+/// 7 ms after the second loss); it is back below γ₂ for good 59–124 frames after each loss
+/// (measured).
+/// Bounds 2×. The partial losses are milder (266–1768 rad/s³ in their first 0.5 s, measured
+/// with the same reconstruction); the noisy motor's ρ is white (a new draw every frame), has
+/// no bounded rate (34 000 rad/s³ frame to frame) and is outside what the condition covers.
+#[test]
+fn the_sta_gamma2_condition_holds_on_the_total_losses_except_just_after_each() {
+    let mut s = Scenario::load(&scenario("total-loss")).unwrap();
+    s.output.timeseries_every_frames = 1;
+    let r = simulate(&s, Method::Sta).unwrap();
+    assert!(!r.summary.crashed);
+    let rates = sta_perturbation_rates(&s, &r);
+    let gamma2 = Gains::default().sta.map(|g| g.gamma2);
+    let losses: Vec<usize> = s
+        .faults
+        .iter()
+        .map(|f| octo_model::frame_at_or_after(f.t_s) as usize)
+        .collect();
+    assert_eq!(losses.len(), 4);
+    let transient_frames = 500;
+    let mut outside = [0.0f64; 4];
+    let mut transient = [0.0f64; 4];
+    let mut back_below = vec![0usize; losses.len()];
+    // From 5 s (after the take-off transient, like the tracking metrics' settle_s). The rate
+    // at frame F − 1 spans the loss's step and is left out.
+    for (k, rate) in rates.iter().enumerate().skip(5000) {
+        if losses.iter().any(|&f| k + 1 == f) {
+            continue;
+        }
+        let after = losses
+            .iter()
+            .position(|&f| (f..f + transient_frames).contains(&k));
+        for ax in 0..4 {
+            match after {
+                Some(i) => {
+                    transient[ax] = transient[ax].max(rate[ax]);
+                    if rate[ax] > gamma2[ax] {
+                        back_below[i] = back_below[i].max(k + 1 - losses[i]);
+                    }
+                }
+                None => outside[ax] = outside[ax].max(rate[ax]),
+            }
+        }
+    }
+    for ax in 0..4 {
+        assert!(
+            outside[ax] < STA_BETA[ax],
+            "axis {ax}: β {} > {}",
+            outside[ax],
+            STA_BETA[ax]
+        );
+        assert!(
+            STA_BETA[ax] < gamma2[ax],
+            "axis {ax}: γ₂ {} ≤ β",
+            gamma2[ax]
+        );
+        // measured 83.4, 2449, 2448, 79.8; bound 2×.
+        let bound = [167.0, 4900.0, 4900.0, 160.0][ax];
+        assert!(
+            transient[ax] < bound,
+            "axis {ax}: transient {}",
+            transient[ax]
+        );
+    }
+    // Roll and pitch break the condition in the transient (z and yaw do not).
+    assert!(
+        transient[1] > gamma2[1] && transient[2] > gamma2[2],
+        "{transient:?}"
+    );
+    assert!(
+        transient[0] < gamma2[0] && transient[3] < gamma2[3],
+        "{transient:?}"
+    );
+    // measured 59, 124, 77, 122 frames after the losses; bound 2× the longest, which also
+    // keeps the violations well inside the 500 frames left out above.
+    for (i, frames) in back_below.iter().enumerate() {
+        assert!(
+            *frames > 0 && *frames < 248,
+            "loss {i}: above γ₂ for {frames} frames"
+        );
+    }
 }

@@ -13,11 +13,8 @@ use octo_tests::{
 };
 
 fn sigkill(pid: i32) {
-    // SAFETY: plain kill(2) on a child of the run under test.
-    #[allow(unsafe_code)]
-    unsafe {
-        libc::kill(pid, libc::SIGKILL);
-    }
+    // The process may have exited already: that is what some tests wait for.
+    let _ = octo_runtime::sys::send_signal(pid as u32, libc::SIGKILL);
 }
 
 fn start_run(out: &Path, extra: &[&str]) -> std::process::Child {

@@ -227,6 +227,7 @@ mod tests {
         motors.iter().fold(0, |m, &i| m | (1 << (i - 1)))
     }
 
+    /// Proves the stored file is what `octo alloc-table` would write today.
     #[test]
     fn the_stored_file_equals_a_fresh_build() {
         let fresh = AllocationTable::build(&VehicleParams::default()).to_file_text();
@@ -236,6 +237,8 @@ mod tests {
         );
     }
 
+    /// Proves the table covers all 256 subsets, with the verdicts the geometry implies for
+    /// none, the paper's four losses, one whole side, all, and every single failure.
     #[test]
     fn covers_all_256_subsets_with_the_expected_verdicts() {
         let t = AllocationTable::from_file_text(STORED).unwrap();
@@ -244,12 +247,92 @@ mod tests {
         assert!(t.entry(mask(&[1, 5, 3, 7])).controllable);
         assert!(!t.entry(mask(&[1, 2, 3, 4])).controllable);
         assert!(!t.entry(255).controllable);
-        // Every single and double failure of an octorotor with this geometry is survivable.
+        // Every single failure of an octorotor with this geometry is survivable (the double
+        // failures are checked by the next test).
         for a in 1..=8u8 {
             assert!(t.entry(mask(&[a])).controllable, "motor {a}");
         }
     }
 
+    /// Proves all 28 double failures are controllable, as the stored table says, and that
+    /// each stored allocation equals a fresh solve of that subset alone: B_S of full rank
+    /// (its min-norm right inverse M_S = B_Sᵀ(B_S B_Sᵀ)⁻¹ exists and B_S·M_S = I), the bounded
+    /// hover problem solved again (`min_norm_qp`, KKT-checked) giving the stored hover speeds,
+    /// the stored gain equal to M_S with zero rows for the two failed motors, and the stored
+    /// allocation reproducing a demand away from hover exactly.
+    #[test]
+    fn every_double_failure_is_controllable_and_its_stored_allocation_equals_a_fresh_solve() {
+        let p = VehicleParams::default();
+        let t = AllocationTable::from_file_text(STORED).unwrap();
+        let b = effectiveness_matrix(&p);
+        let u_hover = VirtualInputVector::new(p.mass_kg * p.gravity_m_s2, 0.0, 0.0, 0.0);
+        let max_sq = p.rotor_speed_max_rad_s.powi(2);
+        let mut pairs = 0;
+        for a in 1..=8u8 {
+            for c in (a + 1)..=8 {
+                pairs += 1;
+                let m = mask(&[a, c]);
+                let e = t.entry(m);
+                assert_eq!(e.failed_motors, vec![a, c]);
+                assert!(
+                    e.controllable && e.reason.is_none(),
+                    "motors {a}, {c}: {e:?}"
+                );
+                let mut bs = b;
+                let mut lb = SquaredSpeeds::repeat(p.rotor_speed_min_rad_s.powi(2));
+                let mut ub = SquaredSpeeds::repeat(max_sq);
+                for i in [a, c].map(|i| usize::from(i - 1)) {
+                    bs.set_column(i, &nalgebra::SVector::<f64, 4>::zeros());
+                    lb[i] = 0.0;
+                    ub[i] = 0.0;
+                }
+                let gain = bs.transpose()
+                    * (bs * bs.transpose())
+                        .try_inverse()
+                        .unwrap_or_else(|| panic!("motors {a}, {c}: B_S is rank deficient"));
+                let identity = bs * gain - SMatrix::<f64, 4, 4>::identity();
+                assert!(
+                    identity.norm() < 1e-9,
+                    "motors {a}, {c}: B_S·M_S − I = {identity}"
+                );
+                let hover = min_norm_qp(&bs, &u_hover, &lb, &ub)
+                    .unwrap_or_else(|e| panic!("motors {a}, {c}: hover infeasible: {e:?}"));
+                assert!(kkt_violation(&bs, &u_hover, &lb, &ub, &hover) < 1e-9);
+                for i in 0..ROTOR_COUNT {
+                    assert!(
+                        (e.hover_v_rad2_s2[i] - hover[i]).abs() <= 1e-9 * max_sq,
+                        "motors {a}, {c}, rotor {}: stored {} fresh {}",
+                        i + 1,
+                        e.hover_v_rad2_s2[i],
+                        hover[i]
+                    );
+                    for col in 0..4 {
+                        let fresh = gain[(i, col)];
+                        let scale = gain.column(col).amax();
+                        assert!(
+                            (e.gain[i][col] - fresh).abs() <= 1e-9 * scale,
+                            "motors {a}, {c}, gain ({i}, {col}): stored {} fresh {fresh}",
+                            e.gain[i][col]
+                        );
+                    }
+                    if i == usize::from(a - 1) || i == usize::from(c - 1) {
+                        assert_eq!(e.hover_v_rad2_s2[i], 0.0);
+                        assert_eq!(e.gain[i], [0.0; 4]);
+                    }
+                }
+                let u = u_hover + VirtualInputVector::new(1.5, 0.05, -0.04, 0.01);
+                let achieved = bs * t.allocate(m, &u);
+                assert!(
+                    (achieved - u).norm() < 1e-9 * u.norm(),
+                    "motors {a}, {c}: {achieved} for {u}"
+                );
+            }
+        }
+        assert_eq!(pairs, 28);
+    }
+
+    /// Proves every controllable subset's stored allocation gives hover exactly, within the
+    /// speed limits, with the failed motors at zero.
     #[test]
     fn every_stored_allocation_reproduces_hover_within_the_limits() {
         let p = VehicleParams::default();
@@ -279,7 +362,8 @@ mod tests {
                 }
             }
         }
-        assert!(controllable > 8, "{controllable}");
+        // 71 of the 256 subsets (the clarabel cross-check below agrees on each).
+        assert_eq!(controllable, 71);
     }
 }
 
@@ -345,6 +429,8 @@ mod cross_check {
         }
     }
 
+    /// Proves the in-house QP and clarabel agree on every full-rank subset: same verdict, same
+    /// hover solution.
     #[test]
     fn in_house_qp_agrees_with_clarabel_on_every_full_rank_subset() {
         let p = VehicleParams::default();

@@ -3,11 +3,20 @@
 //! The paper's gains (γ₁ = γ₂ = 5, α = diag(42, 26, 26, 26)) are for a vehicle whose
 //! parameters it does not give; on the reference vehicle with its motor lag they diverge after
 //! a total rotor loss (`docs/paper-errata.md` §7). The gains here were tuned on the reference vehicle with
-//! the full plant in the loop (`octo sim`; see the README's tuning section), and each inner
-//! axis satisfies γ₁² > 4γ₂ (the corrected eq. 20); γ₂ exceeds the bound on the perturbation's
-//! rate expected from one rotor loss (about 16 rad/s² of roll acceleration appearing over
-//! the motor's ~25 ms fall, `docs/paper-errata.md` §7) only in the sense that the integral term
-//! catches it within a fraction of a second — see `gains_satisfy_the_sta_conditions`.
+//! the full plant in the loop (`octo sim`; see the README's tuning section). What they satisfy,
+//! and where it is tested:
+//! - γ₁² > 4γ₂ (the corrected eq. 20) on every inner axis: `gains_satisfy_the_sta_conditions`.
+//! - γ₂ > β, β bounding the rate of the perturbation of the sliding dynamics, on the worst
+//!   shipped fault (a total rotor loss) — except in the first 0.5 s after the loss. Measured on
+//!   the total-loss flight (every frame), |ρ̇| stays below 0.93 m/s³ on z and 6.6 rad/s³ on the
+//!   attitude outside those windows; `tests/paper_results.rs`
+//!   (`the_sta_gamma2_condition_holds_on_the_total_losses_except_just_after_each`) measures it
+//!   against β = 2× those figures, and `gamma2_exceeds_the_perturbation_rate_bound` checks the
+//!   shipped γ₂ = 200 against that β. Inside the windows the condition does not hold: the loss
+//!   is a step of the perturbation (≈ 16 rad/s² of roll acceleration in one frame, a new
+//!   initial condition rather than a rate) and the rotors, lagging the STA's reaction, drive
+//!   |ρ̇| on roll and pitch to ≈ 2450 rad/s³ for up to ≈ 120 ms; there the finite-time
+//!   guarantee is lost and the recovery is measured instead.
 
 use serde::{Deserialize, Serialize};
 
@@ -103,11 +112,35 @@ impl Default for Gains {
 mod tests {
     use super::*;
 
+    /// Proves every shipped STA axis has positive gains and satisfies γ₁² > 4γ₂ (the
+    /// corrected eq. 20).
     #[test]
     fn gains_satisfy_the_sta_conditions() {
         for g in Gains::default().sta {
             assert!(g.gamma1 > 0.0 && g.gamma2 > 0.0 && g.alpha > 0.0);
             assert!(g.satisfies_gamma_condition(), "{g:?}");
+        }
+    }
+
+    /// β of the γ₂ condition per inner axis (z, φ, θ, ψ), m/s³ and rad/s³: the bound on the
+    /// rate of the STA's perturbation for the shipped gains, the reference vehicle and the
+    /// worst shipped fault (the total losses of `launch/scenarios/total-loss.toml`), outside
+    /// the first 0.5 s after each loss. Measured, not derived: the largest |ρ̇| of that flight
+    /// (octo sim, sta, seed 1, every frame from 5 s) is 0.93, 6.57, 6.58 and 0.79; these are
+    /// 2× that, the bound `tests/paper_results.rs` holds the flight to (its `STA_BETA`; keep
+    /// the two equal).
+    const BETA: [f64; 4] = [1.9, 13.2, 13.2, 1.6];
+
+    /// Proves the shipped γ₂ exceeds β (the second STA condition, γ₂ > β) on every inner axis,
+    /// outside the first 0.5 s after a total loss; see the module documentation for inside.
+    #[test]
+    fn gamma2_exceeds_the_perturbation_rate_bound() {
+        for (axis, (g, beta)) in Gains::default().sta.iter().zip(BETA).enumerate() {
+            assert!(
+                g.gamma2 > beta,
+                "axis {axis}: γ₂ = {} ≤ β = {beta}",
+                g.gamma2
+            );
         }
     }
 }

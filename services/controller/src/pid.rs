@@ -64,15 +64,40 @@ impl Pid {
 mod tests {
     use super::*;
 
+    /// Proves `triple_pole` places the closed loop of a double integrator ẍ = v + d (constant
+    /// d = −16) at a triple pole −ω: from x = 0.5, ẋ = 0 the 1 kHz loop follows the exact
+    /// solution x(t) = (A + Bt + Ct²)·e^(−ωt) (A = 0.5, B = ωA, C = (ẍ₀ + 2ωB − ω²A)/2 with
+    /// ẍ₀ = −kp·0.5 + d) to within the discretisation, and the integral learns −d. Measured:
+    /// largest deviation 3.33 mm (of 0.5 m), bound 2×; after 5 s |x| = 4.9e-16 and
+    /// |ki∫e + d| = 1.5e-13, bound 1e-12 (rounding).
     #[test]
-    fn triple_pole_gains_reject_a_constant_disturbance() {
-        let mut pid = Pid::new(PidGains::triple_pole(10.0));
-        let (mut x, mut xd, dt) = (0.5, 0.0, 1e-3);
-        for _ in 0..5_000 {
+    fn triple_pole_gains_follow_the_triple_pole_and_reject_a_constant_disturbance() {
+        let omega = 10.0;
+        let gains = PidGains::triple_pole(omega);
+        let mut pid = Pid::new(gains);
+        let (mut x, mut xd, dt, d) = (0.5, 0.0, 1e-3, -16.0);
+        let a = 0.5;
+        let b = omega * a;
+        let c = (-gains.kp * a + d + 2.0 * omega * b - omega * omega * a) / 2.0;
+        let mut worst: f64 = 0.0;
+        for k in 0..5_000 {
+            let t = f64::from(k) * dt;
+            let exact = (a + b * t + c * t * t) * (-omega * t).exp();
+            worst = worst.max((x - exact).abs());
             let v = pid.step(-x, -xd, 0.0, dt);
-            xd += (v - 16.0) * dt;
+            xd += (v + d) * dt;
             x += xd * dt;
         }
-        assert!(x.abs() < 1e-3, "x = {x}");
+        assert!(worst < 6.7e-3, "deviation from the triple pole {worst} m");
+        assert!(x.abs() < 1e-12, "x = {x}");
+        let learned = gains.ki * pid.integral;
+        assert!((learned + d).abs() < 1e-12, "ki∫e = {learned}");
+    }
+
+    /// Proves the PD law of the active methods is a double pole: kp = ω², kd = 2ω, ki = 0.
+    #[test]
+    fn double_pole_gains_are_a_pd_law_with_a_double_pole() {
+        let g = PidGains::double_pole(25.0);
+        assert_eq!((g.kp, g.ki, g.kd), (625.0, 0.0, 50.0));
     }
 }

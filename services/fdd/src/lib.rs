@@ -63,8 +63,9 @@ pub struct DetectorConfig {
 /// seen on each axis over the 400 s fault-free and motor-noise scenarios flown by every FDD
 /// method, rounded up (`cargo run --release --example calibrate_fdd` prints the peaks, all from
 /// the noisy motor; without it the residuals stay below 2e-6 rad because the observer's model
-/// of a healthy vehicle is exact up to integration). `tests/fdd_results.rs` checks the margin
-/// of 3 still holds. Recalibrate when enabling sensor noise.
+/// of a healthy vehicle is exact up to integration). On flights the calibration never saw
+/// (held-out seeds and trajectories, `tests/fdd_flights.rs`) the margin measured 2.7–3.6;
+/// `tests/fdd_results.rs` requires at least 2 there. Recalibrate when enabling sensor noise.
 pub const DEFAULT_THRESHOLDS_RAD: [f64; 3] = [0.0096, 0.0096, 0.00042];
 
 impl Default for DetectorConfig {

@@ -7,6 +7,7 @@ use octo_model::trajectory::TrajectorySpec;
 use octo_plant::{Plant, PlantState};
 use shared_types::scenario::{FaultSpec, Method, SensorNoise};
 
+/// Proves `lyapunov_2x2` solves Aᵀ P + P A = −I with P positive definite.
 #[test]
 fn lyapunov_solution_satisfies_the_equation() {
     let (k1, k2) = riccati_gains(7.0);
@@ -17,6 +18,7 @@ fn lyapunov_solution_satisfies_the_equation() {
     assert!(p.symmetric_eigenvalues().min() > 0.0);
 }
 
+/// Proves the observer gains (k₁, k₂) = (√2·ω, ω²) are the steady-state Riccati gains.
 #[test]
 fn riccati_gains_solve_the_observer_riccati_equation() {
     // A P + P Aᵀ − P Cᵀ C P / r + diag(0, q) = 0 with ω⁴ = q / r.
@@ -34,6 +36,8 @@ fn riccati_gains_solve_the_observer_riccati_equation() {
     assert!(are.norm() < 1e-9 * q, "{are}");
 }
 
+/// Proves the shipped attitude bandwidth meets Thau's condition for the gyroscopic terms'
+/// Lipschitz constant over the flight envelope.
 #[test]
 fn default_gains_meet_thaus_condition_over_the_flight_envelope() {
     // Envelope: body rates up to 2 rad/s (tests/fdd_results.rs checks the total-loss flights
@@ -44,6 +48,7 @@ fn default_gains_meet_thaus_condition_over_the_flight_envelope() {
     assert!(gamma < bound, "Lipschitz {gamma} vs bound {bound}");
 }
 
+/// Proves isolation names the motor whose Table II row the residual signs match, for all 8.
 #[test]
 fn isolation_picks_the_motor_whose_table_ii_row_matches() {
     let d = FaultDetector::new(VehicleParams::default(), DetectorConfig::default());
@@ -54,8 +59,9 @@ fn isolation_picks_the_motor_whose_table_ii_row_matches() {
     }
 }
 
-/// Hover under the STA with fixed allocation, fail one motor, and check the detector names
-/// it — for all eight.
+/// Proves a total loss of each of the eight motors, in hover under the STA with fixed
+/// allocation, is isolated as that motor and no other, after the fault. Measured: every motor
+/// isolated at frame 548, 48 frames after the loss; bound 2× the delay.
 #[test]
 fn every_motor_failing_in_closed_loop_hover_is_isolated() {
     let params = VehicleParams::default();
@@ -91,26 +97,92 @@ fn every_motor_failing_in_closed_loop_hover_is_isolated() {
             "motor {motor} isolated as mask {mask:#010b}"
         );
         assert!(frame >= 500, "detected before the fault");
+        assert!(frame < 500 + 96, "motor {motor} isolated at frame {frame}");
     }
 }
 
+/// Rotor commands that set the vehicle, from hover, rolling, pitching and yawing at once: the
+/// clockwise rotors 60 rad/s faster and the counter-clockwise ones 60 rad/s slower (yaw),
+/// the left rotors (y > 0) 3 rad/s up and the right ones 3 rad/s down (roll), the rear ones
+/// 1.5 rad/s up and the front ones 1.5 rad/s down (pitch). Open loop, over 1.2 s the body rates grow to about
+/// (0.97, 1.24, 1.26) rad/s — inside the 2 rad/s envelope of the Thau condition — and the
+/// vehicle tilts by 0.87 rad in roll and yaws by 0.93 rad, so the gyroscopic coupling and
+/// the Euler kinematics W(η) matter.
+fn tumbling_commands(params: &VehicleParams, hover_rad_s: f64) -> [f64; 8] {
+    std::array::from_fn(|i| {
+        let [x, y] = params.rotor_position_m(i);
+        hover_rad_s + 60.0 * octo_model::params::ROTORS[i].spin.yaw_torque_sign() + 3.0 * y.signum()
+            - 1.5 * x.signum()
+    })
+}
+
+/// Largest |a − b| over three components.
+fn largest_difference(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0, f64::max)
+}
+
+/// Proves the observer converges on a vehicle that moves: started from a wrong estimate
+/// (attitude off by 0.05 rad, body rates by 0.5 rad/s, velocity by 0.3 m/s) on the tumbling
+/// vehicle of [`tumbling_commands`], its estimate reaches the true state and stays there while
+/// the rates grow, and a detector started on the true state raises nothing. Fails if the
+/// observer's model were wrong (checked by breaking it): a mis-signed or missing gyroscopic
+/// term leaves an attitude error of 3.9e-3 or 1.8e-3 rad, Euler kinematics taken as η̇ = ω
+/// 7.1e-3 rad, a thrust direction that ignores the attitude a velocity error of 1.26 m/s.
+/// Measured: over 0.6–1.2 s attitude error 5.05e-6 rad and body-rate error 1.25e-3
+/// rad/s, at 1.2 s velocity error 1.08e-3 m/s (the slower position channel); the detector's
+/// largest |residual| 1.01e-5 rad (its thresholds: 9.6e-3, 4.2e-4). Bounds 2×.
 #[test]
-fn no_detection_in_fault_free_open_loop_hover() {
+fn the_observer_converges_from_a_wrong_start_on_a_tumbling_vehicle() {
     let params = VehicleParams::default();
     let init = PlantState::at_rest_in_hover(&params, [0.0, 0.0, 50.0]);
-    let hover = init.rotor_speed_rad_s;
+    let cmd = tumbling_commands(&params, init.rotor_speed_rad_s[0]);
     let mut plant = Plant::new(params, init, &[], SensorNoise::default(), 0).unwrap();
-    let mut fdd = FaultDetector::new(params, DetectorConfig::default());
-    for _ in 0..5000 {
-        let e = fdd.step(&plant.measure(), FRAME_PERIOD_S);
-        assert_eq!(e.failed_mask, 0);
-        assert!(
-            e.residual_rad.iter().all(|r| r.abs() < 1e-6),
-            "{:?}",
-            e.residual_rad
-        );
-        plant.step(&hover);
+    let healthy = [1.0; 8];
+    let mut observer = ThauObserver::new(params, ObserverGains::default());
+    let mut detector = FaultDetector::new(params, DetectorConfig::default());
+    let mut wrong = plant.measure();
+    detector.step(&wrong, FRAME_PERIOD_S);
+    wrong.attitude_rad = [0.05, -0.04, 0.03];
+    wrong.body_rate_rad_s = [0.5, -0.4, 0.3];
+    wrong.velocity_m_s = [0.3, -0.2, 0.1];
+    observer.step(&wrong, &healthy, FRAME_PERIOD_S);
+    plant.step(&cmd);
+    let (mut attitude, mut rate, mut residual) = (0.0f64, 0.0f64, 0.0f64);
+    let mut velocity = 0.0;
+    let mut first_error = 0.0;
+    for k in 1..1200 {
+        let y = plant.measure();
+        observer.step(&y, &healthy, FRAME_PERIOD_S);
+        let e = detector.step(&y, FRAME_PERIOD_S);
+        assert_eq!(e.failed_mask, 0, "frame {k}: {e:?}");
+        residual = residual.max(e.residual_rad.iter().map(|r| r.abs()).fold(0.0, f64::max));
+        let x = observer.state();
+        if k == 1 {
+            first_error = largest_difference(&x.attitude_rad, &y.attitude_rad);
+        }
+        if k >= 600 {
+            attitude = attitude.max(largest_difference(&x.attitude_rad, &y.attitude_rad));
+            rate = rate.max(largest_difference(&x.body_rate_rad_s, &y.body_rate_rad_s));
+        }
+        velocity = largest_difference(&x.velocity_m_s, &y.velocity_m_s);
+        plant.step(&cmd);
     }
+    let y = plant.measure();
+    assert!(first_error > 0.04, "started wrong: {first_error}");
+    assert!(
+        y.body_rate_rad_s
+            .iter()
+            .all(|r| r.abs() < ENVELOPE_RATE_RAD_S)
+    );
+    assert!(
+        y.body_rate_rad_s.iter().all(|r| r.abs() > 0.9),
+        "{:?}",
+        y.body_rate_rad_s
+    );
+    assert!(attitude < 1.0e-5, "attitude error {attitude} rad");
+    assert!(rate < 2.5e-3, "body-rate error {rate} rad/s");
+    assert!(velocity < 2.2e-3, "velocity error {velocity} m/s");
+    assert!(residual < 2.0e-5, "detector residual {residual} rad");
 }
 
 /// Flies the fault-free helix (STA, fixed allocation) for `frames` frames, with a total loss of
@@ -161,6 +233,8 @@ fn fly_with_gaps(
     None
 }
 
+/// Proves frames skipped as in real time (a 150-frame gap in the take-off, a 40-frame gap,
+/// two of every seven frames for a second) raise no residual above its threshold.
 #[test]
 fn skipped_frames_raise_no_false_alarm() {
     // One gap of 150 frames during the take-off (a host stall while the plant catches up),
@@ -175,6 +249,10 @@ fn skipped_frames_raise_no_false_alarm() {
     assert_eq!(fly_with_gaps(12_000, None, seen, true), None);
 }
 
+/// Proves a fault after skipped frames, or beginning inside a long gap, is isolated as the
+/// right motor, after the fault and after the gap. Measured: motor 6 after the gaps at frame
+/// 3048 (48 after the loss); motors 1, 4, 6, 7 failing inside the gap at frames 3138–3139
+/// (38–39 after it ends); bounds 2× the delays.
 #[test]
 fn a_fault_after_skipped_frames_is_still_isolated() {
     let skipped =
@@ -183,6 +261,7 @@ fn a_fault_after_skipped_frames_is_still_isolated() {
     let (mask, frame) = fly_with_gaps(12_000, Some((6, 3.0)), seen, false).expect("not detected");
     assert_eq!(mask, 1 << 5);
     assert!(frame >= 3000, "{frame}");
+    assert!(frame < 3000 + 96, "{frame}");
     // A fault that begins inside a long gap is found after it, as the right motor.
     for motor in [1, 4, 6, 7] {
         let skipped = |k: u64| (2950..3100).contains(&k);
@@ -190,5 +269,6 @@ fn a_fault_after_skipped_frames_is_still_isolated() {
             .unwrap_or_else(|| panic!("motor {motor} not detected"));
         assert_eq!(mask, 1 << (motor - 1), "motor {motor}");
         assert!(frame >= 3100, "{frame}");
+        assert!(frame < 3100 + 78, "motor {motor}: {frame}");
     }
 }
