@@ -31,6 +31,7 @@
 //! (pure libraries); the definitions shared by every run (scenario, parameters, messages,
 //! metrics, summary, run folder) in `shared-types`.
 
+pub mod calibrate;
 pub mod campaign;
 pub mod cli;
 pub mod compare;

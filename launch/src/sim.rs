@@ -87,6 +87,17 @@ pub fn simulate_flight_with(
     method: Method,
     config: &SimConfig,
 ) -> Result<SimResult, SimError> {
+    simulate_flight_inspecting(flight, method, config, |_| {})
+}
+
+/// [`simulate_flight_with`], handing every frame's fault estimate to `inspect` (the FDD
+/// calibration reads the residual of every frame, not only the time series' rows).
+pub fn simulate_flight_inspecting(
+    flight: &Flight,
+    method: Method,
+    config: &SimConfig,
+    mut inspect: impl FnMut(&FaultEstimate),
+) -> Result<SimResult, SimError> {
     let scenario = &flight.scenario;
     let params = scenario.vehicle;
     let mut plant = Plant::for_flight(flight)?;
@@ -114,6 +125,7 @@ pub fn simulate_flight_with(
         if let Some(fdd) = fdd.as_mut() {
             estimate = fdd.step(&measured, FRAME_PERIOD_S);
             cost_ns[2] += t2.elapsed().as_nanos();
+            inspect(&estimate);
         }
         let t3 = Instant::now();
         let cmd = allocator.allocate(u.thrust_n, &u.torque_n_m, &estimate);

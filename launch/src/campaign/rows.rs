@@ -37,7 +37,7 @@ pub const FLIGHT_COLUMNS: [&str; 19] = [
 ];
 
 /// Columns of `faults.csv`, in order.
-pub const FAULT_COLUMNS: [&str; 15] = [
+pub const FAULT_COLUMNS: [&str; 19] = [
     "scenario",
     "method",
     "flight",
@@ -53,6 +53,10 @@ pub const FAULT_COLUMNS: [&str; 15] = [
     "noise_sigma_rad_s",
     "detectable",
     "struck",
+    "isolated_s",
+    "withheld",
+    "isolation_confidence",
+    "loss_estimate",
 ];
 
 /// One flight of a campaign: a line of `flights.csv`.
@@ -123,6 +127,14 @@ pub struct FaultRow {
     pub detectable: bool,
     /// True when the fault started before the flight ended (a crash may end it first).
     pub struck: bool,
+    /// When the FDD isolated a motor (or withheld the isolation) for this fault, s.
+    pub isolated_s: Option<f64>,
+    /// True when the FDD withheld the isolation: it reported the pair ("motor 1 or 2").
+    pub withheld: bool,
+    /// The FDD's probability that its upper/lower choice was right.
+    pub isolation_confidence: Option<f64>,
+    /// The FDD's estimate ε̂ of the loss.
+    pub loss_estimate: Option<f64>,
 }
 
 impl FaultRow {
@@ -162,6 +174,10 @@ pub fn rows_of(summary: &Summary, method: Method, k: u64) -> (FlightRow, Vec<Fau
                 noise_sigma_rad_s: f.noise_sigma_rad_s,
                 detectable: fault.removes_thrust(),
                 struck: fault.start_frame() < summary.steps,
+                isolated_s: f.isolated_s,
+                withheld: f.withheld_motors.is_some(),
+                isolation_confidence: f.isolation_confidence,
+                loss_estimate: f.loss_estimate,
             }
         })
         .collect();
@@ -299,6 +315,10 @@ mod tests {
             noise_sigma_rad_s: None,
             detectable: true,
             struck: true,
+            isolated_s: Some(7.412),
+            withheld: false,
+            isolation_confidence: Some(0.997),
+            loss_estimate: Some(0.968_123_456_789),
         }
     }
 

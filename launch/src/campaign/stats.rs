@@ -724,6 +724,10 @@ mod tests {
             noise_sigma_rad_s: None,
             detectable: true,
             struck: true,
+            isolated_s: isolated.map(|_| 1.0 + delay),
+            withheld: false,
+            isolation_confidence: isolated.map(|_| 1.0),
+            loss_estimate: isolated.map(|_| 1.0),
         }
     }
 

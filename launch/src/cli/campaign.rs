@@ -224,6 +224,20 @@ fn print_result(file: &CampaignFile, out: &std::path::Path, json: bool) -> Resul
     Ok(())
 }
 
+/// Refuses the campaign seeds the shipped FDD calibration was chosen and judged on: an
+/// evaluation must fly worlds the calibration never saw.
+fn held_out(seed: u64) -> Result<(), CliError> {
+    let p = &octo_fdd::calibration::calibrated().provenance;
+    if seed == p.campaign_seed || seed == p.holdout_seed {
+        return Err(CliError::bad_input(format!(
+            "--seed {seed} is a seed of the FDD calibration (calibration {}, held-out {}; \
+             services/fdd/calibration.toml): an evaluation campaign must fly other worlds",
+            p.campaign_seed, p.holdout_seed
+        )));
+    }
+    Ok(())
+}
+
 /// Validates everything (scenarios, methods, flights, shard, `--out`) before writing
 /// anything, flies the campaign, writes the folder. Interrupted (SIGINT/SIGTERM): the flights
 /// not started are skipped, the finished ones written, campaign.json says `complete: false`,
@@ -232,6 +246,7 @@ fn run_fly(args: FlyArgs) -> Result<(), CliError> {
     let (Some(flights), Some(out)) = (args.flights, args.out.clone()) else {
         return Err(CliError::bad_input("--flights and --out are required"));
     };
+    held_out(args.seed)?;
     let jobs = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
     });

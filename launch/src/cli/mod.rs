@@ -8,6 +8,7 @@
 //! [`alloc_table`]; [`error`] holds [`CliError`].
 
 pub mod alloc_table;
+pub mod calibrate;
 pub mod campaign;
 pub mod compare;
 pub mod diff;
@@ -25,6 +26,7 @@ use clap::{Parser, Subcommand};
 use shared_types::scenario::{Method, Scenario};
 
 pub use alloc_table::AllocTableArgs;
+pub use calibrate::CalibrateArgs;
 pub use campaign::CampaignArgs;
 pub use compare::CompareArgs;
 pub use diff::DiffArgs;
@@ -51,6 +53,10 @@ pub struct Cli {
 pub enum Command {
     /// Run a scenario in-process (one process, as fast as possible: the reference result).
     Sim(SimArgs),
+    /// Choose the FDD thresholds on calibration flights of the realistic world and judge them
+    /// on held-out worlds (a ROC over the threshold factor); writes
+    /// services/fdd/calibration.toml (compiled into the FDD) and docs/fdd-calibration.md.
+    CalibrateFdd(CalibrateArgs),
     /// Run a scenario multi-process: plant, controller, FDD and allocator as separate
     /// processes over iceoryx2 shared memory, under the supervisor.
     Run(RunArgs),
@@ -134,6 +140,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Compare(args) => compare::run_compare(args),
         Command::Campaign(args) => campaign::run_campaign(args),
         Command::AllocTable(args) => alloc_table::run_alloc_table(args),
+        Command::CalibrateFdd(args) => calibrate::run_calibrate(args),
         Command::Diff(args) => diff::run_diff(args),
         Command::Inject(args) => inject::run_inject(args),
         Command::Monitor(args) => monitor::run_monitor(args),

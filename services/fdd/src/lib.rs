@@ -2,23 +2,23 @@
 //! eqs. 24–26) and a detector that turns its residuals into a fault estimate.
 //!
 //! May depend on: `octo-model` (B, Table II), `shared-types` (without `zero-copy`),
-//! `nalgebra`, `serde`. No transport, no runtime, no other stage's crate; the process
-//! `octo-fdd` lives in `process/`.
+//! `nalgebra`, `serde`, `toml` (the calibration file). No transport, no runtime, no other
+//! stage's crate; the process `octo-fdd` lives in `process/`.
 //!
 //! # Layout
 //! - [`observer`]: the Thau observer, its Riccati gain design and the Lipschitz check.
-//! - [`FaultDetector`]: thresholds with a persistence window, isolation by the residual sign
-//!   pattern of the paper's Table II (derived from B, see
-//!   `octo_model::effectiveness::residual_sign_table`), and re-arming on the new baseline after each isolation, so successive faults are found one
-//!   after another.
+//! - [`calibration`]: the reviewed calibration file (`services/fdd/calibration.toml`, written by
+//!   `octo calibrate-fdd`) the default thresholds come from.
+//! - [`FaultDetector`]: detection, isolation and loss estimation (its doc gives the cycle).
 //!
 //! Pure library: samples in, estimates out; no clock, no I/O, no allocation per frame.
 
 #![forbid(unsafe_code)]
 
+pub mod calibration;
 pub mod observer;
 
-use octo_model::effectiveness::residual_sign_table;
+use octo_model::effectiveness::{EffectivenessMatrix, residual_sign_table};
 use octo_model::params::VehicleParams;
 use octo_model::{FrameGap, ROTOR_COUNT};
 use serde::{Deserialize, Serialize};
@@ -36,47 +36,76 @@ pub const ENVELOPE_RATE_RAD_S: f64 = 2.0;
 pub struct DetectorConfig {
     /// Observer bandwidths.
     pub observer: ObserverGains,
-    /// Thresholds on |r − baseline| for roll, pitch, yaw, rad. See [`DEFAULT_THRESHOLDS_RAD`].
+    /// Thresholds on the filtered |r − baseline| for roll, pitch, yaw, rad (yaw is not used to
+    /// detect). Default: the calibration file's ([`calibration::calibrated`]).
     pub threshold_rad: [f64; 3],
-    /// Roll or pitch residual must stay above its threshold this many consecutive samples
-    /// (frames, unless the stage skipped some in real time).
+    /// Roll or pitch filtered residual must stay above its threshold this many consecutive
+    /// samples (frames, unless the stage skipped some in real time).
     pub persistence_frames: u32,
-    /// After roll/pitch confirm a fault, wait at most this many frames for the (weak) yaw
-    /// residual to cross its threshold before isolating on its sign anyway.
-    pub yaw_wait_frames: u32,
+    /// Frames from the start of the flight before the detector arms: the take-off, while the
+    /// observer converges from its first sample and the vehicle leaves the ground (autopilots
+    /// hold their failure detectors until airborne too). The baseline and the noise estimate
+    /// adapt meanwhile.
+    pub arming_frames: u64,
+    /// Time constant of the first-order filter on the residual the thresholds are compared
+    /// with, s: the residual's noise is the attitude noise high-passed by the observer, a loss
+    /// a step through the observer's 25 rad/s dynamics, so a short filter removes most of the
+    /// first and little of the second.
+    pub residual_filter_time_constant_s: f64,
     /// Time constant of the baseline that follows slow residual offsets while armed (an
-    /// undetected small loss, a drift), s.
+    /// undetected small loss, a model mismatch, a drift), s.
     pub baseline_time_constant_s: f64,
-    /// After an isolation, frames to wait for the observer to settle on the new fault model
-    /// before taking the residual as the new baseline and re-arming.
+    /// Time constant of the loss estimate's adaptation (the estimate is driven until the
+    /// roll/pitch residual it leaves is zero), s. Slower than the observer (1/25 s) so the loop
+    /// keeps its margin.
+    pub loss_adaptation_time_constant_s: f64,
+    /// A suspicion whose estimated loss is still below this after `retract_after_frames` is
+    /// withdrawn (a transient, not a failure): the health is restored, nothing is declared.
+    pub min_loss: f64,
+    /// Frames after a detection before a suspicion may be withdrawn.
+    pub retract_after_frames: u32,
+    /// Probability the upper/lower decision must reach before one rotor of the pair is
+    /// declared; below it after `resolve_max_frames` the isolation is withheld.
+    pub isolation_confidence: f64,
+    /// Frames of yaw evidence gathered at least before the upper/lower decision.
+    pub resolve_min_frames: u32,
+    /// Frames of yaw evidence gathered at most; then the isolation is withheld ("1 or 2").
+    pub resolve_max_frames: u32,
+    /// How many consecutive frames of the yaw residual's noise count as one independent
+    /// sample in the decision's noise model (the residual's noise is not white).
+    pub noise_correlation_frames: f64,
+    /// Smallest yaw-residual noise the decision assumes, rad (the noise is estimated while
+    /// armed; this keeps a noise-free world from claiming infinite confidence).
+    pub min_yaw_noise_rad: f64,
+    /// After an isolation, frames the loss estimate keeps adapting before the residual becomes
+    /// the new baseline and the detector re-arms.
     pub settle_frames: u32,
     /// Frames that may be missing between two samples (a stage that fell behind in real time
     /// takes the newest sample) and still be integrated over as one step.
     pub max_bridged_gap_frames: u32,
     /// After a longer gap the observer restarts on the measurement and decisions are held
-    /// this many frames (the baseline is kept). A confirmation in progress is dropped: a fault
-    /// keeps its residual after the restart and is confirmed again.
+    /// this many frames (the baseline is kept). A suspicion in progress is kept.
     pub resync_frames: u32,
 }
-
-/// Residual thresholds, rad. Chosen from fault-free flights: three times the largest residual
-/// seen on each axis over the 400 s fault-free and motor-noise scenarios flown by every FDD
-/// method, rounded up (`cargo run --release --example calibrate_fdd` prints the peaks, all from
-/// the noisy motor; without it the residuals stay below 2e-6 rad because the observer's model
-/// of a healthy vehicle is exact up to integration). On flights the calibration never saw
-/// (held-out seeds and trajectories, `tests/fdd_flights.rs`) the margin measured 2.7–3.6;
-/// `tests/fdd_results.rs` requires at least 2 there. Recalibrate when enabling sensor noise.
-pub const DEFAULT_THRESHOLDS_RAD: [f64; 3] = [0.0096, 0.0096, 0.00042];
 
 impl Default for DetectorConfig {
     fn default() -> Self {
         Self {
             observer: ObserverGains::default(),
-            threshold_rad: DEFAULT_THRESHOLDS_RAD,
-            persistence_frames: 10,
-            yaw_wait_frames: 150,
+            threshold_rad: calibration::calibrated().detector.threshold_rad,
+            persistence_frames: calibration::calibrated().detector.persistence_frames,
+            arming_frames: 1000,
+            residual_filter_time_constant_s: 0.01,
             baseline_time_constant_s: 5.0,
-            settle_frames: 300,
+            loss_adaptation_time_constant_s: 0.1,
+            min_loss: 0.1,
+            retract_after_frames: 150,
+            isolation_confidence: 0.99,
+            resolve_min_frames: 30,
+            resolve_max_frames: 2000,
+            noise_correlation_frames: 20.0,
+            min_yaw_noise_rad: 1e-5,
+            settle_frames: 500,
             max_bridged_gap_frames: 4,
             resync_frames: 25,
         }
@@ -88,47 +117,103 @@ impl Default for DetectorConfig {
 enum Phase {
     /// Watching for a roll/pitch residual above threshold; counts consecutive frames.
     Armed { above: u32 },
-    /// Roll/pitch confirmed a fault at `since`; waiting for the yaw residual's sign.
-    Confirming { since: u64, below: u32 },
-    /// A motor was just isolated at `since`; the observer settles on the new fault model.
+    /// A fault was detected on a coaxial pair; its loss is shared between the two while the
+    /// yaw evidence accumulates.
+    Resolving,
+    /// A motor was isolated (or the isolation withheld) at `since`; the loss estimate adapts.
     Settling { since: u64 },
     /// The observer restarted after a gap in the samples; no decision before `until`.
     Resync { until: u64 },
 }
 
-/// The detector: observer, baseline, thresholds, isolation, health estimate.
+/// The fault being worked on: the candidate motors, their health before it, its estimated
+/// loss and the yaw evidence.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Track {
+    /// Candidate motors (0-based): the pair, or one motor when its partner is out.
+    motors: [usize; 2],
+    count: usize,
+    /// Health of each candidate before this fault.
+    prior: [f64; 2],
+    /// Estimated loss ε̂ of this fault (shared between the candidates while two remain).
+    loss: f64,
+    /// Σ yaw residual since the detection, rad, and the number of frames summed.
+    yaw_sum_rad: f64,
+    frames: u32,
+}
+
+/// The detector: observer, baseline, thresholds, isolation, loss estimate.
 ///
-/// Cycle: **armed** — the baseline follows slow offsets of the residual; a roll or pitch
-/// residual (minus baseline) above threshold for `persistence_frames` moves to
-/// **confirming** — the baseline freezes; as soon as the yaw residual also crosses its
-/// threshold (or after `yaw_wait_frames`) the motor whose Table II pattern best matches is
-/// declared failed (health 0, in the observer's model too) and the detector goes to
-/// **settling** — after `settle_frames` the residual, now explained by the new fault model,
-/// becomes the new baseline and the detector re-arms for the next fault.
+/// Cycle:
+/// - **armed** — the baseline follows slow offsets of the residual and the residual's noise is
+///   estimated; a filtered roll or pitch residual (minus baseline) above threshold for
+///   `persistence_frames` is a **detection**. Its roll/pitch direction names the coaxial pair
+///   (each arm's rotors push at the same point, so roll and pitch cannot tell them apart).
+/// - **resolving** — the pair's loss is shared between its two rotors (health 1 − ε̂/2 each, in
+///   the observer's model and in the estimate the allocator reads, the pair in `suspect_mask`),
+///   ε̂ adapts until the roll/pitch residual is explained, and the yaw residual — where the
+///   rotors differ, spinning in opposite directions — is summed. When its mean makes one rotor
+///   the failed one with probability ≥ `isolation_confidence` (after `resolve_min_frames`), that
+///   rotor is **isolated** with the whole ε̂; after `resolve_max_frames` without it, the
+///   isolation is **withheld** (the pair in `withheld_mask`, the loss stays shared). A
+///   suspicion whose ε̂ stays below `min_loss` is withdrawn.
+/// - **settling** — ε̂ keeps adapting for `settle_frames`; then the residual becomes the new
+///   baseline and the detector re-arms for the next fault. A declaration whose ε̂ has fallen
+///   under `min_loss` by then is withdrawn (the motor's bit cleared, its health restored).
 #[derive(Debug, Clone)]
 pub struct FaultDetector {
     config: DetectorConfig,
     observer: ThauObserver,
+    b: EffectivenessMatrix,
     signs: [[i8; 3]; ROTOR_COUNT],
+    /// 1/(I·k₂) per axis: the observer's steady residual per unit torque mismatch, rad/(N·m).
+    residual_per_torque: [f64; 3],
+    /// Smallest squared speed at which a rotor's loss is observable, rad²/s²: below it (an
+    /// allocator that stopped using the rotor) the estimate holds.
+    observable_sq_rad2_s2: f64,
     health: [f64; ROTOR_COUNT],
     failed_mask: u8,
+    suspect_mask: u8,
+    withheld_mask: u8,
     detected_frame: u64,
+    confidence: f64,
     baseline: [f64; 3],
+    filtered: [f64; 3],
+    noise_var: [f64; 3],
+    track: Option<Track>,
     phase: Phase,
     gap: FrameGap,
+}
+
+/// Logistic function: the probability of a log-likelihood ratio.
+fn probability(llr: f64) -> f64 {
+    1.0 / (1.0 + (-llr).exp())
 }
 
 impl FaultDetector {
     /// A detector for `params`.
     pub fn new(params: VehicleParams, config: DetectorConfig) -> Self {
+        let b = octo_model::effectiveness::effectiveness_matrix(&params);
+        let (_, k2) = observer::riccati_gains(config.observer.attitude_omega_rad_s);
         Self {
             config,
             observer: ThauObserver::new(params, config.observer),
-            signs: residual_sign_table(&octo_model::effectiveness::effectiveness_matrix(&params)),
+            b,
+            signs: residual_sign_table(&b),
+            residual_per_torque: params.inertia_kg_m2.map(|i| 1.0 / (i * k2)),
+            observable_sq_rad2_s2: (OBSERVABLE_SPEED_FRACTION
+                * params.hover_rotor_speed_rad_s(ROTOR_COUNT))
+            .powi(2),
             health: [1.0; ROTOR_COUNT],
             failed_mask: 0,
+            suspect_mask: 0,
+            withheld_mask: 0,
             detected_frame: NOT_DETECTED,
+            confidence: 0.0,
             baseline: [0.0; 3],
+            filtered: [0.0; 3],
+            noise_var: [0.0; 3],
+            track: None,
             phase: Phase::Armed { above: 0 },
             gap: FrameGap::default(),
         }
@@ -139,8 +224,14 @@ impl FaultDetector {
         self.failed_mask
     }
 
+    /// The current health estimate (1 − ε̂ per motor).
+    pub fn health(&self) -> &[f64; ROTOR_COUNT] {
+        &self.health
+    }
+
     /// The healthy motor whose Table II pattern best matches the residuals (normalised by the
-    /// thresholds), 0-based, or `None` when every motor is already declared failed.
+    /// thresholds), 0-based, or `None` when every motor is already declared failed. The
+    /// paper's isolation rule, kept as the reference the tests compare with.
     pub fn isolate(&self, residual_rad: &[f64; 3]) -> Option<usize> {
         let th = self.config.threshold_rad;
         let normalised: [f64; 3] = std::array::from_fn(|k| residual_rad[k] / th[k]);
@@ -156,8 +247,154 @@ impl FaultDetector {
             .map(|(i, _)| i)
     }
 
+    /// The steady residual (roll, pitch, yaw) a unit loss of motor `i` leaves at squared speed
+    /// `sq`: r = −ε·g with g = B_τ,i·Ω²/(I·k₂).
+    fn unit_residual(&self, i: usize, sq: f64) -> [f64; 3] {
+        std::array::from_fn(|k| self.b[(k + 1, i)] * sq * self.residual_per_torque[k])
+    }
+
+    /// The coaxial pair whose roll/pitch direction best explains `r` (0-based upper motor),
+    /// among pairs with a motor not yet wholly failed.
+    fn pair_of(&self, r: &[f64; 3]) -> Option<usize> {
+        let th = self.config.threshold_rad;
+        (0..ROTOR_COUNT)
+            .step_by(2)
+            .filter(|&i| self.health[i] > 0.0 || self.health[i + 1] > 0.0)
+            .map(|i| {
+                let g = self.unit_residual(i, 1.0);
+                let (gx, gy) = (g[0] / th[0], g[1] / th[1]);
+                let norm = (gx * gx + gy * gy).sqrt().max(f64::MIN_POSITIVE);
+                (i, -(r[0] / th[0] * gx + r[1] / th[1] * gy) / norm)
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
+    }
+
+    /// The loss mismatch ε − ε̂ the roll/pitch residual `r` implies for `track` (least squares
+    /// on the unit residual at the candidates' mean squared speed), or `None` when the
+    /// candidates do not spin.
+    fn loss_mismatch(
+        &self,
+        track: &Track,
+        r: &[f64; 3],
+        speed: &[f64; ROTOR_COUNT],
+    ) -> Option<f64> {
+        let candidates = &track.motors[..track.count];
+        if candidates
+            .iter()
+            .any(|&i| speed[i] * speed[i] < self.observable_sq_rad2_s2)
+        {
+            return None;
+        }
+        let sq = candidates.iter().map(|&i| speed[i] * speed[i]).sum::<f64>() / track.count as f64;
+        let g = self.unit_residual(track.motors[0], sq);
+        let gg = g[0] * g[0] + g[1] * g[1];
+        (gg > 0.0).then(|| -(r[0] * g[0] + r[1] * g[1]) / gg)
+    }
+
+    /// Writes `track`'s loss into the health of its candidates.
+    fn apply(&mut self, track: &Track) {
+        let share = track.loss / track.count as f64;
+        for (&i, &prior) in track.motors[..track.count].iter().zip(&track.prior) {
+            self.health[i] = (prior - share).max(0.0);
+        }
+    }
+
+    /// Starts working on a fault detected at `frame` with filtered residual `rf`.
+    fn detect(&mut self, frame: u64, rf: &[f64; 3], speed: &[f64; ROTOR_COUNT]) -> Phase {
+        let Some(upper) = self.pair_of(rf) else {
+            return Phase::Armed { above: 0 };
+        };
+        let (motors, count) = match (self.health[upper] > 0.0, self.health[upper + 1] > 0.0) {
+            (true, true) => ([upper, upper + 1], 2),
+            (true, false) => ([upper, upper], 1),
+            _ => ([upper + 1, upper + 1], 1),
+        };
+        let mut track = Track {
+            motors,
+            count,
+            prior: [self.health[motors[0]], self.health[motors[1]]],
+            loss: 0.0,
+            yaw_sum_rad: 0.0,
+            frames: 0,
+        };
+        track.loss = self
+            .loss_mismatch(&track, rf, speed)
+            .unwrap_or(0.0)
+            .clamp(0.0, 1.0);
+        self.detected_frame = frame;
+        self.apply(&track);
+        self.track = Some(track);
+        if count == 1 {
+            self.declare(motors[0], 1.0);
+            Phase::Settling { since: frame }
+        } else {
+            self.suspect_mask |= (1 << motors[0]) | (1 << motors[1]);
+            Phase::Resolving
+        }
+    }
+
+    /// Declares motor `i` failed (isolated) with the given confidence; the track's loss is
+    /// moved onto it alone.
+    fn declare(&mut self, i: usize, confidence: f64) {
+        if let Some(mut t) = self.track {
+            let k = if t.motors[0] == i { 0 } else { 1 };
+            for (&m, &prior) in t.motors[..t.count].iter().zip(&t.prior) {
+                self.health[m] = prior;
+            }
+            t.motors = [i, i];
+            t.prior = [t.prior[k], t.prior[k]];
+            t.count = 1;
+            self.apply(&t);
+            self.track = Some(t);
+        }
+        self.suspect_mask = 0;
+        self.failed_mask |= 1 << i;
+        self.confidence = confidence;
+    }
+
+    /// Withdraws the suspicion: the candidates get their health back, nothing is declared.
+    fn retract(&mut self) {
+        if let Some(t) = self.track.take() {
+            for (&m, &prior) in t.motors[..t.count].iter().zip(&t.prior) {
+                self.health[m] = prior;
+            }
+        }
+        self.suspect_mask = 0;
+    }
+
+    /// Adapts the track's loss on this frame's residual.
+    fn adapt(&mut self, r: &[f64; 3], speed: &[f64; ROTOR_COUNT], step_s: f64) {
+        let Some(mut t) = self.track else { return };
+        if let Some(p) = self.loss_mismatch(&t, r, speed) {
+            let gain = (step_s / self.config.loss_adaptation_time_constant_s).min(1.0);
+            // One frame moves the estimate by at most `gain` (a residual spike is not a loss).
+            t.loss = (t.loss + gain * p.clamp(-1.0, 1.0)).clamp(0.0, 1.0);
+        }
+        t.yaw_sum_rad += r[2];
+        t.frames += 1;
+        self.apply(&t);
+        self.track = Some(t);
+    }
+
+    /// The upper/lower decision on the yaw evidence so far: (more likely motor, its
+    /// probability).
+    fn resolve(&self, t: &Track, speed: &[f64; ROTOR_COUNT]) -> (usize, f64) {
+        let [i, j] = t.motors;
+        let gi = self.unit_residual(i, speed[i] * speed[i])[2];
+        let gj = self.unit_residual(j, speed[j] * speed[j])[2];
+        // Mean yaw residual if i is the failed one (−μ if j is).
+        let mu = -0.5 * t.loss * (gi - gj);
+        let n = f64::from(t.frames.max(1));
+        let mean = t.yaw_sum_rad / n;
+        let sigma2 = self.noise_var[2].max(self.config.min_yaw_noise_rad.powi(2));
+        let var = sigma2 * self.config.noise_correlation_frames.max(1.0) / n;
+        let p_i = probability(2.0 * mean * mu / var);
+        if p_i >= 0.5 { (i, p_i) } else { (j, 1.0 - p_i) }
+    }
+
     /// Takes frame k's state sample, returns the fault estimate of frame k. Its residuals are
-    /// relative to the baseline: what the thresholds are compared with.
+    /// relative to the baseline: what the thresholds are compared with (filtered).
     ///
     /// `dt_s` is the frame period. Frames missing since the previous sample (real time: the
     /// stage fell behind and took the newest) are integrated over as one longer step when at
@@ -169,9 +406,11 @@ impl FaultDetector {
         let gap = self.gap.frames(frame);
         if gap > u64::from(self.config.max_bridged_gap_frames) {
             self.observer.restart();
+            self.filtered = [0.0; 3];
             self.phase = match self.phase {
-                // Still settling on a new fault model: start the settling window again.
+                // Working on a fault: keep it, the observer restarts on the current model.
                 Phase::Settling { .. } => Phase::Settling { since: frame },
+                Phase::Resolving => Phase::Resolving,
                 _ => Phase::Resync {
                     until: frame + u64::from(self.config.resync_frames),
                 },
@@ -179,44 +418,65 @@ impl FaultDetector {
         }
         // The time this step spans: one frame, or a bridged gap (a restart starts anew).
         let step_s = dt_s * gap.min(u64::from(self.config.max_bridged_gap_frames)) as f64;
+        let speed = sample.rotor_speed_rad_s;
         let raw = self.observer.step(sample, &self.health, step_s);
         let r: [f64; 3] = std::array::from_fn(|k| raw[k] - self.baseline[k]);
+        let a = step_s / (self.config.residual_filter_time_constant_s + step_s);
+        for (f, rk) in self.filtered.iter_mut().zip(r) {
+            *f += a * (rk - *f);
+        }
+        let rf = self.filtered;
         let th = self.config.threshold_rad;
-        let roll_pitch_above = r[0].abs() > th[0] || r[1].abs() > th[1];
+        let roll_pitch_above = rf[0].abs() > th[0] || rf[1].abs() > th[1];
         let n = self.config.persistence_frames;
         self.phase = match self.phase {
             Phase::Armed { above } => {
-                let above = if roll_pitch_above { above + 1 } else { 0 };
+                let armed = frame >= self.config.arming_frames;
+                let above = if roll_pitch_above && armed {
+                    above + 1
+                } else {
+                    0
+                };
                 if above == 0 {
                     let gain = (step_s / self.config.baseline_time_constant_s).min(1.0);
-                    for (b, rk) in self.baseline.iter_mut().zip(r) {
-                        *b += gain * rk;
+                    let noise_gain = (step_s / NOISE_TIME_CONSTANT_S).min(1.0);
+                    for k in 0..3 {
+                        self.baseline[k] += gain * r[k];
+                        self.noise_var[k] += noise_gain * (r[k] * r[k] - self.noise_var[k]);
                     }
                 }
-                if above >= n {
-                    Phase::Confirming {
-                        since: frame,
-                        below: 0,
-                    }
+                if above >= n.max(1) {
+                    self.detect(frame, &rf, &speed)
                 } else {
                     Phase::Armed { above }
                 }
             }
-            Phase::Confirming { since, below } => {
-                let below = if roll_pitch_above { 0 } else { below + 1 };
-                let yaw_decided = r[2].abs() > th[2];
-                let waited = frame.saturating_sub(since) >= u64::from(self.config.yaw_wait_frames);
-                if below >= n {
-                    Phase::Armed { above: 0 }
-                } else if yaw_decided || waited {
-                    if let Some(i) = self.isolate(&r) {
-                        self.health[i] = 0.0;
-                        self.failed_mask |= 1 << i;
-                        self.detected_frame = frame;
+            Phase::Resolving => {
+                self.adapt(&r, &speed, step_s);
+                match self.track {
+                    None => Phase::Armed { above: 0 },
+                    Some(t)
+                        if t.frames >= self.config.retract_after_frames
+                            && t.loss < self.config.min_loss =>
+                    {
+                        self.retract();
+                        Phase::Armed { above: 0 }
                     }
-                    Phase::Settling { since: frame }
-                } else {
-                    Phase::Confirming { since, below }
+                    Some(t) if t.frames >= self.config.resolve_min_frames => {
+                        let (motor, p) = self.resolve(&t, &speed);
+                        if p >= self.config.isolation_confidence {
+                            self.declare(motor, p);
+                            Phase::Settling { since: frame }
+                        } else if t.frames >= self.config.resolve_max_frames {
+                            self.suspect_mask = 0;
+                            self.withheld_mask |= (1 << t.motors[0]) | (1 << t.motors[1]);
+                            self.confidence = p;
+                            Phase::Settling { since: frame }
+                        } else {
+                            Phase::Resolving
+                        }
+                    }
+                    Some(_) => Phase::Resolving,
                 }
             }
             Phase::Resync { until } => {
@@ -227,8 +487,26 @@ impl FaultDetector {
                 }
             }
             Phase::Settling { since } => {
+                self.adapt(&r, &speed, step_s);
                 if frame.saturating_sub(since) >= u64::from(self.config.settle_frames) {
-                    self.baseline = raw;
+                    // Declared on a transient after all: the estimate fell back under
+                    // `min_loss`, so the declaration is withdrawn too.
+                    if let Some(t) = self.track
+                        && t.loss < self.config.min_loss
+                    {
+                        for &m in &t.motors[..t.count] {
+                            self.failed_mask &= !(1 << m);
+                            self.withheld_mask &= !(1 << m);
+                        }
+                        self.retract();
+                    }
+                    // The adapted model explains the fault: what remains (filtered, so not a
+                    // noise sample) is the new baseline.
+                    self.track = None;
+                    for (b, f) in self.baseline.iter_mut().zip(rf) {
+                        *b += f;
+                    }
+                    self.filtered = [0.0; 3];
                     Phase::Armed { above: 0 }
                 } else {
                     Phase::Settling { since }
@@ -241,14 +519,24 @@ impl FaultDetector {
                 sim_time_s: sample.header.sim_time_s,
                 ..sample.header
             },
-            residual_rad: r,
+            residual_rad: rf,
             threshold_rad: th,
             health: self.health,
             failed_mask: self.failed_mask,
+            suspect_mask: self.suspect_mask,
+            withheld_mask: self.withheld_mask,
             detected_frame: self.detected_frame,
+            isolation_confidence: self.confidence,
         }
     }
 }
+
+/// A rotor slower than this fraction of the hover speed leaves too little of its loss in the
+/// residual to estimate it.
+const OBSERVABLE_SPEED_FRACTION: f64 = 0.3;
+
+/// Time constant of the residual-noise estimate made while armed, s.
+const NOISE_TIME_CONSTANT_S: f64 = 2.0;
 
 #[cfg(test)]
 mod tests;

@@ -5,6 +5,7 @@ use octo_controller::FlightController;
 use octo_model::FRAME_PERIOD_S;
 use octo_model::trajectory::TrajectorySpec;
 use octo_plant::{Plant, PlantState};
+use shared_types::messages::{FaultEstimate, StateSample};
 use shared_types::scenario::{Fault, Method};
 
 /// Proves `lyapunov_2x2` solves Aᵀ P + P A = −I with P positive definite.
@@ -52,48 +53,218 @@ fn default_gains_meet_thaus_condition_over_the_flight_envelope() {
 #[test]
 fn isolation_picks_the_motor_whose_table_ii_row_matches() {
     let d = FaultDetector::new(VehicleParams::default(), DetectorConfig::default());
-    let th = DEFAULT_THRESHOLDS_RAD;
+    let th = crate::calibration::calibrated().detector.threshold_rad;
     for (i, row) in octo_model::effectiveness::PAPER_TABLE_II.iter().enumerate() {
         let r: [f64; 3] = std::array::from_fn(|k| f64::from(row[k]) * 3.0 * th[k]);
         assert_eq!(d.isolate(&r), Some(i), "motor {}", i + 1);
     }
 }
 
-/// Proves a total loss of each of the eight motors, in hover under the STA with fixed
-/// allocation, is isolated as that motor and no other, after the fault. Measured: every motor
-/// isolated at frame 548, 48 frames after the loss; bound 2× the delay.
-#[test]
-fn every_motor_failing_in_closed_loop_hover_is_isolated() {
+/// Frame of the faults of the hover tests: after the detector arms.
+const HOVER_FAULT_FRAME: u64 = 1500;
+
+/// Flies a hover at 50 m under the STA with fixed allocation (which ignores the estimate, so
+/// the flight is the same whatever the detector decides) for `frames`, with `faults` (from
+/// [`HOVER_FAULT_FRAME`]), in the ideal world or, with `realistic_seed`, a realistic one drawn
+/// from that seed; returns every frame's estimate.
+fn hover(
+    faults: &[Fault],
+    config: DetectorConfig,
+    frames: u64,
+    realistic_seed: Option<u64>,
+) -> Vec<FaultEstimate> {
     let params = VehicleParams::default();
     let alloc = octo_allocator::FixedAllocator::new(&params).unwrap();
-    for motor in 1..=8u8 {
-        let hover_at = TrajectorySpec::Hover {
-            position_m: [0.0, 0.0, 50.0],
-        };
-        let init = PlantState::at_rest_in_hover(&params, [0.0, 0.0, 50.0]);
-        let fault = Fault::loss(0.5, motor, 1.0);
-        let mut plant = Plant::new(params, init, &[fault], 0).unwrap();
-        let mut ctrl = FlightController::new(Method::Sta, params, hover_at);
-        let mut fdd = FaultDetector::new(params, DetectorConfig::default());
-        let mut detected = None;
-        for _ in 0..1500 {
-            let y = plant.measure();
-            let u = ctrl.step(&y, FRAME_PERIOD_S);
-            let e = fdd.step(&y, FRAME_PERIOD_S);
-            if e.failed_mask != 0 && detected.is_none() {
-                detected = Some((e.failed_mask, e.detected_frame));
-            }
-            plant.step(&alloc.allocate(u.thrust_n, &u.torque_n_m));
+    let hover_at = TrajectorySpec::Hover {
+        position_m: [0.0, 0.0, 50.0],
+    };
+    let mut plant = match realistic_seed {
+        None => {
+            let init = PlantState::at_rest_in_hover(&params, [0.0, 0.0, 50.0]);
+            Plant::new(params, init, faults, 0).unwrap()
         }
-        let (mask, frame) = detected.unwrap_or_else(|| panic!("motor {motor} not detected"));
-        assert_eq!(
-            mask,
-            1 << (motor - 1),
-            "motor {motor} isolated as mask {mask:#010b}"
-        );
-        assert!(frame >= 500, "detected before the fault");
-        assert!(frame < 500 + 96, "motor {motor} isolated at frame {frame}");
+        Some(seed) => {
+            let mut text = String::from(
+                "name = \"h\"\nduration_s = 3.0\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 50.0]\n[world]\nprofile = \"realistic\"\n",
+            );
+            for f in faults {
+                text.push_str(&format!(
+                    "[[faults]]\nt_s = {}\nmotor = {}\nloss = {}\n",
+                    f.t_s,
+                    f.motor,
+                    f.loss.unwrap_or(0.0)
+                ));
+            }
+            let s = shared_types::scenario::Scenario::from_toml_str(&text).unwrap();
+            Plant::for_flight(&shared_types::flight::Flight::draw(&s, seed)).unwrap()
+        }
+    };
+    let mut ctrl = FlightController::new(Method::Sta, params, hover_at);
+    let mut fdd = FaultDetector::new(params, config);
+    let mut out = Vec::with_capacity(frames as usize);
+    for _ in 0..frames {
+        let y = plant.measure();
+        let u = ctrl.step(&y, FRAME_PERIOD_S);
+        out.push(fdd.step(&y, FRAME_PERIOD_S));
+        plant.step(&alloc.allocate(u.thrust_n, &u.torque_n_m));
     }
+    out
+}
+
+/// The first estimate that declares a motor failed.
+fn first_isolation(estimates: &[FaultEstimate]) -> Option<&FaultEstimate> {
+    estimates.iter().find(|e| e.failed_mask != 0)
+}
+
+/// Proves a total loss of each of the eight motors, in hover under the STA with fixed
+/// allocation, is detected on its coaxial pair, isolated as that motor and no other, after the
+/// fault, with its loss estimated. Measured (ideal world, the shipped calibration): detected
+/// 69–70 frames after the loss, isolated 30 frames later (`resolve_min_frames`: no noise, so
+/// the first look at the yaw evidence decides), ε̂ = 0.9998; bounds about 1.4× and 2×, ε̂
+/// within 0.02.
+#[test]
+fn every_motor_failing_in_closed_loop_hover_is_isolated() {
+    let t_s = HOVER_FAULT_FRAME as f64 * FRAME_PERIOD_S;
+    for motor in 1..=8u8 {
+        let e = hover(
+            &[Fault::loss(t_s, motor, 1.0)],
+            DetectorConfig::default(),
+            2500,
+            None,
+        );
+        let first = first_isolation(&e).unwrap_or_else(|| panic!("motor {motor} not isolated"));
+        let bit = 1 << (motor - 1);
+        assert_eq!(
+            first.failed_mask, bit,
+            "motor {motor}: {:#010b}",
+            first.failed_mask
+        );
+        let detected = first.detected_frame;
+        assert!(detected >= HOVER_FAULT_FRAME, "detected before the fault");
+        assert!(
+            detected < HOVER_FAULT_FRAME + 100,
+            "motor {motor} detected at frame {detected}"
+        );
+        let isolated = first.header.frame;
+        assert!(
+            isolated < detected + 60,
+            "motor {motor} isolated at frame {isolated}"
+        );
+        let last = e.last().unwrap();
+        assert_eq!(last.failed_mask, bit, "motor {motor}: later decisions");
+        let loss = 1.0 - last.health[usize::from(motor - 1)];
+        assert!((loss - 1.0).abs() < 0.02, "motor {motor}: ε̂ = {loss}");
+        // The partner got its health back.
+        let partner = usize::from(motor - 1) ^ 1;
+        assert_eq!(last.health[partner], 1.0, "motor {motor}'s partner");
+    }
+}
+
+/// Proves a partial loss is estimated, not declared total: 40 % and 70 % losses of motor 3 and
+/// motor 6 in hover, ε̂ after 1.5 s within 0.05 of the loss (measured 0.402 and 0.701), and
+/// the estimate the allocator
+/// reads is the health 1 − ε̂. The thresholds are set for this noise-free world (the shipped
+/// ones are calibrated on the realistic world, `calibration.toml`): the test is of the
+/// estimate, not of the calibration.
+#[test]
+fn a_partial_loss_is_estimated() {
+    let t_s = HOVER_FAULT_FRAME as f64 * FRAME_PERIOD_S;
+    let config = DetectorConfig {
+        threshold_rad: [3e-3, 3e-3, 1e-3],
+        ..DetectorConfig::default()
+    };
+    for (motor, loss) in [(3u8, 0.4), (6, 0.7)] {
+        let e = hover(&[Fault::loss(t_s, motor, loss)], config, 3000, None);
+        let last = e.last().unwrap();
+        assert_eq!(last.failed_mask, 1 << (motor - 1), "motor {motor}");
+        let estimate = 1.0 - last.health[usize::from(motor - 1)];
+        assert!(
+            (estimate - loss).abs() < 0.05,
+            "motor {motor}: ε̂ {estimate} for {loss}"
+        );
+    }
+}
+
+/// Proves that in realistic worlds (dispersed vehicle, wind, noisy and late sensors) a total
+/// loss of each motor in hover is isolated as that motor — never as its partner — or withheld,
+/// over two drawn worlds (16 flights). Measured: 16 of 16 isolated correctly.
+#[test]
+fn in_a_realistic_world_the_pair_is_told_apart_or_withheld() {
+    let t_s = HOVER_FAULT_FRAME as f64 * FRAME_PERIOD_S;
+    let mut correct = 0;
+    for seed in [11u64, 12] {
+        for motor in 1..=8u8 {
+            let e = hover(
+                &[Fault::loss(t_s, motor, 1.0)],
+                DetectorConfig::default(),
+                3000,
+                Some(seed),
+            );
+            let last = e.last().unwrap();
+            let bit = 1u8 << (motor - 1);
+            let pair = bit | if motor % 2 == 1 { bit << 1 } else { bit >> 1 };
+            if last.failed_mask == bit {
+                correct += 1;
+            } else {
+                assert_eq!(
+                    (last.failed_mask, last.withheld_mask),
+                    (0, pair),
+                    "seed {seed} motor {motor}: neither isolated nor withheld"
+                );
+            }
+        }
+    }
+    assert!(correct >= 14, "{correct} of 16 isolated");
+}
+
+/// Proves an isolation is withheld rather than guessed when the yaw evidence cannot decide:
+/// with the decision's noise floor raised far above the yaw residual, a total loss of motor 5
+/// ends with the pair (5, 6) withheld, neither declared, the loss shared between them.
+#[test]
+fn an_undecidable_pair_is_withheld() {
+    let config = DetectorConfig {
+        min_yaw_noise_rad: 1.0,
+        resolve_max_frames: 500,
+        ..DetectorConfig::default()
+    };
+    let t_s = HOVER_FAULT_FRAME as f64 * FRAME_PERIOD_S;
+    let e = hover(&[Fault::loss(t_s, 5, 1.0)], config, 2500, None);
+    let last = e.last().unwrap();
+    assert_eq!(last.failed_mask, 0);
+    assert_eq!(last.withheld_mask, 0b0011_0000);
+    let (h5, h6) = (last.health[4], last.health[5]);
+    assert!((h5 - h6).abs() < 1e-12, "{h5} {h6}");
+    assert!(h5 < 0.75, "the pair carries the loss: {h5}");
+    assert!(last.isolation_confidence < config.isolation_confidence);
+}
+
+/// Proves a transient that is not a failure is withdrawn: a 60 ms roll disturbance of the
+/// measured attitude in an otherwise exact hover is detected, its loss estimate falls back
+/// under `min_loss`, and the suspicion is dropped — nothing declared, every health 1.
+#[test]
+fn a_transient_is_withdrawn() {
+    let params = VehicleParams::default();
+    let mut fdd = FaultDetector::new(params, DetectorConfig::default());
+    let hover_speed = params.hover_rotor_speed_rad_s(8);
+    let mut suspected = false;
+    let mut last = FaultEstimate::default();
+    for k in 0..3000u64 {
+        let mut s = StateSample::default();
+        s.header.frame = k;
+        s.position_m = [0.0, 0.0, 50.0];
+        s.rotor_speed_rad_s = [hover_speed; 8];
+        if (1500..1560).contains(&k) {
+            s.attitude_rad[0] = 0.05;
+        }
+        last = fdd.step(&s, FRAME_PERIOD_S);
+        suspected |= last.suspect_mask != 0;
+    }
+    assert!(suspected, "the disturbance was not even detected");
+    assert_eq!(
+        (last.failed_mask, last.suspect_mask, last.withheld_mask),
+        (0, 0, 0)
+    );
+    assert_eq!(last.health, [1.0; 8]);
 }
 
 /// Rotor commands that set the vehicle, from hover, rolling, pitching and yawing at once: the
@@ -208,7 +379,7 @@ fn fly_with_gaps(
         let u = ctrl.step(&y, FRAME_PERIOD_S);
         if seen(k) {
             let e = fdd.step(&y, FRAME_PERIOD_S);
-            let th = DEFAULT_THRESHOLDS_RAD;
+            let th = crate::calibration::calibrated().detector.threshold_rad;
             if check_residuals
                 && (e.residual_rad[0].abs() > th[0] || e.residual_rad[1].abs() > th[1])
             {

@@ -36,6 +36,10 @@ pub struct FlightRecorder {
     detections: Vec<Detection>,
     every: u64,
     failed_mask: u8,
+    withheld_mask: u8,
+    /// Loss already attributed to earlier decisions, per motor (so a later decision on the same
+    /// motor reports only its own share).
+    attributed_loss: [f64; ROTOR_COUNT],
     crash_t_s: Option<f64>,
 }
 
@@ -47,9 +51,11 @@ impl FlightRecorder {
             metrics: MetricsRecorder::new(scenario),
             digest: TrajectoryDigest::default(),
             timeseries: Timeseries::with_capacity((scenario.frames() / every + 1) as usize),
-            detections: Vec::with_capacity(ROTOR_COUNT),
+            detections: Vec::with_capacity(4 * ROTOR_COUNT),
             every,
             failed_mask: 0,
+            withheld_mask: 0,
+            attributed_loss: [0.0; ROTOR_COUNT],
             crash_t_s: None,
         }
     }
@@ -85,18 +91,7 @@ impl FlightRecorder {
             rotor_cmd_rad_s: cmd,
             rotor_speed_rad_s: &truth.rotor_speed_rad_s,
         });
-        let new = estimate.failed_mask & !self.failed_mask;
-        if new != 0 && self.detections.len() < self.detections.capacity() {
-            for i in 0..ROTOR_COUNT as u8 {
-                if new & (1 << i) != 0 {
-                    self.detections.push(Detection {
-                        frame: k,
-                        motor: i + 1,
-                    });
-                }
-            }
-        }
-        self.failed_mask |= estimate.failed_mask;
+        self.record_decisions(k, estimate);
         if k.is_multiple_of(self.every) {
             let error = self.metrics.errors_m().last().copied().unwrap_or(0.0);
             self.timeseries.push(TimeseriesRow::new(
@@ -109,6 +104,55 @@ impl FlightRecorder {
                 error,
             ));
         }
+    }
+
+    /// Turns the estimate's new isolations and withheld pairs into decisions, and keeps the
+    /// latest decision's loss estimate current until the next fault is detected.
+    fn record_decisions(&mut self, k: u64, estimate: &FaultEstimate) {
+        if let Some(last) = self.detections.last_mut()
+            && estimate.detected_frame == last.detected_frame
+        {
+            let i = usize::from(last.motor - 1);
+            let deficit = |m: usize| 1.0 - estimate.health[m] - self.attributed_loss[m];
+            last.loss_estimate = if last.withheld {
+                deficit(i) + deficit(i ^ 1)
+            } else {
+                deficit(i)
+            };
+        }
+        let isolated = estimate.failed_mask & !self.failed_mask;
+        // A withheld pair is one decision, named by its upper (odd) motor.
+        let withheld = estimate.withheld_mask & !self.withheld_mask & 0b0101_0101;
+        if (isolated | withheld) == 0 {
+            return;
+        }
+        // The previous decision's estimate is final: later losses on its motors are new.
+        if let Some(last) = self.detections.last() {
+            let i = usize::from(last.motor - 1);
+            if last.withheld {
+                self.attributed_loss[i] = 1.0 - estimate.health[i];
+                self.attributed_loss[i ^ 1] = 1.0 - estimate.health[i ^ 1];
+            } else {
+                self.attributed_loss[i] += last.loss_estimate;
+            }
+        }
+        for i in 0..ROTOR_COUNT {
+            let bit = 1u8 << i;
+            if (isolated | withheld) & bit != 0
+                && self.detections.len() < self.detections.capacity()
+            {
+                self.detections.push(Detection {
+                    frame: k,
+                    motor: i as u8 + 1,
+                    detected_frame: estimate.detected_frame.min(k),
+                    withheld: withheld & bit != 0,
+                    confidence: estimate.isolation_confidence,
+                    loss_estimate: 1.0 - estimate.health[i] - self.attributed_loss[i],
+                });
+            }
+        }
+        self.failed_mask |= estimate.failed_mask;
+        self.withheld_mask |= estimate.withheld_mask;
     }
 
     /// Ends the run: the final state goes into the digest (unless the run ended in a crash)

@@ -91,7 +91,7 @@ pub const NOT_DETECTED: u64 = u64::MAX;
 #[cfg_attr(
     feature = "zero-copy",
     derive(ZeroCopySend),
-    type_name("octoftc::FaultEstimate/v1")
+    type_name("octoftc::FaultEstimate/v2")
 )]
 #[repr(C)]
 pub struct FaultEstimate {
@@ -100,12 +100,23 @@ pub struct FaultEstimate {
     pub residual_rad: [f64; 3],
     /// Detection thresholds on the residuals, rad.
     pub threshold_rad: [f64; 3],
-    /// Estimated effectiveness per motor, 1 = healthy, 0 = failed.
+    /// Estimated effectiveness per motor, 1 = healthy, 0 = failed: 1 − ε̂, the loss estimate
+    /// (a motor under suspicion carries its share of its pair's estimated loss).
     pub health: [f64; ROTOR_COUNT],
-    /// Motors declared failed: bit i-1 set for motor i.
+    /// Motors declared failed (isolated, possibly partially: see `health`): bit i-1 for motor i.
     pub failed_mask: u8,
-    /// Frame of the most recent detection, or [`NOT_DETECTED`].
+    /// The coaxial pair under suspicion while the detector tells its upper rotor from its lower
+    /// one (both bits set; its estimated loss is shared between them in `health`).
+    pub suspect_mask: u8,
+    /// Pairs whose isolation was withheld ("motor 1 or 2"): the evidence never reached the
+    /// required confidence; the loss stays shared between the two.
+    pub withheld_mask: u8,
+    /// Frame of the most recent detection (the fault confirmed, before isolation), or
+    /// [`NOT_DETECTED`].
     pub detected_frame: u64,
+    /// Probability, under the detector's noise model, that the most recent isolation picked the
+    /// right rotor of its pair (1 when the partner could not be the one).
+    pub isolation_confidence: f64,
 }
 
 impl Default for FaultEstimate {
@@ -116,7 +127,10 @@ impl Default for FaultEstimate {
             threshold_rad: [0.0; 3],
             health: [1.0; ROTOR_COUNT],
             failed_mask: 0,
+            suspect_mask: 0,
+            withheld_mask: 0,
             detected_frame: NOT_DETECTED,
+            isolation_confidence: 0.0,
         }
     }
 }

@@ -100,7 +100,8 @@ impl Validate for FaultEstimate {
     fn validate(&self) -> Result<(), SampleError> {
         finite("residual_rad", &self.residual_rad)?;
         finite("threshold_rad", &self.threshold_rad)?;
-        finite("health", &self.health)
+        finite("health", &self.health)?;
+        finite("isolation_confidence", &[self.isolation_confidence])
     }
 }
 

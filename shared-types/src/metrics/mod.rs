@@ -7,8 +7,11 @@
 //!   `tracking.rms_error_m` and `tracking.max_error_m` cover frames with t ≥ `settle_s`.
 //! - **Per fault**: the window runs from the fault's first frame to the next later fault's
 //!   first frame (or the end of the run). `max_deviation_m` is the largest e in the window.
-//!   The **recovery band** is max(`recovery_band_m`, `recovery_band_factor` × the largest e in the
-//!   `pre_fault_window_s` before the fault). `recovery_s` is the time from the fault to the
+//!   With e_pre the largest e in the `pre_fault_window_s` before the fault, the **recovery
+//!   band** is max(`recovery_band_factor` × e_pre, e_pre + `recovery_peak_fraction` ×
+//!   (`max_deviation_m` − e_pre), `recovery_band_m`): relative to the flight's own error before
+//!   the fault and to the fault's own excursion, so no fixed figure decides a ranking
+//!   (`recovery_band_m`, an absolute floor, is 0 by default). `recovery_s` is the time from the fault to the
 //!   first frame after which e stays inside the band for the rest of the window: 0 when e never
 //!   leaves the band, `null` when e is still outside it when the window ends.
 //! - **Effort**: ∫|u_f| dt, ∫|τφ| dt, ∫|τθ| dt, ∫|τψ| dt of the controller's virtual input over
@@ -148,6 +151,26 @@ mod tests {
         assert!((r[0].recovery_s.unwrap() - 1.0).abs() < 1e-9);
     }
 
+    /// Proves the band follows the fault's own excursion: from a 1 mm pre-fault error, a
+    /// 0.2 m peak sets the band at 1 mm + 10 % × 0.199 m = 20.9 mm; 30 mm one second later is
+    /// still outside it, 1 mm after two seconds is back in.
+    #[test]
+    fn recovery_band_follows_the_faults_own_peak() {
+        let s = scenario("[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 1.0\n");
+        let m = run(&s, |t| match t {
+            t if (10.0..11.0).contains(&t) => 0.2,
+            t if (11.0..12.0).contains(&t) => 0.03,
+            _ => 0.001,
+        });
+        let r = m.fault_reports(&crate::flight::Flight::of(&s).faults);
+        assert!(
+            (r[0].recovery_band_m - 0.0209).abs() < 1e-12,
+            "{}",
+            r[0].recovery_band_m
+        );
+        assert!((r[0].recovery_s.unwrap() - 2.0).abs() < 1e-9);
+    }
+
     #[test]
     fn a_fault_that_never_disturbs_recovers_in_zero() {
         let s = scenario("[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 0.1\n");
@@ -155,35 +178,60 @@ mod tests {
         assert_eq!(r[0].recovery_s, Some(0.0));
     }
 
+    /// Proves a decision is attributed only to a fault it can explain — the same motor or its
+    /// coaxial partner, detected after the fault began and before the next one — and that a
+    /// decision before any fault, one on a noise fault, a second one on an arm whose fault is
+    /// already explained and one before its motor's fault began are false alarms.
     #[test]
-    fn detections_are_attributed_by_motor_and_extra_ones_are_false_alarms() {
+    fn detections_are_attributed_only_to_faults_they_explain() {
         let s = scenario(
-            "[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 1.0\n[[faults]]\nt_s = 20.0\nmotor = 5\nloss = 1.0\n[[faults]]\nt_s = 25.0\nmotor = 2\nnoise_sigma_rad_s = 40.0\n",
+            "[[faults]]\nt_s = 10.0\nmotor = 1\nloss = 1.0\n[[faults]]\nt_s = 20.0\nmotor = 5\nloss = 1.0\n[[faults]]\nt_s = 25.0\nmotor = 2\nnoise_sigma_rad_s = 40.0\n[[faults]]\nt_s = 30.0\nmotor = 3\nloss = 0.5\n[[faults]]\nt_s = 24.0\nmotor = 7\nloss = 0.5\n",
         );
         let mut r = run(&s, |_| 0.0).fault_reports(&crate::flight::Flight::of(&s).faults);
+        let at = |frame: u64, detected: u64, motor: u8| Detection {
+            detected_frame: detected,
+            loss_estimate: 0.9,
+            ..Detection::isolated(frame, motor)
+        };
         let detections = [
-            Detection {
-                frame: 5_000,
-                motor: 3,
-            }, // before any fault
-            Detection {
-                frame: 10_080,
-                motor: 1,
-            }, // fault 1, right motor
-            Detection {
-                frame: 20_050,
-                motor: 6,
-            }, // fault 2, wrong motor
-            Detection {
-                frame: 26_000,
-                motor: 2,
-            }, // noise is not a loss
+            at(5_000, 5_000, 3),   // before any fault
+            at(10_150, 10_080, 1), // fault 1, right motor, isolated 70 ms after detection
+            at(20_050, 20_050, 6), // fault 2, its coaxial partner: a wrong isolation
+            at(24_900, 24_800, 7), // fault 3 (24 s, motor 7), its own motor, in its window
+            at(26_000, 26_000, 2), // noise is not a loss
+            at(29_100, 29_000, 8), // no fault of motor 7 or 8 left: not explained
+            at(29_500, 29_500, 4), // fault 5 is motor 3 at 30 s: before it began
         ];
-        assert_eq!(attribute_detections(&mut r, &detections), 2);
+        assert_eq!(attribute_detections(&mut r, &detections), 4);
         assert_eq!(r[0].isolated_motor, Some(1));
         assert!((r[0].detection_delay_s.unwrap() - 0.08).abs() < 1e-9);
+        assert!((r[0].isolated_s.unwrap() - 10.15).abs() < 1e-9);
+        assert_eq!(r[0].loss_estimate, Some(0.9));
         assert_eq!(r[1].isolated_motor, Some(6));
-        assert_eq!(r[2].detected_s, None);
+        // Sorted by time: 10 s motor 1, 20 s motor 5, 24 s motor 7, 25 s noise, 30 s motor 3.
+        assert_eq!(r[2].isolated_motor, Some(7));
+        assert!((r[2].detection_delay_s.unwrap() - 0.8).abs() < 1e-9);
+        assert_eq!(r[3].detected_s, None);
+        assert_eq!(
+            r[4].detected_s, None,
+            "motor 4 at 29.5 s does not explain motor 3 at 30 s"
+        );
+    }
+
+    /// Proves a withheld decision is reported as the pair, with no isolated motor.
+    #[test]
+    fn a_withheld_isolation_names_the_pair() {
+        let s = scenario("[[faults]]\nt_s = 10.0\nmotor = 4\nloss = 1.0\n");
+        let mut r = run(&s, |_| 0.0).fault_reports(&crate::flight::Flight::of(&s).faults);
+        let d = Detection {
+            withheld: true,
+            confidence: 0.8,
+            ..Detection::isolated(12_000, 3)
+        };
+        assert_eq!(attribute_detections(&mut r, &[d]), 0);
+        assert_eq!(r[0].isolated_motor, None);
+        assert_eq!(r[0].withheld_motors, Some([3, 4]));
+        assert_eq!(r[0].isolation_confidence, Some(0.8));
     }
 
     #[test]

@@ -22,38 +22,61 @@ pub struct FrameRecord<'a> {
     pub rotor_speed_rad_s: &'a [f64; ROTOR_COUNT],
 }
 
+/// The coaxial partner of motor `m` (1..=8): (1, 2), (3, 4), (5, 6), (7, 8).
+pub fn coaxial_partner(m: u8) -> u8 {
+    if m % 2 == 1 { m + 1 } else { m - 1 }
+}
+
 /// Attributes FDD decisions to faults and counts false alarms.
 ///
-/// Only effectiveness losses (loss > 0) can be detected; noise is a disturbance. A decision is
-/// attributed to the most recent started loss fault not yet attributed (a wrong isolation is
-/// visible as `isolated_motor ≠ motor`). A decision with no such fault left is a
-/// **false alarm**.
+/// Only faults that take thrust away (an effectiveness loss > 0, a lost propeller, a stopped
+/// motor) can be detected; noise is a disturbance. A decision is attributed only to a fault it
+/// can explain: one not yet attributed, detected at or after the fault began and before the
+/// next fault began, on the same motor or its coaxial partner (roll and pitch cannot tell a
+/// pair apart, so a partner is a wrong isolation of that fault, visible as
+/// `isolated_motor ≠ motor`, not a false alarm). The same motor is preferred to the partner,
+/// then the earliest fault. A decision no fault explains is a **false alarm**.
 pub fn attribute_detections(reports: &mut [FaultReport], detections: &[Detection]) -> u32 {
     let mut false_alarms = 0;
     let mut taken = vec![false; reports.len()];
+    let starts: Vec<u64> = reports
+        .iter()
+        .map(|r| octo_model::frame_at_or_after(r.t_s))
+        .collect();
     for d in detections {
-        let t = d.frame as f64 * FRAME_PERIOD_S;
-        let candidates = |i: &usize| {
-            let r = &reports[*i];
-            !taken[*i]
-                && r.loss.is_some_and(|l| l > 0.0)
-                && octo_model::frame_at_or_after(r.t_s) <= d.frame
+        let onset = d.detected_frame.min(d.frame);
+        let explains = |i: usize, motor: u8| {
+            let r = &reports[i];
+            let next_start = starts
+                .iter()
+                .copied()
+                .filter(|&s| s > starts[i])
+                .min()
+                .unwrap_or(u64::MAX);
+            !taken[i]
+                && r.can_be_detected()
+                && starts[i] <= onset
+                && onset < next_start
+                && r.motor == motor
         };
         let chosen = (0..reports.len())
-            .filter(candidates)
-            .find(|&i| reports[i].motor == d.motor)
-            .or_else(|| {
-                (0..reports.len())
-                    .filter(candidates)
-                    .max_by(|&a, &b| reports[a].t_s.total_cmp(&reports[b].t_s))
-            });
+            .find(|&i| explains(i, d.motor))
+            .or_else(|| (0..reports.len()).find(|&i| explains(i, coaxial_partner(d.motor))));
         match chosen {
             Some(i) => {
                 taken[i] = true;
                 let r = &mut reports[i];
-                r.detected_s = Some(t);
-                r.detection_delay_s = Some(t - r.t_s);
-                r.isolated_motor = Some(d.motor);
+                let detected = onset as f64 * FRAME_PERIOD_S;
+                r.detected_s = Some(detected);
+                r.detection_delay_s = Some(detected - r.t_s);
+                r.isolated_s = Some(d.frame as f64 * FRAME_PERIOD_S);
+                r.loss_estimate = Some(d.loss_estimate);
+                r.isolation_confidence = Some(d.confidence);
+                if d.withheld {
+                    r.withheld_motors = Some([d.motor, coaxial_partner(d.motor)]);
+                } else {
+                    r.isolated_motor = Some(d.motor);
+                }
             }
             None => false_alarms += 1,
         }
@@ -145,11 +168,16 @@ impl MetricsRecorder {
                 let window = &self.errors_m[start as usize..end as usize];
                 let pre = &self.errors_m[start.saturating_sub(pre_frames) as usize..start as usize];
                 let pre_max = pre.iter().copied().fold(0.0, f64::max);
+                let max_deviation_m = window.iter().copied().fold(0.0, f64::max);
                 let band = self
                     .config
                     .recovery_band_m
-                    .max(self.config.recovery_band_factor * pre_max);
-                let max_deviation_m = window.iter().copied().fold(0.0, f64::max);
+                    .max(self.config.recovery_band_factor * pre_max)
+                    .max(
+                        pre_max
+                            + self.config.recovery_peak_fraction
+                                * (max_deviation_m - pre_max).max(0.0),
+                    );
                 let recovery_s = match window.iter().rposition(|&e| e > band) {
                     None => Some(0.0),
                     Some(last) if last + 1 == window.len() => None,
@@ -166,7 +194,11 @@ impl MetricsRecorder {
                     recovery_s,
                     detected_s: None,
                     detection_delay_s: None,
+                    isolated_s: None,
                     isolated_motor: None,
+                    withheld_motors: None,
+                    isolation_confidence: None,
+                    loss_estimate: None,
                 }
             })
             .collect()

@@ -29,20 +29,73 @@ pub struct FaultReport {
     pub max_deviation_m: f64,
     pub recovery_band_m: f64,
     pub recovery_s: Option<f64>,
-    /// Time the FDD declared a motor failed after this fault, s (null without FDD or detection).
+    /// Time the FDD detected this fault (confirmed it on its pair, before isolation), s (null
+    /// without FDD or detection).
     pub detected_s: Option<f64>,
     /// `detected_s − t_s`, s.
     #[serde(default)]
     pub detection_delay_s: Option<f64>,
-    /// The motor the FDD isolated for this fault (null without FDD or detection).
+    /// Time the FDD isolated a motor (or withheld the isolation) for this fault, s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub isolated_s: Option<f64>,
+    /// The motor the FDD isolated for this fault (null without FDD, detection, or when the
+    /// isolation was withheld).
     pub isolated_motor: Option<u8>,
+    /// The pair the FDD could not tell apart ("motor 1 or 2"), when it withheld the isolation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub withheld_motors: Option<[u8; 2]>,
+    /// The FDD's probability that its upper/lower choice was right.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub isolation_confidence: Option<f64>,
+    /// The FDD's estimate ε̂ of this fault's loss (at the end of the fault's window; for a
+    /// withheld pair, the pair's total).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss_estimate: Option<f64>,
 }
 
-/// One FDD decision: at `frame`, `motor` (1..=8) was declared failed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+impl FaultReport {
+    /// True when the fault takes thrust away: what an FDD should detect
+    /// ([`crate::scenario::Fault::removes_thrust`]).
+    pub fn can_be_detected(&self) -> bool {
+        match self.mode {
+            FailureMode::Effectiveness => self.loss.is_some_and(|l| l > 0.0),
+            FailureMode::PropLoss | FailureMode::MotorStop => true,
+        }
+    }
+}
+
+/// One FDD decision: at `frame`, `motor` (1..=8) was declared failed — or, when `withheld`,
+/// the isolation between `motor` and its coaxial partner was withheld.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Detection {
     pub frame: u64,
     pub motor: u8,
+    /// Frame the fault was detected (before the isolation), ≤ `frame`.
+    #[serde(default)]
+    pub detected_frame: u64,
+    /// The isolation was withheld: `motor` or its partner.
+    #[serde(default)]
+    pub withheld: bool,
+    /// The FDD's probability that the upper/lower choice was right.
+    #[serde(default)]
+    pub confidence: f64,
+    /// The loss the FDD attributes to this decision, ε̂ (updated until the next detection).
+    #[serde(default)]
+    pub loss_estimate: f64,
+}
+
+impl Detection {
+    /// A plain isolation of `motor` at `frame`, detected at the same frame.
+    pub fn isolated(frame: u64, motor: u8) -> Self {
+        Self {
+            frame,
+            motor,
+            detected_frame: frame,
+            withheld: false,
+            confidence: 1.0,
+            loss_estimate: 1.0,
+        }
+    }
 }
 
 /// Control effort integrals.

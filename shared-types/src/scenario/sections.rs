@@ -12,11 +12,15 @@ pub struct MetricsConfig {
     /// Tracking metrics ignore the first `settle_s` seconds (the take-off transient), s.
     /// Default 5.
     pub settle_s: f64,
-    /// Smallest recovery band, m. Default 0.005. See [`crate::metrics`] for the rule.
+    /// Smallest recovery band, m: an absolute floor, off by default (0) so that no fixed
+    /// figure decides a ranking. See [`crate::metrics`] for the rule.
     pub recovery_band_m: f64,
-    /// The band is also at least this factor times the largest error in the
+    /// The band is at least this factor times the largest error in the
     /// `pre_fault_window_s` before the fault. Default 2.
     pub recovery_band_factor: f64,
+    /// The band is also at least the pre-fault error plus this fraction of the fault's own
+    /// excursion above it (peak − pre-fault). Default 0.1.
+    pub recovery_peak_fraction: f64,
     /// Length of the pre-fault window, s. Default 5.
     pub pre_fault_window_s: f64,
 }
@@ -25,8 +29,9 @@ impl Default for MetricsConfig {
     fn default() -> Self {
         Self {
             settle_s: 5.0,
-            recovery_band_m: 0.005,
+            recovery_band_m: 0.0,
             recovery_band_factor: 2.0,
+            recovery_peak_fraction: 0.1,
             pre_fault_window_s: 5.0,
         }
     }
@@ -65,6 +70,7 @@ impl MetricsConfig {
             ("settle_s", self.settle_s),
             ("recovery_band_m", self.recovery_band_m),
             ("recovery_band_factor", self.recovery_band_factor),
+            ("recovery_peak_fraction", self.recovery_peak_fraction),
             ("pre_fault_window_s", self.pre_fault_window_s),
         ])
     }
