@@ -8,11 +8,15 @@
 //!   [`Comparison`].
 //! - [`scoring`]: the Table III rule (its module doc states it) and the [`Score`]s.
 //! - [`tables`]: the comparison as Markdown tables and as JSON.
+//! - [`montecarlo`]: `--campaign`: the comparison and Table III from finished campaign folders,
+//!   means and rates with 95 % intervals, paired differences against a reference, the ideal
+//!   and realistic profiles side by side.
 //! - [`readme`]: the generated blocks (the README's headline, the full results of
 //!   `docs/results.md` with its figures) spliced between their markers, and the benchmarks'
 //!   blocks (`OCTO_README`).
 
 pub mod campaign;
+pub mod montecarlo;
 pub mod readme;
 pub mod scoring;
 pub mod tables;
