@@ -268,6 +268,9 @@ pub const CRITERIA: [Criterion; 7] = [
     },
 ];
 
+/// The criteria only a method with FDD can score.
+pub const FDD_CRITERIA: [&str; 3] = ["detection", "isolation", "false_alarms"];
+
 /// One method's score on one criterion.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CriterionScore {
@@ -287,6 +290,9 @@ pub struct CampaignScore {
     pub method: Method,
     pub criteria: Vec<CriterionScore>,
     pub total: u32,
+    /// Over the criteria every method can score (survival, kept track, deviation, recovery):
+    /// the total without the FDD criteria, where a method without FDD scores 0.
+    pub total_without_fdd: u32,
 }
 
 /// Everything `octo compare --campaign` computed.
@@ -515,6 +521,11 @@ pub fn score_scenario(cells: &[&MethodCell]) -> Vec<CampaignScore> {
                 scenario: c.scenario.clone(),
                 method: c.method,
                 total: criteria.iter().map(|s| s.points).sum(),
+                total_without_fdd: criteria
+                    .iter()
+                    .filter(|s| !FDD_CRITERIA.contains(&s.criterion))
+                    .map(|s| s.points)
+                    .sum(),
                 criteria,
             }
         })
@@ -721,10 +732,10 @@ pub fn campaign_score_table(c: &CampaignComparison, scenario: &str) -> String {
     }
     let _ = writeln!(t);
     let _ = writeln!(t, "|---|---|{}", "---|".repeat(c.methods.len()));
-    let labels = CRITERIA
-        .iter()
-        .map(|k| (k.key, k.label))
-        .chain([("total", "**total**")]);
+    let labels = CRITERIA.iter().map(|k| (k.key, k.label)).chain([
+        ("total_without_fdd", "total without the FDD criteria"),
+        ("total", "**total**"),
+    ]);
     for (key, label) in labels {
         for profile in &c.profiles {
             if !c
@@ -739,6 +750,7 @@ pub fn campaign_score_table(c: &CampaignComparison, scenario: &str) -> String {
                 let cell = match c.score(profile, scenario, m) {
                     None => "—".to_string(),
                     Some(s) if key == "total" => format!("**{}**", s.total),
+                    Some(s) if key == "total_without_fdd" => s.total_without_fdd.to_string(),
                     Some(s) => s
                         .criteria
                         .iter()
@@ -756,7 +768,7 @@ pub fn campaign_score_table(c: &CampaignComparison, scenario: &str) -> String {
 /// How the campaign Table III is scored, in one paragraph (the tables quote it).
 pub fn rule_note(c: &CampaignComparison) -> String {
     format!(
-        "Scored on the means over the campaign's worlds (rule in `{CAMPAIGN_RULE_SOURCE}`): on each criterion 3 is the best method, 1 the worst, 2 the middle third, 0 no value (no survivor, or no FDD); crashed flights count in survival and kept track only. \"tie: m\" means the 95 % interval overlaps that of m although m scored differently: that rank is not statistically supported. Paired differences are method − {} on the same worlds (equal `world_digest`), over the worlds both survived.\n",
+        "Scored on the means over the campaign's worlds (rule in `{CAMPAIGN_RULE_SOURCE}`): on each criterion 3 is the best method, 1 the worst, 2 the middle third, 0 no value (no survivor, or no FDD: the total without the FDD criteria leaves detection, isolation and false alarms out); crashed flights count in survival and kept track only. \"tie: m\" means the 95 % interval overlaps that of m although m scored differently: that rank is not statistically supported. Paired differences are method − {} on the same worlds (equal `world_digest`), over the worlds both survived.\n",
         c.reference
     )
 }
@@ -992,9 +1004,14 @@ mod tests {
             [Method::Sta, Method::Hybrid]
         );
         assert_eq!(score(Method::Sta, "survival").ties_with, [Method::Pid]);
-        // No FDD: detection scores 0 for all of them.
-        assert_eq!(score(Method::Hybrid, "detection").points, 0);
+        // No FDD, no detection: 0 for pid and sta; hybrid detected none of its faults, but
+        // alone with a value it is the best and the worst (3, as when every method is equal).
+        assert_eq!(score(Method::Pid, "detection").points, 0);
         assert!(score(Method::Sta, "detection").value.is_none());
+        assert_eq!(score(Method::Hybrid, "detection").value.unwrap().value, 0.0);
+        let hybrid = c.score("ideal", "total-loss", Method::Hybrid).unwrap();
+        // survival 3, kept track 3, deviation 3, recovery 3 (all equal); FDD: 3 + 3 + 3.
+        assert_eq!((hybrid.total_without_fdd, hybrid.total), (12, 21));
         // Paired against sta: three worlds both survived, differences −0.1 each.
         let p = c.paired.iter().find(|p| p.method == Method::Pid).unwrap();
         assert_eq!((p.worlds, p.both_survived), (4, 3));
