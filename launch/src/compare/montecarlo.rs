@@ -897,24 +897,27 @@ mod tests {
         }
     }
 
+    /// Built from JSON, so that a column added to faults.csv (an `Option`, absent here)
+    /// does not break these tests.
     fn fault(profile: &str, method: Method, k: u64, t_s: f64, recovery: Option<f64>) -> FaultRow {
-        FaultRow {
-            scenario: format!("{profile}-total-loss"),
-            method,
-            flight: k,
-            motor: 1,
-            mode: shared_types::scenario::FailureMode::Effectiveness,
-            t_s,
-            loss: Some(1.0),
-            detected_s: None,
-            detection_delay_s: None,
-            isolated_motor: None,
-            max_deviation_m: 0.1,
-            recovery_s: recovery,
-            noise_sigma_rad_s: None,
-            detectable: true,
-            struck: true,
-        }
+        serde_json::from_value(serde_json::json!({
+            "scenario": format!("{profile}-total-loss"),
+            "method": method,
+            "flight": k,
+            "motor": 1,
+            "mode": shared_types::scenario::FailureMode::Effectiveness,
+            "t_s": t_s,
+            "loss": 1.0,
+            "detected_s": null,
+            "detection_delay_s": null,
+            "isolated_motor": null,
+            "max_deviation_m": 0.1,
+            "recovery_s": recovery,
+            "noise_sigma_rad_s": null,
+            "detectable": true,
+            "struck": true,
+        }))
+        .unwrap()
     }
 
     #[test]
