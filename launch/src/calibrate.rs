@@ -390,7 +390,9 @@ mod tests {
     #[test]
     fn thresholds_are_the_factor_times_the_peak() {
         let c = thresholds([1e-3, 2e-3, 1e-4], 1.5, 10);
-        assert_eq!(c.threshold_rad, [3e-3, 3e-3, 1.5e-4]);
+        for (got, want) in c.threshold_rad.iter().zip([3e-3, 3e-3, 1.5e-4]) {
+            assert!((got - want).abs() < 1e-15, "{got} {want}");
+        }
         assert_eq!(c.persistence_frames, 10);
     }
 }

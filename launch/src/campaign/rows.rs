@@ -130,6 +130,7 @@ pub struct FaultRow {
     /// When the FDD isolated a motor (or withheld the isolation) for this fault, s.
     pub isolated_s: Option<f64>,
     /// True when the FDD withheld the isolation: it reported the pair ("motor 1 or 2").
+    #[serde(default)]
     pub withheld: bool,
     /// The FDD's probability that its upper/lower choice was right.
     pub isolation_confidence: Option<f64>,
