@@ -1,29 +1,36 @@
-//! The controller gains, in one place, with how they were chosen.
+//! The controller gains, in one place, with how they were chosen (`docs/controller.md`).
 //!
-//! The paper's gains (γ₁ = γ₂ = 5, α = diag(42, 26, 26, 26)) are for a vehicle whose
-//! parameters it does not give; on the reference vehicle with its motor lag they diverge after
-//! a total rotor loss (`docs/paper-errata.md` §7). The gains here were tuned on the reference vehicle with
-//! the full plant in the loop (`octo sim`; see the README's tuning section). What they satisfy,
-//! and where it is tested:
-//! - γ₁² > 4γ₂ (the corrected eq. 20) on every inner axis: `gains_satisfy_the_sta_conditions`.
-//! - γ₂ > β, β bounding the rate of the perturbation of the sliding dynamics, on the worst
-//!   shipped fault (a total rotor loss) — except in the first 0.5 s after the loss. Measured on
-//!   the total-loss flight (every frame), |ρ̇| stays below 0.93 m/s³ on z and 6.6 rad/s³ on the
-//!   attitude outside those windows; `tests/paper_results.rs`
-//!   (`the_sta_gamma2_condition_holds_on_the_total_losses_except_just_after_each`) measures it
-//!   against β = 2× those figures, and `gamma2_exceeds_the_perturbation_rate_bound` checks the
-//!   shipped γ₂ = 200 against that β. Inside the windows the condition does not hold: the loss
-//!   is a step of the perturbation (≈ 16 rad/s² of roll acceleration in one frame, a new
-//!   initial condition rather than a rate) and the rotors, lagging the STA's reaction, drive
-//!   |ρ̇| on roll and pitch to ≈ 2450 rad/s³ for up to ≈ 120 ms; there the finite-time
-//!   guarantee is lost and the recovery is measured instead.
+//! **One rule for every inner loop.** Each inner loop is placed by its linearisation at the
+//! origin: the PID of `pid` and the super-twisting of `sta`/`hybrid` at a triple pole −ω
+//! ((s + ω)³: PID kp = 3ω², kd = 3ω, ki = ω³; STA α = ω, K = 2ω, k₂ = ¼, see
+//! [`StaGains::triple_pole`]), the PD of the active methods at a double pole −ω (kp = ω²,
+//! kd = 2ω). One ω for z, one for roll, pitch and yaw. The ω were chosen by the same grid
+//! search, the same objective and the same training flights for every method
+//! (`cargo run --release -p octo-controller --example tune`): the realistic world's
+//! fault-free helix on campaign-seed-7 worlds and a 2-6-4-8 total-loss sequence, never the
+//! evaluated 1-5-3-7 sequence or seed-1 worlds. The paper's gains (γ₁ = γ₂ = 5,
+//! α = diag(42, 26, 26, 26)) and the previous ones (triple pole −25 rad/s, STA δ = 0.5) put
+//! the attitude loop's crossover where a 15–30 ms motor lag and 3 ms of delay leave no phase:
+//! `pid` crashed every realistic flight, and the smoothed STA's linear core sat exactly on its
+//! stability limit (a 3.4 Hz limit cycle).
+//!
+//! **What the STA gains satisfy**, and where it is tested:
+//! - γ₁² > 4γ₂ (the corrected eq. 20; k₂ = ¼ < ½): `gains_satisfy_the_sta_conditions`.
+//! - Levant's condition against |ρ̇| ≤ β outside the boundary layer: ε is set from a design
+//!   bound β (`BETA_DESIGN_*`) so that γ₂ = 2β; `tests/paper_results.rs`
+//!   (`the_sta_gamma2_condition_holds_on_the_total_losses_except_just_after_each`) measures
+//!   |ρ̇| on the total-loss flight and `gamma2_exceeds_the_perturbation_rate_bound` checks the
+//!   shipped γ₂ against that measurement. In the first frames after a total loss the
+//!   condition does not hold (the loss is a step of ρ, and the lagging rotors drive |ρ̇| far
+//!   above any γ₂); there the recovery is measured instead.
+//! - No limit cycle with the worst-case motor lag and delay: `sta::tests`.
 
 use serde::{Deserialize, Serialize};
 
 use crate::pid::PidGains;
 use crate::sta::StaGains;
 
-/// Position loop (x, y): PD with feed-forward and a tilt limit.
+/// Position loop (x, y): PID with feed-forward, a tilt limit and an anti-windup limit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PositionGains {
@@ -35,13 +42,15 @@ pub struct PositionGains {
     pub ki: f64,
     /// Largest desired roll or pitch, rad.
     pub max_tilt_rad: f64,
+    /// Largest |ki·∫e| per axis, m/s² (anti-windup clamp of the integral's contribution).
+    pub integral_limit_m_s2: f64,
 }
 
-/// Every gain of the passive controllers. Inner axes are ordered z, φ, θ, ψ.
+/// Every gain of the controllers. Inner axes are ordered z, φ, θ, ψ.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gains {
-    /// PD position loop of `pid`, `sta` and `hybrid`.
+    /// PID position loop of `pid`, `sta` and `hybrid`.
     pub position: PositionGains,
     /// PID position loop of the active methods (the paper's Section 4.3).
     pub position_aftc: PositionGains,
@@ -53,58 +62,77 @@ pub struct Gains {
     pub pd: [PidGains; 4],
 }
 
-/// Position loop: critically damped at ω = 2 rad/s (kp = ω², kd = 2ω).
+/// Position loop: triple pole at −1.5 rad/s (kp = 3ω², kd = 3ω, ki = ω³). The integral
+/// removes the offset a steady bias leaves (the estimator's attitude bias, a centre-of-mass
+/// offset, a steady wind); its contribution is clamped to ±0.5 m/s² (a bias of up to ≈ 3°
+/// of tilt) and it stops integrating while the tilt limit holds.
 pub const POSITION: PositionGains = PositionGains {
-    kp: 4.0,
-    kd: 4.0,
-    ki: 0.0,
-    max_tilt_rad: 0.35,
-};
-
-/// PID position loop of the active methods: triple pole at −1.5 rad/s
-/// (kp = 3ω², kd = 3ω, ki = ω³), about the PD loop's bandwidth.
-pub const POSITION_AFTC: PositionGains = PositionGains {
     kp: 6.75,
     kd: 4.5,
     ki: 3.375,
     max_tilt_rad: 0.35,
+    integral_limit_m_s2: 0.5,
 };
 
-/// STA on altitude.
-pub const STA_Z: StaGains = StaGains {
-    alpha: 10.0,
-    gamma1: 200.0,
-    gamma2: 200.0,
-    smoothing: 0.5,
-};
-/// STA on roll, pitch and yaw.
-pub const STA_ATTITUDE: StaGains = StaGains {
-    alpha: 16.0,
-    gamma1: 200.0,
-    gamma2: 200.0,
-    smoothing: 0.5,
-};
+/// PID position loop of the active methods: the same triple pole at −1.5 rad/s.
+pub const POSITION_AFTC: PositionGains = POSITION;
 
-/// PID on altitude: triple pole at −6 rad/s.
-pub const PID_Z_OMEGA_RAD_S: f64 = 6.0;
-/// PID on attitude: triple pole at −25 rad/s.
-pub const PID_ATTITUDE_OMEGA_RAD_S: f64 = 25.0;
-// The active methods' PD inner loop uses the same bandwidths as a double pole
-// (kp = ω², kd = 2ω): without the integral it leaves the fault to the reallocation.
+/// Share of the STA's slope at the origin given to Moreno's linear term k₃·s.
+pub const STA_LINEAR_SHARE: f64 = 0.5;
+/// Boundary layer ε of the STA on z, m/s.
+pub const STA_EPSILON_Z_M_S: f64 = 0.1;
+/// Boundary layer ε of the STA on roll, pitch and yaw, rad/s.
+pub const STA_EPSILON_ATTITUDE_RAD_S: f64 = 0.1;
 
-impl Default for Gains {
-    fn default() -> Self {
-        let z = PidGains::triple_pole(PID_Z_OMEGA_RAD_S);
-        let att = PidGains::triple_pole(PID_ATTITUDE_OMEGA_RAD_S);
-        let pd_z = PidGains::double_pole(PID_Z_OMEGA_RAD_S);
-        let pd_att = PidGains::double_pole(PID_ATTITUDE_OMEGA_RAD_S);
+/// Inner-loop pole of `sta`/`hybrid` on z, rad/s (tuned: `examples/tune.rs`).
+pub const STA_Z_OMEGA_RAD_S: f64 = 15.0;
+/// Inner-loop pole of `sta`/`hybrid` on roll, pitch and yaw, rad/s (tuned).
+pub const STA_ATTITUDE_OMEGA_RAD_S: f64 = 20.0;
+/// Inner-loop pole of `pid` on z, rad/s (tuned).
+pub const PID_Z_OMEGA_RAD_S: f64 = 11.0;
+/// Inner-loop pole of `pid` on roll, pitch and yaw, rad/s (tuned).
+pub const PID_ATTITUDE_OMEGA_RAD_S: f64 = 14.0;
+/// Inner-loop pole of the active methods' PD on z, rad/s (tuned).
+pub const PD_Z_OMEGA_RAD_S: f64 = 6.0;
+/// Inner-loop pole of the active methods' PD on roll, pitch and yaw, rad/s (tuned).
+pub const PD_ATTITUDE_OMEGA_RAD_S: f64 = 25.0;
+
+/// The shipped STA on z.
+pub fn sta_z() -> StaGains {
+    StaGains::triple_pole(STA_Z_OMEGA_RAD_S, STA_LINEAR_SHARE, STA_EPSILON_Z_M_S)
+}
+
+/// The shipped STA on roll, pitch and yaw.
+pub fn sta_attitude() -> StaGains {
+    StaGains::triple_pole(STA_ATTITUDE_OMEGA_RAD_S, STA_LINEAR_SHARE, STA_EPSILON_ATTITUDE_RAD_S)
+}
+
+impl Gains {
+    /// The gains of the rule with the poles (z, attitude) of each method's inner loop.
+    pub fn from_poles(sta: [f64; 2], pid: [f64; 2], pd: [f64; 2]) -> Self {
+        let sta_z = StaGains::triple_pole(sta[0], STA_LINEAR_SHARE, STA_EPSILON_Z_M_S);
+        let sta_att = StaGains::triple_pole(sta[1], STA_LINEAR_SHARE, STA_EPSILON_ATTITUDE_RAD_S);
+        let pid_z = PidGains::triple_pole(pid[0]);
+        let pid_att = PidGains::triple_pole(pid[1]);
+        let pd_z = PidGains::double_pole(pd[0]);
+        let pd_att = PidGains::double_pole(pd[1]);
         Self {
             position: POSITION,
             position_aftc: POSITION_AFTC,
-            sta: [STA_Z, STA_ATTITUDE, STA_ATTITUDE, STA_ATTITUDE],
-            pid: [z, att, att, att],
+            sta: [sta_z, sta_att, sta_att, sta_att],
+            pid: [pid_z, pid_att, pid_att, pid_att],
             pd: [pd_z, pd_att, pd_att, pd_att],
         }
+    }
+}
+
+impl Default for Gains {
+    fn default() -> Self {
+        Self::from_poles(
+            [STA_Z_OMEGA_RAD_S, STA_ATTITUDE_OMEGA_RAD_S],
+            [PID_Z_OMEGA_RAD_S, PID_ATTITUDE_OMEGA_RAD_S],
+            [PD_Z_OMEGA_RAD_S, PD_ATTITUDE_OMEGA_RAD_S],
+        )
     }
 }
 

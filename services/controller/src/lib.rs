@@ -9,8 +9,8 @@
 //! - The references (the helix of eq. 23, hover-at-point) are `octo_model::trajectory`'s.
 //! - [`gains`]: every gain, documented with how it was chosen and what it satisfies.
 //! - [`sta`], [`pid`]: one axis of each inner-loop law, plain structs.
-//! - [`FlightController`]: the cascade. A PD position loop with the reference's acceleration
-//!   fed forward maps the x–y error to desired roll and pitch (small-angle inversion, tilt
+//! - [`FlightController`]: the cascade. A PID position loop (anti-windup: clamped integral,
+//!   held while the tilt limit is active) with the reference's acceleration fed forward maps the x–y error to desired roll and pitch (small-angle inversion, tilt
 //!   limited); the inner loop (STA or PID) tracks z, φ, θ, ψ and the model inversion
 //!   u = g⁻¹(v − f(x)) of the corrected eq. (14) turns its commanded accelerations into the
 //!   virtual input U = (u_f, τφ, τθ, τψ).
@@ -112,19 +112,28 @@ impl FlightController {
         let [roll, pitch, yaw] = state.attitude_rad;
         let [roll_rate, pitch_rate, yaw_rate] = state.euler_rate_rad_s;
 
-        // Position loop: PD (or PID) with the reference acceleration fed forward.
+        // Position loop: PID with the reference acceleration fed forward. Anti-windup: the
+        // integral's contribution is clamped to ±integral_limit_m_s2, and it holds while the
+        // tilt limit is active.
         let pl = self.position;
         let mut accel = [0.0; 2];
+        let mut error = [0.0; 2];
         for (k, a) in accel.iter_mut().enumerate() {
-            let e = r.position_m[k] - state.position_m[k];
+            error[k] = r.position_m[k] - state.position_m[k];
             *a = r.acceleration_m_s2[k]
-                + pl.kp * e
+                + pl.kp * error[k]
                 + pl.ki * self.position_integral[k]
                 + pl.kd * (r.velocity_m_s[k] - state.velocity_m_s[k]);
-            self.position_integral[k] += e * dt_s;
         }
         let (roll_ref, pitch_ref) =
             attitude_from_acceleration(accel[0], accel[1], yaw, p.gravity_m_s2, pl.max_tilt_rad);
+        let tilt_limited = roll_ref.abs() >= pl.max_tilt_rad || pitch_ref.abs() >= pl.max_tilt_rad;
+        if pl.ki > 0.0 && !tilt_limited {
+            let limit = pl.integral_limit_m_s2 / pl.ki;
+            for (i, e) in self.position_integral.iter_mut().zip(error) {
+                *i = (*i + e * dt_s).clamp(-limit, limit);
+            }
+        }
 
         // Inner loop: commanded accelerations of z, φ, θ, ψ. The attitude references are
         // treated as quasi-static (their rates and accelerations taken as zero).

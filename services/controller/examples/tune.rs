@@ -1,0 +1,172 @@
+//! How the inner-loop poles of `src/gains.rs` were chosen — rerun it to check:
+//!
+//! ```text
+//! CARGO_TARGET_DIR=… cargo run --release -p octo-controller --example tune
+//! ```
+//!
+//! One rule, one budget, one objective for every inner loop (`docs/controller.md`):
+//! - **Rule:** each inner loop is placed by its linearisation, one pole ω for z and one for
+//!   roll, pitch and yaw (`Gains::from_poles`): `pid` and `sta` at a triple pole −ω, the
+//!   active methods' PD at a double pole −ω.
+//! - **Budget:** the same grid for every method, [`OMEGA_Z`] × [`OMEGA_ATTITUDE`] = 70
+//!   settings, each flown on the same training flights.
+//! - **Training flights** (never the evaluated ones — the 1-5-3-7 total-loss sequence and
+//!   campaign-seed-1 worlds): [`REALISTIC_FLIGHTS`] realistic-world fault-free helices of
+//!   [`REALISTIC_S`] s, world k drawn from `flight_seed(7, "tune-realistic-fault-free", k)`,
+//!   the ideal world's total losses of motors 2, 6, 4, 8 at 8, 16, 24, 32 s of a 40 s helix,
+//!   and that total-loss sequence in [`REALISTIC_LOSS_FLIGHTS`] realistic worlds
+//!   (`flight_seed(7, "tune-realistic-total-loss-2648", k)`).
+//! - **Objective** (smaller is better): 10 per crash + the mean over the realistic flights
+//!   (both kinds) of their maximum tracking error (m, capped at 10; a crashed flight counts
+//!   10) + 10 × the ideal total-loss flight's maximum tracking error (m). The 10 × weights the
+//!   ideal-world deviation (a few cm) like the realistic errors (a few tenths of a metre).
+//!
+//! `sta` is tuned as `sta` (and `hybrid` inherits its gains), `pid` as `pid`, the PD as
+//! `aftc-online`. Prints every setting's score and the chosen poles, and whether any chosen
+//! value sits on a grid edge. Flies one flight at a time (about a minute per method on one
+//! core).
+
+use octo::sim::{SimConfig, simulate_flight_with};
+use octo_controller::gains::Gains;
+use shared_types::flight::{Flight, flight_seed};
+use shared_types::scenario::{Method, Scenario};
+
+/// z poles, rad/s.
+const OMEGA_Z: [f64; 7] = [4.0, 6.0, 8.0, 11.0, 15.0, 20.0, 27.0];
+/// Roll, pitch and yaw poles, rad/s.
+const OMEGA_ATTITUDE: [f64; 10] = [8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0, 22.0, 25.0, 30.0];
+/// Realistic training worlds per setting.
+const REALISTIC_FLIGHTS: u64 = 6;
+/// Realistic 2-6-4-8 total-loss training worlds per setting.
+const REALISTIC_LOSS_FLIGHTS: u64 = 3;
+/// Length of each realistic fault-free training flight, s.
+const REALISTIC_S: f64 = 100.0;
+/// The training campaign seed (evaluation uses 1).
+const TRAINING_SEED: u64 = 7;
+
+const REALISTIC: &str = "name = 'tune-realistic-fault-free'\nduration_s = 100.0\n\
+    [trajectory]\nkind = 'helix'\n[world]\nprofile = 'realistic'\n";
+const TOTAL_LOSS: &str = "name = 'tune-total-loss-2648'\nduration_s = 40.0\n[trajectory]\nkind = 'helix'\n\
+    [[faults]]\nt_s = 8.0\nmotor = 2\nloss = 1.0\n[[faults]]\nt_s = 16.0\nmotor = 6\nloss = 1.0\n\
+    [[faults]]\nt_s = 24.0\nmotor = 4\nloss = 1.0\n[[faults]]\nt_s = 32.0\nmotor = 8\nloss = 1.0\n";
+
+/// The 2-6-4-8 sequence in the realistic world.
+fn realistic_total_loss() -> String {
+    TOTAL_LOSS.replace("tune-total-loss-2648", "tune-realistic-total-loss-2648")
+        + "[world]\nprofile = 'realistic'\n"
+}
+
+/// The gains of `method` with the poles (z, attitude); the others' stay shipped.
+fn gains_for(method: Method, poles: [f64; 2]) -> Gains {
+    let d = Gains::default();
+    let shipped = Gains::from_poles(
+        [
+            octo_controller::gains::STA_Z_OMEGA_RAD_S,
+            octo_controller::gains::STA_ATTITUDE_OMEGA_RAD_S,
+        ],
+        [
+            octo_controller::gains::PID_Z_OMEGA_RAD_S,
+            octo_controller::gains::PID_ATTITUDE_OMEGA_RAD_S,
+        ],
+        [
+            octo_controller::gains::PD_Z_OMEGA_RAD_S,
+            octo_controller::gains::PD_ATTITUDE_OMEGA_RAD_S,
+        ],
+    );
+    debug_assert_eq!(d, shipped);
+    let p = Gains::from_poles(poles, poles, poles);
+    match method {
+        Method::Sta | Method::Hybrid => Gains { sta: p.sta, ..d },
+        Method::Pid => Gains { pid: p.pid, ..d },
+        _ => Gains { pd: p.pd, ..d },
+    }
+}
+
+/// (objective, crashes, mean realistic max error, total-loss max error).
+fn score(
+    method: Method,
+    gains: Gains,
+    realistic: &[Flight],
+    total_loss: &Flight,
+) -> anyhow::Result<(f64, u32, f64, f64)> {
+    let config = SimConfig {
+        gains,
+        ..SimConfig::default()
+    };
+    let mut crashes = 0;
+    let mut sum = 0.0;
+    for f in realistic {
+        let s = simulate_flight_with(f, method, &config)?.summary;
+        if s.crashed {
+            crashes += 1;
+            sum += 10.0;
+        } else {
+            sum += s.tracking.max_error_m.min(10.0);
+        }
+    }
+    let mean = sum / realistic.len() as f64;
+    let t = simulate_flight_with(total_loss, method, &config)?.summary;
+    let loss_err = if t.crashed {
+        crashes += 1;
+        10.0
+    } else {
+        t.tracking.max_error_m.min(10.0)
+    };
+    Ok((10.0 * f64::from(crashes) + mean + 10.0 * loss_err, crashes, mean, loss_err))
+}
+
+fn main() -> anyhow::Result<()> {
+    let methods: Vec<Method> = match std::env::args().nth(1).as_deref() {
+        None | Some("all") => vec![Method::Sta, Method::Pid, Method::AftcOnline],
+        Some("sta") => vec![Method::Sta],
+        Some("pid") => vec![Method::Pid],
+        Some("pd") => vec![Method::AftcOnline],
+        Some(other) => anyhow::bail!("usage: tune [all|sta|pid|pd], not {other}"),
+    };
+    let realistic_scenario = Scenario::from_toml_str(REALISTIC)?.with_duration_s(REALISTIC_S)?;
+    let realistic: Vec<Flight> = (0..REALISTIC_FLIGHTS)
+        .map(|k| {
+            Flight::draw(
+                &realistic_scenario,
+                flight_seed(TRAINING_SEED, &realistic_scenario.name, k),
+            )
+        })
+        .collect();
+    let loss_scenario = Scenario::from_toml_str(&realistic_total_loss())?;
+    let realistic: Vec<Flight> = realistic
+        .into_iter()
+        .chain((0..REALISTIC_LOSS_FLIGHTS).map(|k| {
+            Flight::draw(
+                &loss_scenario,
+                flight_seed(TRAINING_SEED, &loss_scenario.name, k),
+            )
+        }))
+        .collect();
+    let total_loss = Flight::of(&Scenario::from_toml_str(TOTAL_LOSS)?);
+    for method in methods {
+        println!("== {method}: objective  crashes  realistic mean max error (m)  2-6-4-8 max error (m)  ω_z  ω_att");
+        let mut best: Option<(f64, [f64; 2])> = None;
+        for wz in OMEGA_Z {
+            for wa in OMEGA_ATTITUDE {
+                let (j, crashes, mean, loss) =
+                    score(method, gains_for(method, [wz, wa]), &realistic, &total_loss)?;
+                println!("{j:10.4}  {crashes:7}  {mean:28.4}  {loss:21.4}  {wz:4}  {wa:4}");
+                if best.is_none_or(|(b, _)| j < b) {
+                    best = Some((j, [wz, wa]));
+                }
+            }
+        }
+        if let Some((j, [wz, wa])) = best {
+            let edge = |v: f64, grid: &[f64]| v == grid[0] || v == grid[grid.len() - 1];
+            println!(
+                "chosen for {method}: ω_z = {wz} rad/s, ω_att = {wa} rad/s (objective {j:.4}){}",
+                if edge(wz, &OMEGA_Z) || edge(wa, &OMEGA_ATTITUDE) {
+                    " — ON A GRID EDGE: widen the grid"
+                } else {
+                    ""
+                }
+            );
+        }
+    }
+    Ok(())
+}
