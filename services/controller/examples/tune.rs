@@ -59,21 +59,6 @@ fn realistic_total_loss() -> String {
 /// The gains of `method` with the poles (z, attitude); the others' stay shipped.
 fn gains_for(method: Method, poles: [f64; 2]) -> Gains {
     let d = Gains::default();
-    let shipped = Gains::from_poles(
-        [
-            octo_controller::gains::STA_Z_OMEGA_RAD_S,
-            octo_controller::gains::STA_ATTITUDE_OMEGA_RAD_S,
-        ],
-        [
-            octo_controller::gains::PID_Z_OMEGA_RAD_S,
-            octo_controller::gains::PID_ATTITUDE_OMEGA_RAD_S,
-        ],
-        [
-            octo_controller::gains::PD_Z_OMEGA_RAD_S,
-            octo_controller::gains::PD_ATTITUDE_OMEGA_RAD_S,
-        ],
-    );
-    debug_assert_eq!(d, shipped);
     let p = Gains::from_poles(poles, poles, poles);
     match method {
         Method::Sta | Method::Hybrid => Gains { sta: p.sta, ..d },

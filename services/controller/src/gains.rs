@@ -62,11 +62,24 @@ pub struct Gains {
     pub pd: [PidGains; 4],
 }
 
-/// Position loop: triple pole at −1.5 rad/s (kp = 3ω², kd = 3ω, ki = ω³). The integral
-/// removes the offset a steady bias leaves (the estimator's attitude bias, a centre-of-mass
-/// offset, a steady wind); its contribution is clamped to ±0.5 m/s² (a bias of up to ≈ 3°
-/// of tilt) and it stops integrating while the tilt limit holds.
+/// Position loop of `pid`, `sta` and `hybrid`: triple pole at −2.2 rad/s (kp = 3ω², kd = 3ω,
+/// ki = ω³). The integral removes the offset a steady bias leaves (the estimator's attitude
+/// bias, a centre-of-mass offset, a steady wind); its contribution is clamped to ±0.5 m/s²
+/// (a bias of up to ≈ 3° of tilt) and it stops integrating while the tilt limit holds. ω was
+/// chosen by hand after the inner-loop grid search (`docs/controller.md`): 2.0 leaves the
+/// take-off transient above 0.15 mm at 5 s on the ideal helix, 2.3 and 2.5 crash a
+/// training world (seed-7) of the realistic profile.
 pub const POSITION: PositionGains = PositionGains {
+    kp: 14.52,
+    kd: 6.6,
+    ki: 10.648,
+    max_tilt_rad: 0.35,
+    integral_limit_m_s2: 0.5,
+};
+
+/// PID position loop of the active methods: triple pole at −1.5 rad/s (as before), with the
+/// same anti-windup.
+pub const POSITION_AFTC: PositionGains = PositionGains {
     kp: 6.75,
     kd: 4.5,
     ki: 3.375,
@@ -74,20 +87,17 @@ pub const POSITION: PositionGains = PositionGains {
     integral_limit_m_s2: 0.5,
 };
 
-/// PID position loop of the active methods: the same triple pole at −1.5 rad/s.
-pub const POSITION_AFTC: PositionGains = POSITION;
-
 /// Share of the STA's slope at the origin given to Moreno's linear term k₃·s.
-pub const STA_LINEAR_SHARE: f64 = 0.5;
+pub const STA_LINEAR_SHARE: f64 = 0.75;
 /// Boundary layer ε of the STA on z, m/s.
 pub const STA_EPSILON_Z_M_S: f64 = 0.1;
 /// Boundary layer ε of the STA on roll, pitch and yaw, rad/s.
 pub const STA_EPSILON_ATTITUDE_RAD_S: f64 = 0.1;
 
 /// Inner-loop pole of `sta`/`hybrid` on z, rad/s (tuned: `examples/tune.rs`).
-pub const STA_Z_OMEGA_RAD_S: f64 = 15.0;
+pub const STA_Z_OMEGA_RAD_S: f64 = 11.0;
 /// Inner-loop pole of `sta`/`hybrid` on roll, pitch and yaw, rad/s (tuned).
-pub const STA_ATTITUDE_OMEGA_RAD_S: f64 = 20.0;
+pub const STA_ATTITUDE_OMEGA_RAD_S: f64 = 18.0;
 /// Inner-loop pole of `pid` on z, rad/s (tuned).
 pub const PID_Z_OMEGA_RAD_S: f64 = 11.0;
 /// Inner-loop pole of `pid` on roll, pitch and yaw, rad/s (tuned).
