@@ -10,7 +10,7 @@
 //! - [`gains`]: every gain, documented with how it was chosen and what it satisfies.
 //! - [`sta`], [`pid`]: one axis of each inner-loop law, plain structs.
 //! - [`FlightController`]: the cascade. A PID position loop (anti-windup: clamped integral,
-//!   held while the tilt limit is active) with the reference's acceleration fed forward maps the x–y error to desired roll and pitch (small-angle inversion, tilt
+//!   held while the tilt limit is active or the error is outside a band) with the reference's acceleration fed forward maps the x–y error to desired roll and pitch (small-angle inversion, tilt
 //!   limited); the inner loop (STA or PID) tracks z, φ, θ, ψ and the model inversion
 //!   u = g⁻¹(v − f(x)) of the corrected eq. (14) turns its commanded accelerations into the
 //!   virtual input U = (u_f, τφ, τθ, τψ).
@@ -114,7 +114,7 @@ impl FlightController {
 
         // Position loop: PID with the reference acceleration fed forward. Anti-windup: the
         // integral's contribution is clamped to ±integral_limit_m_s2, and it holds while the
-        // tilt limit is active.
+        // tilt limit is active or the axis's error is outside integral_band_m.
         let pl = self.position;
         let mut accel = [0.0; 2];
         let mut error = [0.0; 2];
@@ -131,7 +131,9 @@ impl FlightController {
         if pl.ki > 0.0 && !tilt_limited {
             let limit = pl.integral_limit_m_s2 / pl.ki;
             for (i, e) in self.position_integral.iter_mut().zip(error) {
-                *i = (*i + e * dt_s).clamp(-limit, limit);
+                if e.abs() <= pl.integral_band_m {
+                    *i = (*i + e * dt_s).clamp(-limit, limit);
+                }
             }
         }
 
