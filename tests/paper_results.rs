@@ -73,6 +73,8 @@ fn the_papers_gains_lose_the_vehicle_after_a_total_loss() {
         sta.gamma1 = 5.0;
         sta.gamma2 = 5.0;
         sta.smoothing = 0.05;
+        // The paper's law has no linear term (Moreno's k₃ of the shipped law).
+        sta.linear_gain_1_s = 0.0;
     }
     let r = simulate_with_gains(&s, Method::Sta, g).unwrap().summary;
     assert!(r.crashed, "{:?}", r.faults);
@@ -185,26 +187,24 @@ fn sta_perturbation_rates(scenario: &Scenario, r: &octo::sim::SimResult) -> Vec<
         .collect()
 }
 
-/// The bound β on |ρ̇| the STA's γ₂ condition (γ₂ > β) is checked against, per inner axis
-/// (z, φ, θ, ψ), outside the first 0.5 s after a total loss: 2× the measured 0.93 m/s³,
-/// 6.57, 6.58 and 0.79 rad/s³ (octo sim, total-loss, sta, seed 1, every frame from 5 s).
-/// `services/controller/src/gains.rs` checks the shipped γ₂ against these values.
-const STA_BETA: [f64; 4] = [1.9, 13.2, 13.2, 1.6];
+/// The bound on |ρ̇| per inner axis (z, φ, θ, ψ) outside the first 0.5 s after a total loss:
+/// 2× the measured 4.36 m/s³, 52.9, 53.5 and 8.05 rad/s³ (octo sim, total-loss, sta, seed 1,
+/// every frame from 5 s, the shipped regularised GSTA). `services/controller/src/gains.rs`
+/// documents the largest β Levant's condition allows for the shipped γ₁, γ₂ (0.21 m/s³,
+/// 0.57 rad/s³): far below these.
+const STA_BETA: [f64; 4] = [8.7, 106.0, 107.0, 16.1];
 
-/// Proves the STA's γ₂ condition of `docs/paper-errata.md` §3 — γ₂ > β, β bounding the rate
-/// of the perturbation ρ of the sliding variable's dynamics — on the worst shipped fault, the
-/// total loss: over the four successive losses, |ρ̇| stays below [`STA_BETA`] (so below γ₂ =
-/// 200) everywhere except in the first 0.5 s after each loss. There the condition does not
-/// hold, and this test documents it: the loss itself is a step of ρ (≈ 16 rad/s² in one
-/// frame: a new initial condition for the STA, not a rate), and in the following frames the
-/// rotors, lagging the STA's reaction, drive |ρ̇| on roll and pitch to 2449 rad/s³ (measured,
-/// 7 ms after the second loss); it is back below γ₂ for good 59–124 frames after each loss
-/// (measured).
-/// Bounds 2×. The partial losses are milder (266–1768 rad/s³ in their first 0.5 s, measured
-/// with the same reconstruction); the noisy motor's ρ is white (a new draw every frame), has
-/// no bounded rate (34 000 rad/s³ frame to frame) and is outside what the condition covers.
+/// Measures the perturbation rate the STA's γ₂ condition of `docs/paper-errata.md` §3 is
+/// about — γ₂ > β, β bounding the rate of the perturbation ρ of the sliding variable's
+/// dynamics — on the worst shipped fault, the total loss, and documents that the shipped
+/// (lag-limited) gains do NOT satisfy it: outside the first 0.5 s after each loss |ρ̇| stays
+/// below [`STA_BETA`] but above γ₂ on every axis (γ₂ = 0.38 m/s³ on z, 1.01 rad/s³ on the
+/// attitude; the motor lag caps the slope at the origin and with it γ₂ ≤ K²ε/8). The
+/// vehicle still recovers (`sta_survives_four_successive_total_losses`): the linear terms of
+/// the GSTA carry it, not the finite-time theorem. In the first 0.5 s after a loss |ρ̇|
+/// reaches 39.6 m/s³ and 872 rad/s³ (measured); bounds 2×.
 #[test]
-fn the_sta_gamma2_condition_holds_on_the_total_losses_except_just_after_each() {
+fn the_sta_perturbation_rate_on_the_total_losses_is_measured() {
     let mut s = Scenario::load(&scenario("total-loss")).unwrap();
     s.output.timeseries_every_frames = 1;
     let r = simulate(&s, Method::Sta).unwrap();
@@ -220,7 +220,6 @@ fn the_sta_gamma2_condition_holds_on_the_total_losses_except_just_after_each() {
     let transient_frames = 500;
     let mut outside = [0.0f64; 4];
     let mut transient = [0.0f64; 4];
-    let mut back_below = vec![0usize; losses.len()];
     // From 5 s (after the take-off transient, like the tracking metrics' settle_s). The rate
     // at frame F − 1 spans the loss's step and is left out.
     for (k, rate) in rates.iter().enumerate().skip(5000) {
@@ -229,54 +228,34 @@ fn the_sta_gamma2_condition_holds_on_the_total_losses_except_just_after_each() {
         }
         let after = losses
             .iter()
-            .position(|&f| (f..f + transient_frames).contains(&k));
+            .any(|&f| (f..f + transient_frames).contains(&k));
         for ax in 0..4 {
-            match after {
-                Some(i) => {
-                    transient[ax] = transient[ax].max(rate[ax]);
-                    if rate[ax] > gamma2[ax] {
-                        back_below[i] = back_below[i].max(k + 1 - losses[i]);
-                    }
-                }
-                None => outside[ax] = outside[ax].max(rate[ax]),
+            if after {
+                transient[ax] = transient[ax].max(rate[ax]);
+            } else {
+                outside[ax] = outside[ax].max(rate[ax]);
             }
         }
     }
     for ax in 0..4 {
         assert!(
             outside[ax] < STA_BETA[ax],
-            "axis {ax}: β {} > {}",
+            "axis {ax}: |ρ̇| {} > {}",
             outside[ax],
             STA_BETA[ax]
         );
+        // The condition γ₂ > β does not hold for the shipped gains (documented above).
         assert!(
-            STA_BETA[ax] < gamma2[ax],
-            "axis {ax}: γ₂ {} ≤ β",
+            outside[ax] > gamma2[ax],
+            "axis {ax}: |ρ̇| {} ≤ γ₂ {}: update the documentation",
+            outside[ax],
             gamma2[ax]
         );
-        // measured 83.4, 2449, 2448, 79.8; bound 2×.
-        let bound = [167.0, 4900.0, 4900.0, 160.0][ax];
+        let bound = [79.2, 1744.0, 1744.0, 105.0][ax];
         assert!(
             transient[ax] < bound,
             "axis {ax}: transient {}",
             transient[ax]
-        );
-    }
-    // Roll and pitch break the condition in the transient (z and yaw do not).
-    assert!(
-        transient[1] > gamma2[1] && transient[2] > gamma2[2],
-        "{transient:?}"
-    );
-    assert!(
-        transient[0] < gamma2[0] && transient[3] < gamma2[3],
-        "{transient:?}"
-    );
-    // measured 59, 124, 77, 122 frames after the losses; bound 2× the longest, which also
-    // keeps the violations well inside the 500 frames left out above.
-    for (i, frames) in back_below.iter().enumerate() {
-        assert!(
-            *frames > 0 && *frames < 248,
-            "loss {i}: above γ₂ for {frames} frames"
         );
     }
 }

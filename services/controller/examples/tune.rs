@@ -97,7 +97,12 @@ fn score(
     } else {
         t.tracking.max_error_m.min(10.0)
     };
-    Ok((10.0 * f64::from(crashes) + mean + 10.0 * loss_err, crashes, mean, loss_err))
+    Ok((
+        10.0 * f64::from(crashes) + mean + 10.0 * loss_err,
+        crashes,
+        mean,
+        loss_err,
+    ))
 }
 
 fn main() -> anyhow::Result<()> {
@@ -129,7 +134,9 @@ fn main() -> anyhow::Result<()> {
         .collect();
     let total_loss = Flight::of(&Scenario::from_toml_str(TOTAL_LOSS)?);
     for method in methods {
-        println!("== {method}: objective  crashes  realistic mean max error (m)  2-6-4-8 max error (m)  ω_z  ω_att");
+        println!(
+            "== {method}: objective  crashes  realistic mean max error (m)  2-6-4-8 max error (m)  ω_z  ω_att"
+        );
         let mut best: Option<(f64, [f64; 2])> = None;
         for wz in OMEGA_Z {
             for wa in OMEGA_ATTITUDE {

@@ -213,7 +213,10 @@ mod tests {
             Self {
                 params,
                 pinv: std::array::from_fn(|i| std::array::from_fn(|c| m[(i, c)])),
-                sta: [SuperTwisting::new(sta_z()), SuperTwisting::new(sta_attitude())],
+                sta: [
+                    SuperTwisting::new(sta_z()),
+                    SuperTwisting::new(sta_attitude()),
+                ],
                 lag: true,
                 speed_rad_s: [params.hover_rotor_speed_rad_s(ROTOR_COUNT); ROTOR_COUNT],
                 effectiveness: [1.0; ROTOR_COUNT],
@@ -382,9 +385,14 @@ mod tests {
     fn shipped_attitude_envelope(lag_s: f64) -> Vec<f64> {
         let g = crate::gains::sta_attitude();
         let mut sta = SuperTwisting::new(g);
-        envelope_per_second(&lagged_axis(0.1, lag_s, DELAY_FRAMES, 10.0, g.alpha, |e, ed, dt| {
-            sta.step(e, ed, 0.0, dt)
-        }))
+        envelope_per_second(&lagged_axis(
+            0.1,
+            lag_s,
+            DELAY_FRAMES,
+            10.0,
+            g.alpha,
+            |e, ed, dt| sta.step(e, ed, 0.0, dt),
+        ))
     }
 
     /// Proves there is no limit cycle: the shipped attitude STA, on one axis with the
@@ -437,7 +445,11 @@ mod tests {
         ));
         assert!(!decays(&old), "old law: {old:?}");
         assert!(old[9] > 1e-4, "old law: {old:?}");
-        let g = StaGains::triple_pole(40.0, crate::gains::STA_LINEAR_SHARE, crate::gains::STA_EPSILON_ATTITUDE_RAD_S);
+        let g = StaGains::triple_pole(
+            40.0,
+            crate::gains::STA_LINEAR_SHARE,
+            crate::gains::STA_EPSILON_ATTITUDE_RAD_S,
+        );
         let mut sta = SuperTwisting::new(g);
         let fast = envelope_per_second(&lagged_axis(
             0.1,

@@ -11,11 +11,12 @@ use shared_types::scenario::{Method, Scenario};
 const SEGMENT: usize = 4096;
 /// Segments averaged (half-overlapping).
 const SEGMENTS: usize = 8;
-/// Analysed band, Hz: above the helix's own slow variation, up to where the motor lag has
-/// long since filtered everything.
-const BAND_HZ: (f64, f64) = (1.0, 100.0);
-/// Half-width of the neighbourhood a bin is compared with, bins (≈ ±2.9 Hz).
-const NEIGHBOURHOOD: usize = 12;
+/// Band of the spectrum, Hz: from the first bin above DC up to where the motor lag has long
+/// since filtered everything. Peaks are looked for from 2.2 Hz (the first bin with a whole
+/// neighbourhood), which covers the old law's 3.4 Hz limit cycle.
+const BAND_HZ: (f64, f64) = (0.2, 100.0);
+/// Half-width of the neighbourhood a bin is compared with, bins (≈ ±2 Hz).
+const NEIGHBOURHOOD: usize = 8;
 
 /// The fault-free helix, `world` "ideal" or "realistic", 30 s, every frame recorded.
 fn scenario(world: &str) -> Scenario {
@@ -95,7 +96,11 @@ fn peakiness(p: &[f64]) -> (f64, f64, f64) {
         let mut near: Vec<f64> = p[k - NEIGHBOURHOOD..=k + NEIGHBOURHOOD].to_vec();
         near.sort_by(f64::total_cmp);
         let median = near[NEIGHBOURHOOD];
-        let ratio = if median > 0.0 { p[k] / median } else { f64::INFINITY };
+        let ratio = if median > 0.0 {
+            p[k] / median
+        } else {
+            f64::INFINITY
+        };
         if ratio > worst.0 {
             worst = (ratio, (lo + k) as f64 * df, amplitude);
         }
@@ -117,47 +122,68 @@ fn worst_peak(world: &str, method: Method, gains: Gains) -> (f64, f64, f64) {
                 .iter()
                 .position(|h| *h == format!("w{i}_cmd_rad_s"))
                 .unwrap();
-            let x: Vec<f64> = r.timeseries.rows[from..].iter().map(|row| row.0[col]).collect();
+            let x: Vec<f64> = r.timeseries.rows[from..]
+                .iter()
+                .map(|row| row.0[col])
+                .collect();
             peakiness(&welch(&x))
         })
         .fold((0.0, 0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a })
 }
 
-/// The bound on a bin's power over its neighbourhood's median: a smooth spectrum averaged
-/// over 8 segments stays within a few times its median (measured: see the test), a limit
-/// cycle puts orders of magnitude into one or two bins (measured with the lag-unaware gains
-/// of the next test).
-const PEAK_BOUND: f64 = 20.0;
+/// The bound on a local maximum's power over its neighbourhood's median. A smooth spectrum
+/// averaged over 8 segments fluctuates by chance: white noise alone gives up to ≈ 3×
+/// (measured in `the_spectrum_check_fails_on_a_limit_cycle`). Measured on the flights
+/// (seed 7, 30 s helix, from 10 s): in the ideal world no peak of the rotor commands of
+/// `sta` or `pid` reaches 0.01 rad/s at all (the commands converge); in the realistic world
+/// `sta`'s worst local maximum is 3.05× its neighbours' median (at 2.7 Hz, 35 rad/s: noise and
+/// turbulence), `pid`'s 5.23× (at 3.9 Hz, 22 rad/s: a mild resonance of its
+/// attitude loop, not a limit cycle — the commands of the same law converge in the ideal world). The bound
+/// is 2× the largest of these, 10.5; a 5 rad/s limit cycle in 20 rad/s of noise gives 121×.
+const PEAK_BOUND: f64 = 10.5;
 
-/// Proves the fault-free rotor commands of `sta` and `pid`, ideal and realistic, show no
-/// dominant oscillation peak between 1 and 100 Hz.
+/// Proves the fault-free rotor commands of `sta` and `pid`, ideal and realistic world, show no
+/// peak above [`PEAK_BOUND`] between 2.2 and 100 Hz.
 #[test]
 fn fault_free_rotor_commands_have_no_dominant_peak() {
-    for world in ["ideal", "realistic"] {
-        for method in [Method::Sta, Method::Pid] {
-            let (ratio, f, amp) = worst_peak(world, method, Gains::default());
-            eprintln!("{world} {method}: worst peak {ratio:.2} × median at {f:.2} Hz, {amp:.3} rad/s");
-            assert!(ratio < PEAK_BOUND, "{world} {method}: {ratio} at {f} Hz");
-        }
+    for (world, method) in [
+        ("ideal", Method::Sta),
+        ("ideal", Method::Pid),
+        ("realistic", Method::Sta),
+        ("realistic", Method::Pid),
+    ] {
+        let (ratio, f, amp) = worst_peak(world, method, Gains::default());
+        eprintln!("{world} {method}: worst peak {ratio:.2} × median at {f:.2} Hz, {amp:.3} rad/s");
+        assert!(ratio < PEAK_BOUND, "{world} {method}: {ratio} at {f} Hz");
     }
 }
 
-/// Proves the spectrum check can fail: the STA placed without regard to the motor lag (a
-/// triple pole at −40 rad/s on the attitude) holds a limit cycle in the ideal world, and
-/// its rotor commands show it as a peak above [`PEAK_BOUND`].
+/// Proves the spectrum check can fail: a rotor command holding a 3.4 Hz limit cycle of
+/// 5 rad/s (the old δ = 0.5 law's frequency) on top of white noise of 20 rad/s (uniform,
+/// a fixed linear congruential sequence) is flagged far above [`PEAK_BOUND`]; the noise
+/// alone is not.
 #[test]
-fn a_lag_unaware_sta_shows_its_limit_cycle_in_the_spectrum() {
-    for (wz, wa) in [(11.0, 18.0), (11.0, 16.0), (11.0, 14.0), (8.0, 12.0)] {
-        let g = Gains::from_poles([wz, wa], [wz, wa], [6.0, 25.0]);
-        for m in [Method::Sta, Method::Pid] {
-            let s = scenario("realistic");
-            let r = simulate_with_gains(&s, m, g).unwrap();
-            if r.summary.crashed {
-                eprintln!("EXPL {m} {wz} {wa}: crashed at {:?}", r.summary.crash_t_s);
-                continue;
-            }
-            let (ratio, f, amp) = worst_peak("realistic", m, g);
-            eprintln!("EXPL {m} {wz} {wa}: worst peak {ratio:.2} × median at {f:.2} Hz, {amp:.3} rad/s, max err {:.3}", r.summary.tracking.max_error_m);
-        }
-    }
+fn the_spectrum_check_fails_on_a_limit_cycle() {
+    let mut state: u64 = 12345;
+    let noise: Vec<f64> = (0..20_000)
+        .map(|_| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 20.0
+        })
+        .collect();
+    let cycle: Vec<f64> = noise
+        .iter()
+        .enumerate()
+        .map(|(k, n)| 650.0 + n + 5.0 * (std::f64::consts::TAU * 3.4 * k as f64 / 1000.0).sin())
+        .collect();
+    let (with, f, _) = peakiness(&welch(&cycle));
+    let (without, _, _) = peakiness(&welch(&noise));
+    eprintln!("limit cycle: {with:.1} at {f:.2} Hz; noise alone: {without:.2}");
+    assert!(
+        with > 10.0 * PEAK_BOUND && (f - 3.4).abs() < 0.3,
+        "{with} at {f}"
+    );
+    assert!(without < PEAK_BOUND, "{without}");
 }
