@@ -3,6 +3,9 @@
 //! (`octo::sim`), every frame recorded, a Welch power spectrum (plain DFT) of each rotor's
 //! command, and each bin compared with the median of its neighbourhood.
 
+// Tests may unwrap: a panic is the failure report.
+#![allow(clippy::unwrap_used)]
+
 use octo::sim::simulate_with_gains;
 use octo_controller::gains::Gains;
 use shared_types::scenario::{Method, Scenario};
