@@ -36,8 +36,9 @@
 //!   damping. The paper's own condition γ₁² > 4γ₂ (`docs/paper-errata.md` §3) is k₂ < ½.
 //! - **With the motor lag (what the paper's analysis leaves out):** inside the layer the loop
 //!   is the linear one, (s + α)(s² + Ks + k₂K²) without lag; the shipped gains place it at a
-//!   triple pole −ω (α = ω, K = 2ω, k₂ = ¼), ω chosen so that the loop keeps its margins with
-//!   a 15 ms first-order motor lag and 3 ms of delay (`gains`). Outside the layer the
+//!   triple pole −ω (α = ω, K = 2ω, k₂ = ¼; ¾ of K from k₃, ε = 0.1), ω chosen by the grid
+//!   search of `examples/tune.rs` on realistic-world training flights (`gains`) and checked
+//!   here against a 15 ms first-order motor lag and a 2 ms delay. Outside the layer the
 //!   describing-function gains of ψ and σ fall with the amplitude (≈ 1/√A and 1/A), below
 //!   their values at the origin, so no amplitude meets the lag's critical gain: no limit cycle
 //!   (the smoothed law of eq. 22 with δ = 0.5 had one, at 3.4 Hz, because its gain at the
