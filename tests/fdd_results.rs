@@ -60,13 +60,13 @@ fn every_single_total_loss_is_isolated_quickly_and_correctly() {
 fn fdd_methods_survive_the_successive_total_losses() {
     let s = Scenario::load(&scenario("total-loss")).unwrap();
     for method in FDD_METHODS {
-        // measured largest deviation after a loss 8.37 mm (aftc-online, aftc-offline; the four
-        // losses 6.9–8.4 mm) and 1.81 mm (hybrid; 1.68–1.81 mm) (octo sim, total-loss,
-        // seed 1); bound 2×.
-        let bound_m = if method == Method::Hybrid {
-            0.0036
-        } else {
-            0.0167
+        // measured largest deviation after a loss 15.25 mm (aftc-online; 12.2–15.3 mm),
+        // 20.97 mm (aftc-offline; 14.7–21.0 mm) and 8.84 mm (hybrid; 7.3–8.8 mm) (octo sim,
+        // total-loss, seed 1, thresholds calibrated for the realistic world); bound 2×.
+        let bound_m = match method {
+            Method::Hybrid => 0.018,
+            Method::AftcOnline => 0.031,
+            _ => 0.042,
         };
         let r = simulate(&s, method).unwrap();
         assert!(!r.summary.crashed, "{method}");
@@ -88,10 +88,13 @@ fn fdd_methods_survive_the_successive_total_losses() {
     }
 }
 
-/// Documents (and guards) what partial losses do: the 20 % loss stays below the thresholds,
-/// the 40, 60 and 80 % losses are detected and isolated to the right motor.
+/// Documents (and guards) what partial losses do in the ideal world with the thresholds
+/// calibrated for the realistic one: the 20 % and 40 % losses stay below them (the
+/// controller flies through), the 60 and 80 % losses are detected and isolated to the right
+/// motor. (With the ideal world's former thresholds, 40 % was isolated too: the price of
+/// thresholds that hold under noise.)
 #[test]
-fn partial_losses_from_40_percent_are_isolated() {
+fn partial_losses_from_60_percent_are_isolated() {
     let s = Scenario::load(&scenario("partial-loss")).unwrap();
     for method in FDD_METHODS {
         let r = simulate(&s, method).unwrap();
@@ -99,7 +102,8 @@ fn partial_losses_from_40_percent_are_isolated() {
         assert_eq!(r.summary.false_alarms, 0, "{method}");
         let f = &r.summary.faults;
         assert_eq!(f[0].isolated_motor, None, "{method}: 20 % on motor 1");
-        for fault in &f[1..] {
+        assert_eq!(f[1].isolated_motor, None, "{method}: 40 % on motor 5");
+        for fault in &f[2..] {
             assert_eq!(
                 fault.isolated_motor,
                 Some(fault.motor),
@@ -239,9 +243,13 @@ fn held_out_realistic_fault_free_flights_raise_few_false_alarms() {
     }
 }
 
-// Bounds of the held-out tests (filled from the measured figures, see the tests' docs).
-const TOTAL_ISOLATED_PERCENT_MIN: u32 = 0;
-const TOTAL_P95_MAX_S: f64 = 10.0;
-const PARTIAL_ISOLATED_PERCENT_MIN: u32 = 0;
-const PARTIAL_MEDIAN_ERROR_MAX: f64 = 1.0;
-const FALSE_ALARMS_MAX: u32 = 1000;
+// Bounds of the held-out tests. Measured (40 worlds per scenario and method, seed 9, the
+// shipped calibration): total losses isolated 40/40 by aftc-online and hybrid (none wrong,
+// none withheld), fault-to-isolation p95 0.487 s and 0.498 s; partial 40–80 % losses isolated
+// 35/40 and 37/40, median |ε̂ − ε| 0.038 and 0.035; 0 false alarms in 10 fault-free 400 s
+// flights per FDD method. Bounds about 2× the measured shortfall or figure.
+const TOTAL_ISOLATED_PERCENT_MIN: u32 = 90;
+const TOTAL_P95_MAX_S: f64 = 1.0;
+const PARTIAL_ISOLATED_PERCENT_MIN: u32 = 75;
+const PARTIAL_MEDIAN_ERROR_MAX: f64 = 0.08;
+const FALSE_ALARMS_MAX: u32 = 2;

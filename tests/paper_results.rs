@@ -13,51 +13,56 @@ fn run(name: &str, method: Method) -> Summary {
     simulate(&s, method).unwrap().summary
 }
 
-/// Proves the STA tracks the fault-free helix within 0.15 mm after the take-off transient.
+/// Proves the STA tracks the fault-free helix within 3.7 mm from 5 s. The largest error is
+/// the end of the take-off transient at 5 s, left by the lag-aware gains and the PID position
+/// loop (`docs/controller.md`); from 20 s the error is about 0.5 µm. (Before the lag-aware
+/// retuning: 0.073 mm — gains that crash in the realistic world.)
 #[test]
-fn sta_tracks_the_fault_free_helix_within_0_15_mm() {
+fn sta_tracks_the_fault_free_helix_within_3_7_mm() {
     let s = run("fault-free", Method::Sta);
     assert!(!s.crashed);
-    // measured 0.073 mm (octo sim, fault-free, sta, seed 1); bound 2×.
-    assert!(s.tracking.max_error_m < 0.000_15, "{:?}", s.tracking);
+    // measured 1.847 mm (octo sim, fault-free, sta, seed 1); bound 2×.
+    assert!(s.tracking.max_error_m < 0.0037, "{:?}", s.tracking);
 }
 
 /// Proves the STA survives the four successive total losses (motors 1, 5, 3, 7), deviating
-/// less than 3.1 cm after each and returning into the recovery band within 4.1 s every time.
+/// less than 4.1 cm after each and returning into the recovery band within 8.7 s every time.
 #[test]
 fn sta_survives_four_successive_total_losses() {
     let s = run("total-loss", Method::Sta);
     assert!(!s.crashed, "crashed at {:?}", s.crash_t_s);
     assert_eq!(s.faults.len(), 4);
     for f in &s.faults {
-        // measured 15.54, 15.61, 15.55, 15.57 mm (octo sim, total-loss, sta, seed 1); bound 2×.
-        assert!(f.max_deviation_m < 0.031, "{f:?}");
-        // measured 2.055, 2.057, 2.050, 2.051 s; bound 2×.
+        // measured 20.20, 19.83, 20.27, 19.56 mm (octo sim, total-loss, sta, seed 1); bound 2×.
+        assert!(f.max_deviation_m < 0.041, "{f:?}");
+        // measured 4.297, 4.326, 4.277, 4.328 s (the band relative to each loss's own peak);
+        // bound 2×.
         let recovery = f
             .recovery_s
             .unwrap_or_else(|| panic!("never recovered: {f:?}"));
-        assert!(recovery < 4.1, "{f:?}");
+        assert!(recovery < 8.7, "{f:?}");
     }
-    // The faults really happened: the deviations are visible above fault-free tracking
-    // (0.073 mm); bound half the measured 15.5 mm.
+    // The faults really happened: the deviations are well above fault-free tracking
+    // (0.5 µm from 20 s); bound half the measured 19.6 mm.
     assert!(
-        s.faults.iter().all(|f| f.max_deviation_m > 0.0078),
+        s.faults.iter().all(|f| f.max_deviation_m > 0.0098),
         "{:?}",
         s.faults
     );
 }
 
-/// Proves the STA stays within 2 cm through the partial losses and within 1 mm with a noisy
-/// motor.
+/// Proves the STA stays within 2.6 cm through the partial losses and, once the motor turns
+/// noisy, within 1.3 mm.
 #[test]
-fn sta_stays_within_2_cm_under_partial_loss_and_1_mm_under_motor_noise() {
-    // measured 10.14 mm (partial-loss) and 0.484 mm (motor-noise) (octo sim, sta, seed 1);
-    // bounds 2×.
-    for (name, bound_m) in [("partial-loss", 0.020), ("motor-noise", 0.000_97)] {
-        let s = run(name, Method::Sta);
-        assert!(!s.crashed, "{name}");
-        assert!(s.tracking.max_error_m < bound_m, "{name}: {:?}", s.tracking);
-    }
+fn sta_stays_within_2_6_cm_under_partial_loss_and_1_3_mm_under_motor_noise() {
+    // measured 12.77 mm (partial-loss, the whole flight from 5 s) and 0.61 mm (motor-noise,
+    // from the noise's start) (octo sim, sta, seed 1); bounds 2×.
+    let partial = run("partial-loss", Method::Sta);
+    assert!(!partial.crashed);
+    assert!(partial.tracking.max_error_m < 0.026, "{:?}", partial.tracking);
+    let noise = run("motor-noise", Method::Sta);
+    assert!(!noise.crashed);
+    assert!(noise.faults[0].max_deviation_m < 0.0013, "{:?}", noise.faults);
 }
 
 /// Proves the errata of `docs/paper-errata.md` §7: with the paper's gains (γ₁ = γ₂ = 5,
