@@ -59,10 +59,18 @@ fn sta_stays_within_2_6_cm_under_partial_loss_and_1_3_mm_under_motor_noise() {
     // from the noise's start) (octo sim, sta, seed 1); bounds 2×.
     let partial = run("partial-loss", Method::Sta);
     assert!(!partial.crashed);
-    assert!(partial.tracking.max_error_m < 0.026, "{:?}", partial.tracking);
+    assert!(
+        partial.tracking.max_error_m < 0.026,
+        "{:?}",
+        partial.tracking
+    );
     let noise = run("motor-noise", Method::Sta);
     assert!(!noise.crashed);
-    assert!(noise.faults[0].max_deviation_m < 0.0013, "{:?}", noise.faults);
+    assert!(
+        noise.faults[0].max_deviation_m < 0.0013,
+        "{:?}",
+        noise.faults
+    );
 }
 
 /// Proves the errata of `docs/paper-errata.md` §7: with the paper's gains (γ₁ = γ₂ = 5,

@@ -440,9 +440,9 @@ impl FaultDetector {
                 if above == 0 {
                     let gain = (step_s / self.config.baseline_time_constant_s).min(1.0);
                     let noise_gain = (step_s / NOISE_TIME_CONSTANT_S).min(1.0);
-                    for k in 0..3 {
-                        self.baseline[k] += gain * r[k];
-                        self.noise_var[k] += noise_gain * (r[k] * r[k] - self.noise_var[k]);
+                    for ((b, v), rk) in self.baseline.iter_mut().zip(&mut self.noise_var).zip(r) {
+                        *b += gain * rk;
+                        *v += noise_gain * (rk * rk - *v);
                     }
                 }
                 if above >= n.max(1) {

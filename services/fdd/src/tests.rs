@@ -228,7 +228,10 @@ fn in_a_realistic_world_the_pair_is_told_apart_or_withheld() {
             }
         }
     }
-    assert!(wrong.len() <= MAX_WRONG, "{correct} correct, {withheld} withheld, wrong {wrong:?}");
+    assert!(
+        wrong.len() <= MAX_WRONG,
+        "{correct} correct, {withheld} withheld, wrong {wrong:?}"
+    );
 }
 
 /// Proves an isolation is withheld rather than guessed when the yaw evidence cannot decide:
