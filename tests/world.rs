@@ -80,8 +80,9 @@ fn the_stages_are_handed_the_nominal_model_only() {
     assert_eq!(brief["vehicle"], serde_json::to_value(s.vehicle).unwrap());
 }
 
-/// Proves every shipped campaign scenario loads, is realistic, and that a campaign's flight
-/// seeds give every flight its own world while the draw ignores the method.
+/// Proves every shipped campaign scenario loads, is realistic (or, named `ideal-*`, the ideal
+/// counterpart the comparison sets beside it), and that a campaign's flight seeds give every
+/// realistic flight its own world while the draw ignores the method.
 #[test]
 fn the_shipped_campaign_scenarios_load_and_draw_their_own_worlds() {
     let dir = workspace_root().join("launch/campaigns");
@@ -90,10 +91,18 @@ fn the_shipped_campaign_scenarios_load_and_draw_their_own_worlds() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
             let s = Scenario::load(&path).unwrap();
-            assert_eq!(s.world.profile, Profile::Realistic, "{}", path.display());
+            let ideal = s.name.starts_with("ideal-");
+            let expected = if ideal {
+                Profile::Ideal
+            } else {
+                Profile::Realistic
+            };
+            assert_eq!(s.world.profile, expected, "{}", path.display());
             let a = Flight::draw(&s, flight_seed(1, &s.name, 0));
             let b = Flight::draw(&s, flight_seed(1, &s.name, 1));
-            assert_ne!(a.world_digest(), b.world_digest());
+            if !ideal {
+                assert_ne!(a.world_digest(), b.world_digest());
+            }
             let mut other = s.clone();
             other.method = Method::Hybrid;
             assert_eq!(
@@ -107,7 +116,15 @@ fn the_shipped_campaign_scenarios_load_and_draw_their_own_worlds() {
     assert_eq!(
         names,
         [
+            "calibration-single-loss",
+            "ideal-fault-free",
+            "ideal-motor-noise",
+            "ideal-partial-loss",
+            "ideal-random-fault",
+            "ideal-total-loss",
             "random-fault",
+            "random-partial-loss",
+            "random-total-loss",
             "realistic-fault-free",
             "realistic-motor-noise",
             "realistic-partial-loss",
