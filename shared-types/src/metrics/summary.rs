@@ -57,10 +57,14 @@ impl FaultReport {
     /// True when the fault takes thrust away: what an FDD should detect
     /// ([`crate::scenario::Fault::removes_thrust`]).
     pub fn can_be_detected(&self) -> bool {
-        match self.mode {
-            FailureMode::Effectiveness => self.loss.is_some_and(|l| l > 0.0),
-            FailureMode::PropLoss | FailureMode::MotorStop => true,
+        crate::scenario::Fault {
+            t_s: self.t_s,
+            motor: self.motor,
+            loss: self.loss,
+            noise_sigma_rad_s: self.noise_sigma_rad_s,
+            mode: self.mode,
         }
+        .removes_thrust()
     }
 }
 
