@@ -18,6 +18,8 @@
 //! - [`figures`]: SVG figures of a run (trajectory, errors, rotors, torques, residuals).
 //! - [`monitor`]: `octo monitor`: the reducer (`state`, pure), what it shows (`snapshot`), its
 //!   text and JSON (`text`), the TUI (`tui`, ratatui) and the attach loops (`attach`).
+//! - [`flight_log`]: `flight.mcap` of in-process runs (through `octo-flightlog`).
+//! - [`replay`]: `octo replay`: a stage fed its logged inputs, its outputs compared bit for bit.
 //! - [`output`]: run folders (through `shared_types::run_folder::RunFolder`), the readable
 //!   summary, the difference of two trajectories.
 //!
@@ -36,8 +38,10 @@ pub mod campaign;
 pub mod cli;
 pub mod compare;
 pub mod figures;
+pub mod flight_log;
 pub mod monitor;
 pub mod output;
+pub mod replay;
 pub mod sim;
 
 pub use octo_plant::timeseries;

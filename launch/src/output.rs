@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use shared_types::metrics::Summary;
+use shared_types::run_folder::LogLevel;
 use shared_types::run_folder::{RunFolder, RunFolderError};
 
 use crate::timeseries::Timeseries;
@@ -17,15 +18,20 @@ pub fn default_run_dir(scenario: &str, method: &str) -> PathBuf {
     PathBuf::from("runs").join(format!("{scenario}-{method}-{stamp}"))
 }
 
-/// Writes `summary.json` and `timeseries.csv` into `dir` (created if needed).
+/// Writes `summary.json` and (unless `log` is `none`) `timeseries.csv` into `dir` (created if
+/// needed).
 pub fn write_run_folder(
     dir: &Path,
     summary: &Summary,
     timeseries: &Timeseries,
+    log: LogLevel,
 ) -> Result<(), RunFolderError> {
     let folder = RunFolder::create(dir)?;
     folder.write_summary(summary)?;
-    folder.write_timeseries(|out| timeseries.write_csv(out))
+    if log.writes_timeseries() {
+        folder.write_timeseries(|out| timeseries.write_csv(out))?;
+    }
+    Ok(())
 }
 
 fn opt_s(v: Option<f64>) -> String {

@@ -14,7 +14,7 @@ use octo_plant::recorder::FlightRecorder;
 use octo_plant::timeseries::Timeseries;
 use octo_plant::{Plant, PlantError};
 use shared_types::flight::Flight;
-use shared_types::messages::FaultEstimate;
+use shared_types::messages::{FaultEstimate, MotorCommand, StateSample, VirtualInput};
 use shared_types::metrics::{ComputeCost, Detection, Summary};
 use shared_types::scenario::{Method, Scenario};
 
@@ -98,6 +98,27 @@ pub fn simulate_flight_inspecting(
     config: &SimConfig,
     mut inspect: impl FnMut(&FaultEstimate),
 ) -> Result<SimResult, SimError> {
+    simulate_flight_observing(flight, method, config, |o| inspect(o.estimate))
+}
+
+/// One frame of an in-process flight, seen before the plant steps: what each stage received
+/// and sent (stamped with the frame's header, as the runtime stamps them).
+#[derive(Debug, Clone, Copy)]
+pub struct Observation<'a> {
+    pub plant: &'a Plant,
+    pub measured: &'a StateSample,
+    pub virtual_input: &'a VirtualInput,
+    pub estimate: &'a FaultEstimate,
+    pub command: &'a MotorCommand,
+}
+
+/// [`simulate_flight_with`], handing every frame to `observe` (the flight log writes it).
+pub fn simulate_flight_observing(
+    flight: &Flight,
+    method: Method,
+    config: &SimConfig,
+    mut observe: impl FnMut(&Observation<'_>),
+) -> Result<SimResult, SimError> {
     let scenario = &flight.scenario;
     let params = scenario.vehicle;
     let mut plant = Plant::for_flight(flight)?;
@@ -120,16 +141,28 @@ pub fn simulate_flight_inspecting(
         let t0 = Instant::now();
         let measured = plant.measure();
         let t1 = Instant::now();
-        let u = controller.step(&measured, FRAME_PERIOD_S);
+        let mut u = controller.step(&measured, FRAME_PERIOD_S);
         let t2 = Instant::now();
         if let Some(fdd) = fdd.as_mut() {
             estimate = fdd.step(&measured, FRAME_PERIOD_S);
             cost_ns[2] += t2.elapsed().as_nanos();
-            inspect(&estimate);
         }
         let t3 = Instant::now();
         let cmd = allocator.allocate(u.thrust_n, &u.torque_n_m, &estimate);
         let t4 = Instant::now();
+        // Stamped as the runtime stamps what a stage publishes: the header of its input.
+        u.header = measured.header;
+        estimate.header = measured.header;
+        observe(&Observation {
+            plant: &plant,
+            measured: &measured,
+            virtual_input: &u,
+            estimate: &estimate,
+            command: &MotorCommand {
+                header: measured.header,
+                rotor_speed_cmd_rad_s: cmd,
+            },
+        });
         recorder.record(&plant, &u, &estimate, &cmd);
         let t5 = Instant::now();
         plant.step(&cmd);

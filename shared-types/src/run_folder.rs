@@ -94,6 +94,8 @@ impl RunFolder {
     pub const FAILURE: &'static str = "failure.json";
     /// The time series.
     pub const TIMESERIES: &'static str = "timeseries.csv";
+    /// The flight log: every frame of every stream, MCAP (`octo-flightlog`).
+    pub const FLIGHT_LOG: &'static str = "flight.mcap";
     /// The deadline-miss ledger.
     pub const DEADLINE_MISSES: &'static str = "deadline-misses.csv";
     /// The run's figure.
@@ -274,5 +276,31 @@ mod tests {
             Err(RunFolderError::Io { .. })
         ));
         let _ = std::fs::remove_file(&dir);
+    }
+}
+
+/// How much a run writes (`--log`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "kebab-case")]
+pub enum LogLevel {
+    /// Only the summary (`summary.json`, and `failure.json` for a crash).
+    None,
+    /// The summary and the 10 ms time series (`timeseries.csv`).
+    Summary,
+    /// Everything, and `flight.mcap`: every frame of every stream.
+    #[default]
+    Full,
+}
+
+impl LogLevel {
+    /// True when the run writes `flight.mcap`.
+    pub fn writes_mcap(self) -> bool {
+        self == LogLevel::Full
+    }
+
+    /// True when the run writes its time series.
+    pub fn writes_timeseries(self) -> bool {
+        self != LogLevel::None
     }
 }

@@ -15,6 +15,7 @@ pub mod diff;
 pub mod error;
 pub mod inject;
 pub mod monitor;
+pub mod replay;
 pub mod run;
 pub mod sim;
 
@@ -23,6 +24,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use clap::{Parser, Subcommand};
+use shared_types::run_folder::LogLevel;
 use shared_types::scenario::{Method, Scenario};
 
 pub use alloc_table::AllocTableArgs;
@@ -33,6 +35,7 @@ pub use diff::DiffArgs;
 pub use error::{CliError, OrCli};
 pub use inject::InjectArgs;
 pub use monitor::MonitorArgs;
+pub use replay::ReplayArgs;
 pub use run::RunArgs;
 pub use sim::SimArgs;
 
@@ -81,6 +84,14 @@ pub enum Command {
     /// Inject an actuator fault into a running run (`octo run`, lockstep or real time): the
     /// plant applies it at a frame boundary and records it in the summary's `injections`.
     Inject(InjectArgs),
+    /// Re-simulate one stage from a flight log (RUN_DIR/flight.mcap): feed it, frame by frame,
+    /// the inputs it received and compare its outputs with the logged ones bit for bit; with
+    /// --with-params, rerun it with other settings and report what changes.
+    ///
+    /// Exit codes: 0 no difference (or the --with-params report made), 1 differences (the
+    /// first differing frame and field are printed), 2 bad input (a truncated or foreign file,
+    /// a log of another build or message version).
+    Replay(ReplayArgs),
     /// Compare the trajectories of two run folders: largest position difference over the
     /// frames both recorded (e.g. a real-time run against its lockstep twin).
     Diff(DiffArgs),
@@ -107,6 +118,11 @@ pub struct ScenarioArgs {
     /// Override the scenario's duration, s (faults after it are dropped).
     #[arg(long, value_name = "S")]
     pub duration_s: Option<f64>,
+    /// What the run folder gets: `full` adds flight.mcap (every frame of every stream, for
+    /// Foxglove, PlotJuggler and `octo replay`) to `summary` (summary.json and
+    /// timeseries.csv); `none` writes summary.json only.
+    #[arg(long, value_enum, default_value = "full")]
+    pub log: LogLevel,
 }
 
 impl ScenarioArgs {
@@ -144,6 +160,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Diff(args) => diff::run_diff(args),
         Command::Inject(args) => inject::run_inject(args),
         Command::Monitor(args) => monitor::run_monitor(args),
+        Command::Replay(args) => replay::run_replay(args),
     };
     match result {
         Ok(()) => 0,

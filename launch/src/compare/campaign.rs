@@ -170,7 +170,12 @@ pub fn run_all(
             let result = sim::simulate(scenario, *method)
                 .with_context(|| format!("{} with {method}", scenario.name))?;
             let folder = run_folder(out, &scenario.name, *method);
-            output::write_run_folder(folder.dir(), &result.summary, &result.timeseries)?;
+            output::write_run_folder(
+                folder.dir(),
+                &result.summary,
+                &result.timeseries,
+                shared_types::run_folder::LogLevel::Summary,
+            )?;
             let title = format!("{} — {}", scenario.name, method);
             figures::write_run_figure(
                 &folder.file(RunFolder::FIGURE),

@@ -6,6 +6,7 @@ use octo_model::ROTOR_COUNT;
 
 /// Common header of every sample.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "log", derive(foxglove::Encode))]
 #[cfg_attr(
     feature = "zero-copy",
     derive(ZeroCopySend),
@@ -27,6 +28,7 @@ pub struct Header {
 
 /// The measured vehicle state, published by the plant every frame.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "log", derive(foxglove::Encode))]
 #[cfg_attr(
     feature = "zero-copy",
     derive(ZeroCopySend),
@@ -51,6 +53,7 @@ pub struct StateSample {
 
 /// The controller's virtual input U = (u_f, τφ, τθ, τψ) and the reference it tracked.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "log", derive(foxglove::Encode))]
 #[cfg_attr(
     feature = "zero-copy",
     derive(ZeroCopySend),
@@ -71,6 +74,7 @@ pub struct VirtualInput {
 
 /// Rotor speed commands for the step from frame k to k+1.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "log", derive(foxglove::Encode))]
 #[cfg_attr(
     feature = "zero-copy",
     derive(ZeroCopySend),
@@ -88,6 +92,7 @@ pub const NOT_DETECTED: u64 = u64::MAX;
 
 /// The FDD observer's estimate of the actuator faults.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "log", derive(foxglove::Encode))]
 #[cfg_attr(
     feature = "zero-copy",
     derive(ZeroCopySend),
