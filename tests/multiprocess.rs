@@ -330,6 +330,7 @@ fn a_service_meeting_another_message_version_says_so() {
         wait: octo_runtime::spec::WaitStrategy::Block,
         sched_fifo_priority: None,
         supervisor_pid: std::process::id(),
+        log: shared_types::run_folder::LogLevel::None,
     };
     spec.store().unwrap();
     let out = Command::new(bin("octo-controller"))

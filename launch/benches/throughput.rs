@@ -46,6 +46,7 @@ fn main() {
         bin_dir: Some(bin_dir.clone()),
         wait: None,
         sched_fifo_priority: None,
+        log: shared_types::run_folder::LogLevel::None,
     };
     let outcome = octo_supervisor::run(&request, Arc::new(AtomicBool::new(false)))
         .expect("lockstep run (build the binaries first: launch/bench-throughput.sh)");

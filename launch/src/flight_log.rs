@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use octo_flightlog::record::Clocks;
 use octo_flightlog::writer::{LogStats, LogThread, McapLog, QueuePolicy, WriteError};
 use octo_flightlog::{Closing, FrameRecord, LogItem, RunInfo};
 use shared_types::flight::Flight;
@@ -70,12 +71,12 @@ pub fn simulate_logged(
         let record = FrameRecord::of(
             o.plant,
             o.measured,
-            o.virtual_input,
-            o.estimate,
-            o.command,
+            Some(o.virtual_input),
+            Some(o.estimate),
+            Some(o.command),
             &o.command.rotor_speed_cmd_rad_s,
             None,
-            0,
+            Clocks::default(),
         );
         log.send(LogItem::Frame(record));
     });

@@ -19,7 +19,7 @@ use octo_controller::FlightController;
 use octo_controller::gains::Gains;
 use octo_fdd::{DetectorConfig, FaultDetector};
 use octo_flightlog::reader::{FlightLog, LoggedFrame};
-use octo_model::FRAME_PERIOD_S;
+use octo_model::{FRAME_PERIOD_S, FrameGap};
 use octo_plant::Plant;
 use octo_runtime::stage::Guard;
 use serde::Serialize;
@@ -75,6 +75,11 @@ pub struct ReplayReport {
     pub differing_frames: u64,
     /// The first difference.
     pub first_difference: Option<Difference>,
+    /// Frames the stage was fed whose output the log does not hold (the plant had not
+    /// received it), first ten.
+    pub unlogged_frames: Vec<u64>,
+    /// How many.
+    pub unlogged_count: usize,
     /// FDD only: its decisions in the log and in the replay.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub decisions: Option<(Vec<Decision>, Vec<Decision>)>,
@@ -180,6 +185,8 @@ struct Tally {
     frames: u64,
     differing: u64,
     first: Option<Difference>,
+    /// Frames the stage was fed whose output the log lacks.
+    unlogged: Vec<u64>,
 }
 
 impl Tally {
@@ -296,6 +303,7 @@ pub fn replay(
             "--with-params applies to the controller (gains) and the FDD (detector settings), not the {stage}"
         )));
     }
+    let realtime = log.info.mode == "realtime";
     let poisoned = poisoned_frames(&flight, stage);
     let poison = |frame: u64| poisoned.contains(&frame);
     let mut tally = Tally::default();
@@ -308,19 +316,28 @@ pub fn replay(
             let mut controller =
                 FlightController::with_gains(method, nominal, flight.scenario.trajectory, gains);
             let mut guard = Guard::<StateSample>::default();
+            let mut gap = FrameGap::default();
             for (k, f) in frames {
-                let (Some(y), Some(logged)) = (f.measurement, f.virtual_input) else {
+                let Some(y) = f.measurement else { continue };
+                // Real time: the stage took the newest state and skipped others — fed only the
+                // frames it answered. Lockstep and in-process: every frame.
+                if realtime && f.virtual_input.is_none() {
                     continue;
-                };
+                }
                 let Some(value) = guard.admit(y, &mut rejected) else {
                     continue;
                 };
-                let mut out = controller.step(&value, FRAME_PERIOD_S);
+                let mut out = controller.step(&value, gap.dt_s(y.header.frame));
                 *out.header_mut() = y.header;
                 if poison(y.header.frame) {
                     out.poison();
                 }
-                tally.compare(k, virtual_input_fields(&logged), virtual_input_fields(&out));
+                match f.virtual_input {
+                    Some(logged) => {
+                        tally.compare(k, virtual_input_fields(&logged), virtual_input_fields(&out))
+                    }
+                    None => tally.unlogged.push(k),
+                }
             }
         }
         Stage::Fdd => {
@@ -331,9 +348,10 @@ pub fn replay(
             let mut guard = Guard::<StateSample>::default();
             let (mut logged_all, mut replayed_all) = (Vec::new(), Vec::new());
             for (k, f) in frames {
-                let (Some(y), Some(logged)) = (f.measurement, f.estimate) else {
+                let Some(y) = f.measurement else { continue };
+                if realtime && f.estimate.is_none() {
                     continue;
-                };
+                }
                 let Some(value) = guard.admit(y, &mut rejected) else {
                     continue;
                 };
@@ -345,6 +363,10 @@ pub fn replay(
                 if poison(y.header.frame) {
                     out.poison();
                 }
+                let Some(logged) = f.estimate else {
+                    tally.unlogged.push(k);
+                    continue;
+                };
                 tally.compare(k, estimate_fields(&logged), estimate_fields(&out));
                 logged_all.push((k, logged));
                 replayed_all.push((k, out));
@@ -425,6 +447,8 @@ pub fn replay(
         frames: tally.frames,
         differing_frames: tally.differing,
         first_difference: tally.first,
+        unlogged_count: tally.unlogged.len(),
+        unlogged_frames: tally.unlogged.iter().take(10).copied().collect(),
         decisions: fdd_decisions,
     })
 }

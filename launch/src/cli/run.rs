@@ -49,6 +49,7 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
         bin_dir: args.bin_dir,
         wait: args.wait,
         sched_fifo_priority: args.sched_fifo,
+        log: args.common.log,
     };
     let interrupt = interrupt_flag();
     tracing::info!(scenario = %request.scenario.name, %method, mode = mode.name(), "running multi-process");

@@ -440,16 +440,37 @@ impl FlightLog {
                     .measurement = Some(s);
             } else if topic == messages::VIRTUAL_INPUT.topic {
                 let s = VirtualInput::decode(&m).map_err(decode_err)?;
+                // Filed under the frame it was computed for (in real time the plant may have
+                // received it a frame late, or twice).
+                let f = if s.header.frame < max_frames {
+                    s.header.frame
+                } else {
+                    f
+                };
                 slot(&mut frames, f, max_frames)
                     .ok_or_else(|| out_of_range(f))?
                     .virtual_input = Some(s);
             } else if topic == messages::FAULT_ESTIMATE.topic {
                 let s = FaultEstimate::decode(&m).map_err(decode_err)?;
+                // Filed under the frame it was computed for (in real time the plant may have
+                // received it a frame late, or twice).
+                let f = if s.header.frame < max_frames {
+                    s.header.frame
+                } else {
+                    f
+                };
                 slot(&mut frames, f, max_frames)
                     .ok_or_else(|| out_of_range(f))?
                     .estimate = Some(s);
             } else if topic == messages::MOTOR_COMMAND.topic {
                 let s = MotorCommand::decode(&m).map_err(decode_err)?;
+                // Filed under the frame it was computed for (in real time the plant may have
+                // received it a frame late, or twice).
+                let f = if s.header.frame < max_frames {
+                    s.header.frame
+                } else {
+                    f
+                };
                 slot(&mut frames, f, max_frames)
                     .ok_or_else(|| out_of_range(f))?
                     .command = Some(s);

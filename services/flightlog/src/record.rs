@@ -32,13 +32,13 @@ pub struct FrameRecord {
     pub attitude_wxyz: [f64; 4],
     /// The measurement of frame k, as the controller and the FDD received it.
     pub measurement: StateSample,
-    /// The controller's virtual input of frame k, as received.
-    pub virtual_input: VirtualInput,
-    /// The FDD's estimate of frame k, as received.
-    pub estimate: FaultEstimate,
-    /// The allocator's motor command of frame k as the plant received it (a default one,
-    /// frame [`u64::MAX`], when none came in time).
-    pub command: MotorCommand,
+    /// The newest virtual input the plant had received by frame k (in real time it may be an
+    /// older frame's; None before the first).
+    pub virtual_input: Option<VirtualInput>,
+    /// The newest fault estimate the plant had received by frame k.
+    pub estimate: Option<FaultEstimate>,
+    /// The allocator's motor command of frame k, when it came in time.
+    pub command: Option<MotorCommand>,
     /// The rotor commands the plant applied over the step k → k+1 (the last good ones when
     /// the command was late or refused), rad/s.
     pub applied_rad_s: [f64; ROTOR_COUNT],
@@ -50,9 +50,17 @@ pub struct FrameRecord {
     pub rotor_mode: [u8; ROTOR_COUNT],
     /// Multi-process runs: the frame's timing.
     pub timing: Option<FrameTiming>,
-    /// Real time: the wall clock (Unix time) when the plant recorded the frame, ns; 0 when the
-    /// run keeps simulated time.
+    /// When the plant recorded the frame.
+    pub clocks: Clocks,
+}
+
+/// The clocks when a frame was recorded: the wall clock (Unix time, ns; 0 when the run keeps
+/// simulated time) and the monotonic clock of the samples' stamps (ns), read together, so a
+/// stamp converts to wall-clock time.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Clocks {
     pub wall_ns: u64,
+    pub mono_ns: u64,
 }
 
 /// What the log receives.
@@ -103,12 +111,12 @@ impl FrameRecord {
     pub fn of(
         plant: &octo_plant::Plant,
         measurement: &StateSample,
-        virtual_input: &VirtualInput,
-        estimate: &FaultEstimate,
-        command: &MotorCommand,
+        virtual_input: Option<&VirtualInput>,
+        estimate: Option<&FaultEstimate>,
+        command: Option<&MotorCommand>,
         applied_rad_s: &[f64; ROTOR_COUNT],
         timing: Option<FrameTiming>,
-        wall_ns: u64,
+        clocks: Clocks,
     ) -> Self {
         let x = plant.state();
         let q = x.attitude.quaternion();
@@ -132,9 +140,9 @@ impl FrameRecord {
             truth,
             attitude_wxyz: [q.w, q.i, q.j, q.k],
             measurement: *measurement,
-            virtual_input: *virtual_input,
-            estimate: *estimate,
-            command: *command,
+            virtual_input: virtual_input.copied(),
+            estimate: estimate.copied(),
+            command: command.copied(),
             applied_rad_s: *applied_rad_s,
             effectiveness: condition.effectiveness,
             speed_noise_rad_s: condition.speed_noise_rad_s,
@@ -144,7 +152,7 @@ impl FrameRecord {
                 octo_plant::dynamics::RotorMode::Stopped => 2,
             }),
             timing,
-            wall_ns,
+            clocks,
         }
     }
 }

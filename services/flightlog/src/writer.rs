@@ -180,8 +180,8 @@ impl McapLog {
 
     /// The log time of a frame: simulated time, or the wall clock in real time.
     fn log_ns(&self, r: &FrameRecord) -> u64 {
-        if self.wall_clock && r.wall_ns != 0 {
-            r.wall_ns
+        if self.wall_clock && r.clocks.wall_ns != 0 {
+            r.clocks.wall_ns
         } else {
             scene::sim_time_ns(r.truth.header.frame)
         }
@@ -190,9 +190,9 @@ impl McapLog {
     /// The publish time of a sample: its frame's simulated time, or in real time the wall
     /// clock of its publication (its monotonic stamp moved by the record's clock offset).
     fn publish_ns(&self, r: &FrameRecord, h: &Header) -> u64 {
-        if self.wall_clock && r.wall_ns != 0 && h.publish_stamp_ns != 0 {
-            let offset = r.wall_ns as i128 - r.truth.header.publish_stamp_ns as i128;
-            (h.publish_stamp_ns as i128 + offset).clamp(0, u64::MAX as i128) as u64
+        if self.wall_clock && r.clocks.wall_ns != 0 && h.publish_stamp_ns != 0 {
+            let offset = i128::from(r.clocks.wall_ns) - i128::from(r.clocks.mono_ns);
+            (i128::from(h.publish_stamp_ns) + offset).clamp(0, i128::from(u64::MAX)) as u64
         } else {
             scene::sim_time_ns(h.frame.min(r.truth.header.frame))
         }
@@ -202,24 +202,22 @@ impl McapLog {
     pub fn frame(&mut self, r: &FrameRecord) -> Result<(), WriteError> {
         let t = self.log_ns(r);
         let k = r.truth.header.frame;
-        let p = |h: &Header| self.publish_ns(r, h);
-        let (pm, pu, pe, pc) = (
-            p(&r.measurement.header),
-            p(&r.virtual_input.header),
-            p(&r.estimate.header),
-            p(&r.command.header),
-        );
         self.write(messages::TRUTH, &r.truth, t, t)?;
+        let pm = self.publish_ns(r, &r.measurement.header);
         self.write(messages::MEASUREMENT, &r.measurement, t, pm)?;
-        self.write(
-            messages::REFERENCE,
-            &messages::reference_of(&r.virtual_input),
-            t,
-            pu,
-        )?;
-        self.write(messages::VIRTUAL_INPUT, &r.virtual_input, t, pu)?;
-        self.write(messages::FAULT_ESTIMATE, &r.estimate, t, pe)?;
-        self.write(messages::MOTOR_COMMAND, &r.command, t, pc)?;
+        if let Some(u) = &r.virtual_input {
+            let pu = self.publish_ns(r, &u.header);
+            self.write(messages::REFERENCE, &messages::reference_of(u), t, pu)?;
+            self.write(messages::VIRTUAL_INPUT, u, t, pu)?;
+        }
+        if let Some(e) = &r.estimate {
+            let pe = self.publish_ns(r, &e.header);
+            self.write(messages::FAULT_ESTIMATE, e, t, pe)?;
+        }
+        if let Some(c) = &r.command {
+            let pc = self.publish_ns(r, &c.header);
+            self.write(messages::MOTOR_COMMAND, c, t, pc)?;
+        }
         self.write(messages::ROTORS, &messages::rotors_of(r), t, t)?;
         if let Some(timing) = r.timing {
             let msg = StageTiming {

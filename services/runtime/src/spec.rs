@@ -6,7 +6,7 @@ use octo_model::params::VehicleParams;
 use octo_model::trajectory::TrajectorySpec;
 use serde::{Deserialize, Serialize};
 use shared_types::messages::Stage;
-use shared_types::run_folder::RunFolder;
+use shared_types::run_folder::{LogLevel, RunFolder};
 use shared_types::scenario::{
     DeadlinesConfig, Method, Scenario, ScenarioError, StageFaultSpec, SupervisionConfig,
 };
@@ -177,6 +177,9 @@ pub struct RunSpec {
     pub sched_fifo_priority: Option<i32>,
     /// Process id of the supervisor (services exit when it dies).
     pub supervisor_pid: u32,
+    /// What the plant writes of the flight (`flight.mcap` with `full`).
+    #[serde(default)]
+    pub log: LogLevel,
 }
 
 /// Why a service could not join a run.

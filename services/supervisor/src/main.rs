@@ -58,6 +58,7 @@ fn main() {
         bin_dir: args.bin_dir,
         wait: args.wait,
         sched_fifo_priority: None,
+        log: shared_types::run_folder::LogLevel::Full,
     };
     let outcome = run(&request, interrupt)
         .unwrap_or_else(|e| fail(octo_runtime::service::error_chain(&e), 1));

@@ -32,6 +32,8 @@ pub struct RunRequest {
     pub wait: Option<Wait>,
     /// SCHED_FIFO priority to request for the services.
     pub sched_fifo_priority: Option<i32>,
+    /// What the run writes of the flight (`flight.mcap` with `full`).
+    pub log: shared_types::run_folder::LogLevel,
 }
 
 impl RunRequest {
@@ -86,6 +88,7 @@ pub fn run(
         wait: WaitStrategy::resolve(request.wait, request.mode),
         sched_fifo_priority: request.sched_fifo_priority,
         supervisor_pid: std::process::id(),
+        log: request.log,
     };
     spec.store().map_err(|source| SupervisorError::RunDir {
         path: out_dir.display().to_string(),

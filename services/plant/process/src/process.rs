@@ -1,5 +1,8 @@
 //! The plant's process loop over the runtime (see `main.rs`).
 
+use octo_flightlog::record::{Clocks, FrameTiming};
+use octo_flightlog::writer::{LogThread, McapLog, QueuePolicy};
+use octo_flightlog::{Closing, FrameRecord, LogItem, RunInfo};
 use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 use octo_plant::Plant;
 use octo_plant::recorder::FlightRecorder;
@@ -8,8 +11,10 @@ use octo_runtime::clock::{monotonic_ns, sleep_until_ns};
 use octo_runtime::deadline::{attribute, delivery};
 use octo_runtime::service::{ServiceContext, ServiceError};
 use octo_runtime::spec::Mode;
+use octo_runtime::spec::RunSpec;
 use octo_runtime::stage::{Guard, Injections};
 use octo_runtime::wait::Flow;
+use shared_types::flight::Flight;
 use shared_types::messages::{
     Event, EventKind, INJECT_NOW, Injection, InjectionKind, Stage, Validate,
 };
@@ -24,6 +29,13 @@ use shared_types::scenario::{FailureMode, Fault};
 /// Lockstep: how long the plant waits for a frame's command before publishing its state again.
 const REPUBLISH_AFTER_NS: u64 = 50_000_000;
 
+/// Lockstep: how long the plant waits, once a frame's command has come, for that frame's
+/// virtual input and estimate to reach it too. A publisher delivers to its subscribers one
+/// after the other, so the allocator's copy can be answered before the plant's copy lands;
+/// the record (and the flight log) would then hold the previous frame's. They are normally
+/// there already; a stage that died is not waited for longer than this.
+const INPUTS_GRACE_NS: u64 = 20_000_000;
+
 /// The frame's inputs from the other stages, as last seen. The virtual input and the fault
 /// estimate only feed the flight record (the allocator, which controls with them, refuses and
 /// counts invalid ones); an invalid one is replaced by the last good one here without being
@@ -34,7 +46,14 @@ struct Inputs {
     e: Inbox<FaultEstimate>,
     last_u: VirtualInput,
     last_e: FaultEstimate,
+    /// The newest virtual input and estimate at or before the frame, valid or not (what the
+    /// flight log keeps: what was sent).
+    raw_u: Option<VirtualInput>,
+    raw_e: Option<FaultEstimate>,
     pending_cmd: Option<MotorCommand>,
+    /// Lockstep: when the pending command was first seen waiting for its frame's other
+    /// inputs ([`INPUTS_GRACE_NS`]).
+    command_seen_ns: Option<u64>,
     injections: Inbox<Injection>,
     /// Injections waiting for their frame.
     pending_injections: Vec<Injection>,
@@ -44,16 +63,29 @@ impl Inputs {
     /// Drains the virtual inputs and estimates, keeping the newest at or before `frame`.
     fn catch_up(&mut self, frame: u64) -> Result<(), ServiceError> {
         while let Some(u) = self.u.next()? {
-            if u.header.frame <= frame && u.validate().is_ok() {
-                self.last_u = u;
+            if u.header.frame <= frame {
+                self.raw_u = Some(u);
+                if u.validate().is_ok() {
+                    self.last_u = u;
+                }
             }
         }
         while let Some(e) = self.e.next()? {
-            if e.header.frame <= frame && e.validate().is_ok() {
-                self.last_e = e;
+            if e.header.frame <= frame {
+                self.raw_e = Some(e);
+                if e.validate().is_ok() {
+                    self.last_e = e;
+                }
             }
         }
         Ok(())
+    }
+
+    /// True when the virtual input and the estimate of `frame` have come (drained by
+    /// [`Inputs::catch_up`]).
+    fn have_frame(&self, frame: u64) -> bool {
+        self.raw_u.is_some_and(|u| u.header.frame == frame)
+            && self.raw_e.is_some_and(|e| e.header.frame == frame)
     }
 
     /// The motor command of `frame` if it has come (older ones are dropped).
@@ -85,6 +117,10 @@ struct Flying {
     injected: Vec<InjectionRecord>,
     /// Events for monitors: injections applied and the scenario's faults as they begin.
     events: EventOutbox,
+    /// The flight log (`--log full`), and the run's events it records (every stage's, the
+    /// supervisor's incidents and restarts, and this process's own).
+    log: Option<LogThread>,
+    events_in: Inbox<Event>,
 }
 
 /// Most injections one run takes.
@@ -249,6 +285,7 @@ impl Flying {
         }
         inputs.catch_up(k)?;
         self.apply_injections(ctx, inputs)?;
+        let mut missed = 0u32;
         if ctx.spec.mode == Mode::Realtime {
             let charged = attribute(
                 k,
@@ -261,6 +298,7 @@ impl Flying {
             );
             for (stage, charged) in Stage::ALL.into_iter().zip(charged) {
                 if charged {
+                    missed |= 1 << stage.code();
                     ctx.timing.attributed_misses[stage as usize] += 1;
                     let total: u64 = ctx.timing.attributed_misses.iter().sum();
                     if self.ledger.len() < self.ledger.capacity() {
@@ -279,8 +317,68 @@ impl Flying {
         }
         self.recorder
             .record(&self.plant, &inputs.last_u, &inputs.last_e, &self.hold);
+        if self.log.is_some() {
+            self.log_frame(ctx, inputs, cmd.as_ref(), t0, missed)?;
+        }
         self.plant.step(&self.hold);
         ctx.timing.exec.record_ns(monotonic_ns() - t0);
+        Ok(())
+    }
+
+    /// Hands frame k to the flight log: what the stages sent for it, their timing, the
+    /// events since the last frame. Copies only: the log's thread encodes and writes.
+    fn log_frame(
+        &mut self,
+        ctx: &ServiceContext,
+        inputs: &Inputs,
+        cmd: Option<&MotorCommand>,
+        t0: u64,
+        missed: u32,
+    ) -> Result<(), ServiceError> {
+        let Some(log) = self.log.as_mut() else {
+            return Ok(());
+        };
+        let realtime = ctx.spec.mode == Mode::Realtime;
+        let mono_ns = monotonic_ns();
+        let wall_ns = if realtime { wall_clock_ns() } else { 0 };
+        while let Some(e) = self.events_in.next()? {
+            log.send(LogItem::Event(e, wall_ns));
+        }
+        let k = self.plant.frame();
+        let state_ns = self.last_state.header.publish_stamp_ns;
+        let since = |h: &shared_types::messages::Header, from_ns: u64| {
+            if h.frame == k && h.publish_stamp_ns >= from_ns {
+                (h.publish_stamp_ns - from_ns) as f64 / 1e3
+            } else {
+                f64::NAN
+            }
+        };
+        let u = inputs.raw_u.unwrap_or_default();
+        let e = inputs.raw_e.unwrap_or_default();
+        let timing = FrameTiming {
+            controller_us: since(&u.header, state_ns),
+            fdd_us: since(&e.header, state_ns),
+            allocator_us: cmd.map_or(f64::NAN, |c| {
+                since(
+                    &c.header,
+                    u.header.publish_stamp_ns.max(e.header.publish_stamp_ns),
+                )
+            }),
+            state_to_command_us: cmd.map_or(f64::NAN, |c| since(&c.header, state_ns)),
+            plant_exec_us: mono_ns.saturating_sub(t0) as f64 / 1e3,
+            missed_mask: missed,
+        };
+        let record = FrameRecord::of(
+            &self.plant,
+            &self.last_state,
+            inputs.raw_u.as_ref(),
+            inputs.raw_e.as_ref(),
+            cmd,
+            &self.hold,
+            Some(timing),
+            Clocks { wall_ns, mono_ns },
+        );
+        log.send(LogItem::Frame(record));
         Ok(())
     }
 }
@@ -307,6 +405,8 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         }),
         injected: Vec::with_capacity(MAX_INJECTIONS),
         events: EventOutbox::open(&ctx.bus)?,
+        log: open_log(&spec, &drawn),
+        events_in: ctx.bus.inbox(topics::EVENTS)?,
         frames: scenario.frames(),
         done: false,
     };
@@ -316,7 +416,10 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         e: ctx.bus.inbox(topics::FAULT_ESTIMATE)?,
         last_u: VirtualInput::default(),
         last_e: FaultEstimate::default(),
+        raw_u: None,
+        raw_e: None,
         pending_cmd: None,
+        command_seen_ns: None,
         injections: ctx.bus.inbox(topics::INJECTION)?,
         pending_injections: Vec::with_capacity(MAX_INJECTIONS),
     };
@@ -358,8 +461,24 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         &injected_faults,
     );
     record.summary.injections = flight.injected.clone();
+    if let Some(log) = flight.log.take() {
+        match log.finish(Closing {
+            digest: record.summary.trajectory_digest.clone(),
+            frames: flight.plant.frame(),
+        }) {
+            Ok(stats) => tracing::info!(
+                frames = stats.frames,
+                dropped = stats.dropped_frames,
+                bytes = stats.bytes,
+                "wrote flight.mcap"
+            ),
+            Err(e) => tracing::error!("the flight log is incomplete: {e}"),
+        }
+    }
     let folder = RunFolder::at(&spec.run_dir);
-    folder.write_timeseries(|out| record.timeseries.write_csv(out))?;
+    if spec.log.writes_timeseries() {
+        folder.write_timeseries(|out| record.timeseries.write_csv(out))?;
+    }
     if spec.mode == Mode::Realtime {
         folder.write_deadline_misses(flight.ledger.iter().copied())?;
     }
@@ -396,6 +515,16 @@ fn lockstep(
                 flight.republish_if_stuck()?;
                 return Ok(false);
             };
+            inputs.catch_up(k)?;
+            if !inputs.have_frame(k) {
+                let now = monotonic_ns();
+                let since = *inputs.command_seen_ns.get_or_insert(now);
+                if now.saturating_sub(since) < INPUTS_GRACE_NS {
+                    inputs.pending_cmd = Some(cmd);
+                    return Ok(false);
+                }
+            }
+            inputs.command_seen_ns = None;
             flight.end(ctx, inputs, Some(cmd))?;
             ctx.timing.start_frame(monotonic_ns());
             flight.begin(ctx)?;
@@ -447,4 +576,53 @@ fn realtime(
         flight.begin(ctx)?;
     }
     Ok(false)
+}
+
+/// The wall clock (Unix time), ns; 0 before 1970.
+fn wall_clock_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
+/// Opens the flight log of a multi-process run (`--log full`), or None (a log that cannot be
+/// created is reported and the run flies without it).
+fn open_log(spec: &RunSpec, drawn: &Flight) -> Option<LogThread> {
+    if !spec.log.writes_mcap() {
+        return None;
+    }
+    let scenario = &drawn.scenario;
+    let info = RunInfo {
+        mode: spec.mode.name().to_string(),
+        method: spec.brief.method.name().to_string(),
+        flight_json: serde_json::to_string(drawn).unwrap_or_default(),
+        scenario: scenario.name.clone(),
+        seed: scenario.seed,
+        // The settings the stage processes run with (their defaults).
+        fdd_toml: toml::to_string(&octo_fdd::DetectorConfig::default()).unwrap_or_default(),
+        gains_toml: toml::to_string(&octo_controller::gains::Gains::default()).unwrap_or_default(),
+    };
+    let path = RunFolder::at(&spec.run_dir).file(RunFolder::FLIGHT_LOG);
+    let realtime = spec.mode == Mode::Realtime;
+    match McapLog::create(
+        &path,
+        info,
+        scenario.vehicle,
+        scenario.trajectory,
+        scenario.duration_s,
+        realtime,
+    ) {
+        Ok(log) => Some(LogThread::start(
+            log,
+            if realtime {
+                QueuePolicy::Drop
+            } else {
+                QueuePolicy::Wait
+            },
+        )),
+        Err(e) => {
+            tracing::error!("no flight log: {e}");
+            None
+        }
+    }
 }
