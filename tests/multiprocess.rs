@@ -351,13 +351,8 @@ fn a_service_meeting_another_message_version_says_so() {
 }
 
 fn octo_supervisor_free_namespace() -> (String, octo_runtime::spec::Namespace) {
-    let id = format!(
-        "t{}-{:x}",
-        std::process::id(),
-        octo_runtime::clock::monotonic_ns() & 0xffff_ffff
-    );
-    let ns = octo_runtime::spec::Namespace::for_run(&id);
-    (id, ns)
+    let root = octo_runtime::runs_root::prepare().unwrap();
+    octo_runtime::spec::Namespace::fresh(&root)
 }
 
 /// Proves a NaN injected into the controller's output is refused by the allocator, counted in

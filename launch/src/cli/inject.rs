@@ -53,7 +53,7 @@ pub fn run_inject(args: InjectArgs) -> Result<(), CliError> {
     };
     let seq = octo_runtime::clock::monotonic_ns();
     let request = Injection::new(seq, args.motor, kind, value, at_frame).or_bad_input(REFUSED)?;
-    let run = pick_run(args.run.as_deref()).or_bad_input(REFUSED)?;
+    let run = pick_run(args.run.as_deref()).map_err(|e| e.into_cli(REFUSED, true))?;
     send(&run, request).or_failure(format!("cannot reach run {}", run.run_id))?;
     let when = args
         .at_s

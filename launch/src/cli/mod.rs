@@ -4,12 +4,13 @@
 //!
 //! # Layout
 //! One module per subcommand, each holding its `Args` and its `run_*`:
-//! [`sim`], [`mod@run`], [`compare`], [`campaign`], [`monitor`], [`inject`], [`diff`],
-//! [`alloc_table`]; [`error`] holds [`CliError`].
+//! [`sim`], [`mod@run`], [`compare`], [`campaign`], [`monitor`], [`inject`], [`clean`],
+//! [`diff`], [`alloc_table`]; [`error`] holds [`CliError`].
 
 pub mod alloc_table;
 pub mod calibrate;
 pub mod campaign;
+pub mod clean;
 pub mod compare;
 pub mod diff;
 pub mod error;
@@ -28,6 +29,7 @@ use shared_types::scenario::{Method, Scenario};
 pub use alloc_table::AllocTableArgs;
 pub use calibrate::CalibrateArgs;
 pub use campaign::CampaignArgs;
+pub use clean::CleanArgs;
 pub use compare::CompareArgs;
 pub use diff::DiffArgs;
 pub use error::{CliError, OrCli};
@@ -81,6 +83,18 @@ pub enum Command {
     /// Inject an actuator fault into a running run (`octo run`, lockstep or real time): the
     /// plant applies it at a frame boundary and records it in the summary's `injections`.
     Inject(InjectArgs),
+    /// Remove what dead runs left behind: the namespaces (folder under the namespace root and
+    /// /dev/shm segments) of runs whose supervisor died without removing them.
+    ///
+    /// Looks only under this user's namespace root: $XDG_RUNTIME_DIR/octoftc, or
+    /// /tmp/octoftc-<uid> when XDG_RUNTIME_DIR is unset (or unusable). A run is dead when none
+    /// of its iceoryx2 nodes is alive (their owners' locks are released) and its supervisor
+    /// process is gone; a live run is never touched. `octo run` does the same at its start.
+    ///
+    /// Exit codes: 0 done (also when there was nothing to remove), 1 something could not be
+    /// removed (listed), 2 the namespace root is unsafe (a symbolic link, another user's, or
+    /// open to group or others; the message says how to fix it).
+    Clean(CleanArgs),
     /// Compare the trajectories of two run folders: largest position difference over the
     /// frames both recorded (e.g. a real-time run against its lockstep twin).
     Diff(DiffArgs),
@@ -144,6 +158,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::Diff(args) => diff::run_diff(args),
         Command::Inject(args) => inject::run_inject(args),
         Command::Monitor(args) => monitor::run_monitor(args),
+        Command::Clean(args) => clean::run_clean(args),
     };
     match result {
         Ok(()) => 0,
@@ -169,11 +184,29 @@ pub enum PickRunError {
     /// Several are live and no `--run` was given; the listing names them.
     #[error("several live runs; pick one with --run ID:\n{0}")]
     Several(String),
+    /// The namespace root is unsafe: no run is looked for in it.
+    #[error(transparent)]
+    Root(#[from] octo_runtime::runs_root::RunsRootError),
 }
 
-/// The live run named by `id`, or the only one.
+impl PickRunError {
+    /// As a [`CliError`] after `message`: an unsafe root is always bad input (exit 2); not
+    /// finding the run is bad input when `missing_is_bad_input`, else a failure (exit 1).
+    pub fn into_cli(self, message: &str, missing_is_bad_input: bool) -> CliError {
+        let bad_input = missing_is_bad_input || matches!(self, PickRunError::Root(_));
+        let message = message.to_string();
+        let source: Option<error::BoxError> = Some(Box::new(self));
+        if bad_input {
+            CliError::BadInput { message, source }
+        } else {
+            CliError::Failure { message, source }
+        }
+    }
+}
+
+/// The live run named by `id`, or the only one, under this user's namespace root.
 pub fn pick_run(id: Option<&str>) -> Result<octo_supervisor::LiveRun, PickRunError> {
-    let mut runs = octo_supervisor::live_runs();
+    let mut runs = octo_supervisor::find_live_runs()?;
     if let Some(id) = id {
         return runs
             .into_iter()

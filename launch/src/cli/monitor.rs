@@ -27,9 +27,10 @@ pub struct MonitorArgs {
 }
 
 /// Attaches to the run and shows it until it ends, the user quits or SIGINT/SIGTERM. No live
-/// run to attach to is a failure (exit 1), not bad input.
+/// run to attach to is a failure (exit 1), not bad input; an unsafe namespace root is bad
+/// input (exit 2).
 pub fn run_monitor(args: MonitorArgs) -> Result<(), CliError> {
-    let run = pick_run(args.run.as_deref()).or_failure("")?;
+    let run = pick_run(args.run.as_deref()).map_err(|e| e.into_cli("", false))?;
     let interrupt = interrupt_flag();
     let interval = Duration::from_millis(args.interval_ms.max(50));
     let scripted = args.once || args.follow || args.json || !std::io::stdout().is_terminal();

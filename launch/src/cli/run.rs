@@ -55,6 +55,8 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
     let outcome = match octo_supervisor::run(&request, interrupt) {
         Ok(outcome) => outcome,
         Err(e @ SupervisorError::Interrupted { .. }) => return Err(CliError::interrupted(e)),
+        // An unsafe namespace root: refused before anything was started or written.
+        Err(e @ SupervisorError::RunsRoot(_)) => return Err(e).or_bad_input(""),
         Err(e) => return Err(e).or_failure(""),
     };
     if !outcome.leftovers.is_empty() {

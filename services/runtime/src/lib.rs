@@ -8,6 +8,8 @@
 //! # Layout
 //! - [`spec`]: the run a service joins ([`spec::RunSpec`], written by the supervisor into the
 //!   run folder as `run.json`): scenario, method, mode, iceoryx2 namespace.
+//! - [`runs_root`]: the private namespace root every run's namespace lives under
+//!   (`$XDG_RUNTIME_DIR/octoftc` or `/tmp/octoftc-<uid>`, mode 0700, refused when unsafe).
 //! - [`bus`]: iceoryx2 inside the run's namespace (its own root path and prefix): one node per
 //!   process, typed [`bus::Outbox`] (publisher + notifier) and [`bus::Inbox`] (subscriber +
 //!   listener) per topic, every topic built by one function so all processes agree on its
@@ -20,7 +22,8 @@
 //!   a clean fallback when not permitted.
 //! - [`timing`]: per-loop HDR histograms and the telemetry they produce.
 //! - [`service`]: the lifecycle shared by every service — join the run, report ready, wait for
-//!   start, heartbeat, stop on command or SIGINT/SIGTERM, publish the final telemetry.
+//!   start, heartbeat, stop on command, SIGINT/SIGTERM or the supervisor's death, publish the
+//!   final telemetry.
 //! - [`sys`]: the workspace's only calls into the C library (`unsafe_code` is denied
 //!   elsewhere), each with its SAFETY reasoning.
 //! - [`stage`], [`deadline`]: the loops of one-input and two-input stages, and the
@@ -38,6 +41,7 @@ pub mod clock;
 pub mod deadline;
 pub mod logging;
 pub mod realtime;
+pub mod runs_root;
 pub mod service;
 pub mod spec;
 pub mod stage;

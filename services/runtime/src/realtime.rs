@@ -36,9 +36,10 @@ pub fn apply(request: &RealtimeRequest) -> Vec<String> {
 }
 
 /// Asks the kernel to send SIGTERM to this process when its parent dies, so no service
-/// outlives its supervisor.
-pub fn die_with_parent() {
-    sys::die_with_parent();
+/// outlives its supervisor; a refusal is returned (the liveness checks of
+/// [`crate::service`] still stop the service, later).
+pub fn die_with_parent() -> std::io::Result<()> {
+    sys::die_with_parent()
 }
 
 #[cfg(test)]

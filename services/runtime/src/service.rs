@@ -1,5 +1,13 @@
 //! The lifecycle shared by every service: join the run, report ready, wait for the start
 //! command, heartbeat, stop on command or SIGINT/SIGTERM, publish the final telemetry.
+//!
+//! A service never outlives its supervisor (its parent, whose pid is the spec's
+//! `supervisor_pid`): first thing, it asks the kernel for SIGTERM when the parent dies
+//! (`PR_SET_PDEATHSIG`, handled like any SIGTERM: a clean stop); once the spec is read it
+//! checks that its parent is still that supervisor (one that died before the request was made
+//! is not covered by it); and every [`SUPERVISOR_CHECK_POLLS`] polls of
+//! [`ServiceContext::stop_requested`] it compares its parent with the supervisor again (one
+//! `getppid`, no allocation), so it stops within a second even if the signal were lost.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -21,6 +29,18 @@ use crate::wait::{Flow, WaitError, run_loop};
 
 /// Heartbeat and telemetry period, ns.
 const REPORT_PERIOD_NS: u64 = 100_000_000;
+
+/// How many polls of [`ServiceContext::stop_requested`] pass between two checks that the
+/// supervisor is still the parent. A stage polls at least every [`crate::wait::BLOCK_TIMEOUT`]
+/// (10 ms) while idle and about once a frame while busy (the plant's real-time loop: once per
+/// 1 ms tick), so a dead supervisor is seen within 64 × 10 ms.
+pub const SUPERVISOR_CHECK_POLLS: u32 = 64;
+
+/// True while the process's parent is `supervisor_pid` (after the parent's death the process
+/// is re-parented to init or a subreaper).
+fn supervised_by(supervisor_pid: u32) -> bool {
+    std::os::unix::process::parent_id() == supervisor_pid
+}
 
 /// Why a service could not run.
 #[derive(Debug, thiserror::Error)]
@@ -45,6 +65,12 @@ pub enum ServiceError {
     /// [`ServiceContext::run`] was called from inside its own loop.
     #[error("the service loop was entered twice")]
     NestedRunLoop,
+    /// The supervisor named by the run spec is not (or no longer) this process's parent: it
+    /// died before the service could join, or the service was started by another process.
+    #[error(
+        "the run's supervisor (pid {supervisor_pid}) is not this process's parent (pid {parent_pid}): it has died, or this service was not started by it; not joining the run"
+    )]
+    SupervisorGone { supervisor_pid: u32, parent_pid: u32 },
 }
 
 impl ServiceError {
@@ -78,6 +104,8 @@ pub struct ServiceContext {
     wake: Option<Listener<ipc::Service>>,
     signalled: Arc<AtomicBool>,
     stop: bool,
+    /// Polls of [`ServiceContext::stop_requested`] since the last supervisor check.
+    polls_since_check: u32,
     start_stamp_ns: u64,
     last_report_ns: u64,
     frame: u64,
@@ -94,16 +122,34 @@ impl std::fmt::Debug for ServiceContext {
 impl ServiceContext {
     /// Joins the run named by the process's `--run DIR` argument.
     pub fn join(stage: Stage) -> Result<Self, ServiceError> {
+        // Before anything else, so that the window in which a dying supervisor leaves this
+        // process behind is as short as it can be (the parent check in `join_spec` closes it).
+        let pdeathsig = die_with_parent();
         let run_dir = RunSpec::run_dir_from_args(std::env::args().skip(1))?;
         let spec = RunSpec::load(&run_dir)?;
-        Self::join_spec(stage, spec)
+        let ctx = Self::join_spec(stage, spec)?;
+        if let Err(e) = pdeathsig {
+            tracing::warn!(
+                service = stage.binary(),
+                "cannot ask for a signal on the supervisor's death ({e}); the periodic check remains"
+            );
+        }
+        Ok(ctx)
     }
 
-    /// Joins the run described by `spec`.
+    /// Joins the run described by `spec`, as a child of its supervisor.
     pub fn join_spec(stage: Stage, spec: RunSpec) -> Result<Self, ServiceError> {
         crate::logging::init(stage.binary(), Some(&spec.run_dir));
         quiet_iceoryx2_logs();
-        die_with_parent();
+        // Set again (a no-op after `join`): a supervisor that dies from here on sends SIGTERM;
+        // one that died before is caught by the parent check below.
+        let _ = die_with_parent();
+        if !supervised_by(spec.supervisor_pid) {
+            return Err(ServiceError::SupervisorGone {
+                supervisor_pid: spec.supervisor_pid,
+                parent_pid: std::os::unix::process::parent_id(),
+            });
+        }
         let signalled = Arc::new(AtomicBool::new(false));
         for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
             let _ = signal_hook::flag::register(sig, Arc::clone(&signalled));
@@ -136,6 +182,7 @@ impl ServiceContext {
             wake,
             signalled,
             stop: false,
+            polls_since_check: 0,
             start_stamp_ns: 0,
             last_report_ns: 0,
             frame: 0,
@@ -168,10 +215,28 @@ impl ServiceContext {
         }
     }
 
-    /// Reads new control commands and the signal flag; true once a stop was requested.
+    /// Reads new control commands and the signal flag, and every [`SUPERVISOR_CHECK_POLLS`]
+    /// calls checks that the supervisor is still the parent; true once a stop was requested
+    /// (by the supervisor, a signal, or the supervisor's death).
     pub fn stop_requested(&mut self) -> bool {
+        if self.stop {
+            return true;
+        }
         if self.signalled.load(Ordering::Relaxed) {
             self.stop = true;
+            if !supervised_by(self.spec.supervisor_pid) {
+                self.supervisor_died();
+            }
+            return true;
+        }
+        self.polls_since_check += 1;
+        if self.polls_since_check >= SUPERVISOR_CHECK_POLLS {
+            self.polls_since_check = 0;
+            if !supervised_by(self.spec.supervisor_pid) {
+                self.stop = true;
+                self.supervisor_died();
+                return true;
+            }
         }
         while let Ok(Some(c)) = self.control.next() {
             match c.command() {
@@ -183,6 +248,17 @@ impl ServiceContext {
             }
         }
         self.stop
+    }
+
+    /// Logged once, when the service stops because its supervisor is gone.
+    #[cold]
+    fn supervisor_died(&self) {
+        tracing::warn!(
+            service = self.stage.binary(),
+            supervisor = self.spec.supervisor_pid,
+            frame = self.frame,
+            "the supervisor is gone: stopping"
+        );
     }
 
     /// Reports ready and waits for the start command. Returns the start stamp (monotonic ns,

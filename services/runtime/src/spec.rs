@@ -75,7 +75,8 @@ impl WaitStrategy {
 }
 
 /// The iceoryx2 namespace of one run: every file it creates lives under `root_path` or in
-/// /dev/shm with the `prefix`. Runs' roots live under [`Namespace::RUNS_ROOT`].
+/// /dev/shm with the `prefix`. Runs' roots live under the private namespace root
+/// ([`crate::runs_root`]).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Namespace {
@@ -84,17 +85,39 @@ pub struct Namespace {
 }
 
 impl Namespace {
-    /// Where every run's namespace root lives (one folder per run; kept short on purpose:
-    /// iceoryx2 places unix sockets in the root, and their paths are limited to 108 bytes).
-    pub const RUNS_ROOT: &'static str = "/tmp/octoftc";
-
-    /// The namespace of run `run_id`: root `RUNS_ROOT/<run_id>`, prefix
-    /// `octo_<run_id with _ for ->_` (the /dev/shm files of the run).
-    pub fn for_run(run_id: &str) -> Self {
+    /// The namespace of run `run_id` under the namespace root `runs_root`: root
+    /// `<runs_root>/<run_id>`, prefix `o<run_id with _ for ->_` (the /dev/shm files of the
+    /// run). Both kept short: iceoryx2 places unix sockets named `<prefix><unique id>.event`
+    /// in the root, and a socket path may not exceed 107 bytes
+    /// ([`crate::runs_root::ROOT_PATH_MAX`]).
+    pub fn for_run(runs_root: &Path, run_id: &str) -> Self {
         Self {
-            root_path: PathBuf::from(Self::RUNS_ROOT).join(run_id),
-            prefix: format!("octo_{}_", run_id.replace('-', "_")),
+            root_path: runs_root.join(run_id),
+            prefix: format!("o{}_", run_id.replace('-', "_")),
         }
+    }
+
+    /// A fresh namespace under `runs_root`: a new run id `<pid>-<clock, 8 hex digits>`
+    /// (unique on the machine: the pid is, while the process lives) and its namespace.
+    pub fn fresh(runs_root: &Path) -> (String, Self) {
+        let id = format!(
+            "{}-{:08x}",
+            std::process::id(),
+            crate::clock::monotonic_ns() & 0xffff_ffff
+        );
+        let namespace = Self::for_run(runs_root, &id);
+        (id, namespace)
+    }
+
+    /// True when `name` has the form of a run id [`Namespace::fresh`] makes (`<digits>-<hex>`):
+    /// what `octo clean` takes for a run's folder.
+    pub fn is_run_id(name: &str) -> bool {
+        name.split_once('-').is_some_and(|(pid, clock)| {
+            !pid.is_empty()
+                && !clock.is_empty()
+                && pid.bytes().all(|b| b.is_ascii_digit())
+                && clock.bytes().all(|b| b.is_ascii_hexdigit())
+        })
     }
 }
 
@@ -175,7 +198,8 @@ pub struct RunSpec {
     pub wait: WaitStrategy,
     /// SCHED_FIFO priority to request (None: normal scheduling).
     pub sched_fifo_priority: Option<i32>,
-    /// Process id of the supervisor (services exit when it dies).
+    /// Process id of the supervisor, the services' parent: a service whose parent is not
+    /// (or no longer) this process stops (see [`crate::service`]).
     pub supervisor_pid: u32,
 }
 

@@ -84,12 +84,25 @@ pub fn set_fifo_priority(priority: i32) -> std::io::Result<()> {
     }
 }
 
-/// Asks the kernel to send SIGTERM to this process when its parent dies.
-pub fn die_with_parent() {
-    // SAFETY: PR_SET_PDEATHSIG with a valid signal number.
-    unsafe {
-        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+/// Asks the kernel to send SIGTERM to this process when the thread that spawned it (the
+/// supervisor's main thread) dies (`prctl(PR_SET_PDEATHSIG, SIGTERM)`). Covers only a parent
+/// that dies after this call: compare [`std::os::unix::process::parent_id`] with the expected
+/// parent afterwards to catch one that died before.
+pub fn die_with_parent() -> std::io::Result<()> {
+    // SAFETY: PR_SET_PDEATHSIG takes one integer argument, a valid signal number here; the
+    // remaining variadic arguments are not read for this option.
+    let rc = unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
     }
+}
+
+/// The real user id of the calling process (`getuid`).
+pub fn current_uid() -> u32 {
+    // SAFETY: getuid takes no arguments, always succeeds and touches no memory of ours.
+    unsafe { libc::getuid() }
 }
 
 /// True while a process with id `pid` exists (`kill(pid, 0)`).
@@ -123,5 +136,13 @@ mod tests {
         assert!(!process_exists(u32::MAX));
         assert!(send_signal(u32::MAX, 0).is_err());
         assert!(send_signal(std::process::id(), 0).is_ok());
+    }
+
+    #[test]
+    fn the_parent_death_signal_can_be_set_and_the_uid_is_the_owner_of_our_files() {
+        assert!(die_with_parent().is_ok());
+        use std::os::unix::fs::MetadataExt as _;
+        let me = std::fs::metadata("/proc/self").map(|m| m.uid()).ok();
+        assert_eq!(me, Some(current_uid()));
     }
 }

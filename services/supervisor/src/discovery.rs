@@ -1,9 +1,10 @@
-//! Namespace and discovery: a fresh iceoryx2 namespace per run, and the record by which tools
-//! (`octo inject`, monitors) find a live run ([`LiveRun`], [`live_runs`]).
+//! Namespace and discovery: a fresh iceoryx2 namespace per run under the private namespace
+//! root, and the record by which tools (`octo inject`, monitors, `octo clean`) find a run
+//! ([`LiveRun`], [`find_live_runs`]).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use octo_runtime::clock::monotonic_ns;
+use octo_runtime::runs_root::{self, RunsRootError};
 use octo_runtime::spec::{Namespace, RunSpec};
 use serde::Deserialize;
 
@@ -39,7 +40,7 @@ impl LiveRun {
             scenario: spec.brief.name.clone(),
             method: spec.brief.method.name().to_string(),
             mode: spec.mode.name().to_string(),
-            supervisor_pid: std::process::id(),
+            supervisor_pid: spec.supervisor_pid,
             rotor_speed_max_rad_s: spec.brief.vehicle.rotor_speed_max_rad_s,
         }
     }
@@ -64,25 +65,37 @@ impl LiveRun {
     }
 }
 
-/// The runs alive on this machine (their supervisor still running), oldest first.
-pub fn live_runs() -> Vec<LiveRun> {
-    let mut runs: Vec<LiveRun> = std::fs::read_dir(Namespace::RUNS_ROOT)
+/// The live runs under the namespace root (their supervisor still running), oldest first; an
+/// error when the root is unsafe ([`octo_runtime::runs_root::check`]); none when it does not
+/// exist. Only this user's root is searched: other users' runs are out of reach.
+pub fn find_live_runs() -> Result<Vec<LiveRun>, RunsRootError> {
+    let Some(root) = runs_root::existing()? else {
+        return Ok(Vec::new());
+    };
+    let mut runs: Vec<LiveRun> = std::fs::read_dir(&root)
         .into_iter()
         .flatten()
         .flatten()
-        .filter_map(|e| std::fs::read_to_string(e.path().join(DISCOVERY_FILE)).ok())
-        .filter_map(|text| serde_json::from_str::<LiveRun>(&text).ok())
+        .filter_map(|e| read_record(&e.path()))
         .filter(LiveRun::is_alive)
         .collect();
     runs.sort_by(|a, b| a.run_id.cmp(&b.run_id));
-    runs
+    Ok(runs)
 }
 
-/// A fresh namespace for one run: a unique prefix (pid and clock) and its own root folder
-/// under [`Namespace::RUNS_ROOT`]. Kept short on purpose: iceoryx2 places unix sockets in the root
-/// folder, and a socket path may not exceed 107 bytes.
-pub fn fresh_namespace() -> (String, Namespace) {
-    let id = format!("{}-{:x}", std::process::id(), monotonic_ns() & 0xffff_ffff);
-    let namespace = Namespace::for_run(&id);
-    (id, namespace)
+/// [`find_live_runs`], with an unsafe root taken as no run.
+pub fn live_runs() -> Vec<LiveRun> {
+    find_live_runs().unwrap_or_default()
+}
+
+/// The discovery record in the run namespace folder `dir`, if it holds a readable one.
+pub(crate) fn read_record(dir: &Path) -> Option<LiveRun> {
+    let text = std::fs::read_to_string(dir.join(DISCOVERY_FILE)).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// A fresh namespace for one run under the namespace root, which is created (mode 0700) or
+/// checked first ([`Namespace::fresh`] makes the id).
+pub fn fresh_namespace() -> Result<(String, Namespace), RunsRootError> {
+    Ok(Namespace::fresh(&runs_root::prepare()?))
 }

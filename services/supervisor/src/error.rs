@@ -4,11 +4,15 @@
 use std::process::ExitStatus;
 
 use octo_runtime::bus::BusError;
+use octo_runtime::runs_root::RunsRootError;
 use shared_types::run_folder::RunFolderError;
 
 /// Why a run failed. Every variant says which service and what happened.
 #[derive(Debug, thiserror::Error)]
 pub enum SupervisorError {
+    /// The namespace root is unsafe or cannot be made: nothing was started (exit code 2).
+    #[error(transparent)]
+    RunsRoot(#[from] RunsRootError),
     #[error("cannot prepare the run folder {path}: {source}")]
     RunDir {
         path: String,

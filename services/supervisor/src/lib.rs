@@ -1,6 +1,8 @@
 //! The supervisor: turns a scenario into a multi-process run.
 //!
-//! [`run`] creates the run's iceoryx2 namespace (its own root path and prefix) and run folder,
+//! [`run`] checks the private namespace root (creating it, mode 0700; see
+//! `octo_runtime::runs_root`), removes the namespaces of dead runs under it ([`clean`]),
+//! creates the run's iceoryx2 namespace (its own root path and prefix) and run folder,
 //! writes the run spec, spawns `octo-plant`, `octo-controller`, `octo-fdd` and
 //! `octo-allocator` (found next to the supervisor's executable, or in `bin_dir`), waits until
 //! all four report ready, starts them, watches them (exit of any child, hangs, failure
@@ -19,6 +21,8 @@
 //! - `children`: spawning the service binaries, waitpid, kill, reap.
 //! - `link`: the bus side — control command, status, telemetry, output frames, events.
 //! - `discovery`: a fresh namespace per run and the live-run record tools find.
+//! - [`clean`]: finding and removing the namespaces of dead runs (`octo clean`, and the start
+//!   of every run).
 //! - `summary`: completing the plant's record into `summary.json`, or `failure.json`.
 //! - `run`: one run from [`RunRequest`] to [`RunOutcome`].
 //! - `error`: [`SupervisorError`].
@@ -31,6 +35,7 @@
 //! [`policy`] uses nothing but `std`, `shared-types` data types and `octo-model` constants.
 
 mod children;
+pub mod clean;
 mod discovery;
 mod error;
 mod link;
@@ -39,7 +44,8 @@ mod run;
 mod summary;
 mod supervise;
 
-pub use discovery::{DISCOVERY_FILE, LiveRun, fresh_namespace, live_runs};
+pub use clean::{CleanReport, clean_dead_runs};
+pub use discovery::{DISCOVERY_FILE, LiveRun, find_live_runs, fresh_namespace, live_runs};
 pub use error::SupervisorError;
 pub use policy::READY_TIMEOUT;
 pub use run::{RunOutcome, RunRequest, run};

@@ -7,7 +7,7 @@ use std::sync::atomic::AtomicBool;
 
 use clap::Parser;
 use octo_runtime::spec::{Mode, Wait};
-use octo_supervisor::{RunRequest, run};
+use octo_supervisor::{RunRequest, SupervisorError, run};
 use shared_types::scenario::{Method, Scenario};
 
 /// Runs a scenario as five processes over iceoryx2 and prints the summary JSON.
@@ -59,8 +59,15 @@ fn main() {
         wait: args.wait,
         sched_fifo_priority: None,
     };
-    let outcome = run(&request, interrupt)
-        .unwrap_or_else(|e| fail(octo_runtime::service::error_chain(&e), 1));
+    let outcome = run(&request, interrupt).unwrap_or_else(|e| {
+        // An unsafe namespace root is bad input: nothing was started.
+        let code = if matches!(e, SupervisorError::RunsRoot(_)) {
+            2
+        } else {
+            1
+        };
+        fail(octo_runtime::service::error_chain(&e), code)
+    });
     match serde_json::to_string_pretty(&outcome.summary) {
         Ok(json) => println!("{json}"),
         Err(e) => fail(format!("cannot write the summary as JSON: {e}"), 1),

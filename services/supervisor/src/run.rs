@@ -1,12 +1,14 @@
-//! One run from request to outcome: the run folder, the service binaries, the run spec, the
-//! supervision, and the removal of the namespace afterwards.
+//! One run from request to outcome: the namespace root (checked, and cleared of dead runs),
+//! the run folder, the service binaries, the run spec, the supervision, and the removal of the
+//! namespace afterwards.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use octo_runtime::bus::{namespace_leftovers, remove_namespace};
-use octo_runtime::spec::{Mode, RunSpec, StageBrief, Wait, WaitStrategy};
+use octo_runtime::runs_root;
+use octo_runtime::spec::{Mode, Namespace, RunSpec, StageBrief, Wait, WaitStrategy};
 use shared_types::flight::Flight;
 use shared_types::messages::Stage;
 use shared_types::metrics::{Detection, Summary};
@@ -14,7 +16,7 @@ use shared_types::run_folder::RunFolder;
 use shared_types::scenario::Scenario;
 
 use crate::children::binary_path;
-use crate::discovery::fresh_namespace;
+use crate::clean::clean_dead_runs;
 use crate::error::SupervisorError;
 use crate::supervise::supervise;
 
@@ -52,11 +54,15 @@ pub struct RunOutcome {
 }
 
 /// Makes the run described by `request`; `interrupt` is polled (set it from a signal handler
-/// to stop the run cleanly).
+/// to stop the run cleanly). First of all the namespace root is created or checked (an unsafe
+/// one is refused before anything is written: [`SupervisorError::RunsRoot`]) and the
+/// namespaces of dead runs under it are removed (logged at info).
 pub fn run(
     request: &RunRequest,
     interrupt: Arc<AtomicBool>,
 ) -> Result<RunOutcome, SupervisorError> {
+    let root = runs_root::prepare()?;
+    clean_dead_runs(&root, false).log();
     let out_dir = &request.out_dir;
     let run_dir_error = |source| SupervisorError::RunDir {
         path: out_dir.display().to_string(),
@@ -76,7 +82,7 @@ pub fn run(
         .map(|s| binary_path(&bin_dir, *s).map(|p| (*s, p)))
         .collect::<Result<_, _>>()?;
 
-    let (run_id, namespace) = fresh_namespace();
+    let (run_id, namespace) = Namespace::fresh(&root);
     let spec = RunSpec {
         run_id: run_id.clone(),
         run_dir: out_dir.clone(),

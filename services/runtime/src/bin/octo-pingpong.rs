@@ -108,12 +108,8 @@ fn main() {
         });
         return;
     }
-    let id = format!(
-        "pp-{}-{:x}",
-        std::process::id(),
-        monotonic_ns() & 0xffff_ffff
-    );
-    let ns = Namespace::for_run(&id);
+    let root = octo_runtime::runs_root::prepare().unwrap_or_else(|e| panic!("{e}"));
+    let (_, ns) = Namespace::fresh(&root);
     let bus = Bus::join(&ns, "ping").unwrap_or_else(|e| panic!("{e}"));
     let s = side(&bus, "ping", "pong");
     let exe = std::env::current_exe().unwrap_or_else(|e| panic!("{e}"));

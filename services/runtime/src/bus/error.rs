@@ -1,6 +1,6 @@
 //! [`BusError`]: why a bus operation failed, with iceoryx2's own error as the source.
 
-use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::node::{NodeCreationFailure, NodeListFailure};
 use iceoryx2::port::listener::ListenerCreateError;
 use iceoryx2::port::notifier::{NotifierCreateError, NotifierNotifyError};
 use iceoryx2::port::publisher::PublisherCreateError;
@@ -38,6 +38,13 @@ pub enum BusError {
         name: String,
         #[source]
         source: NodeCreationFailure,
+    },
+    /// The nodes of a namespace could not be listed.
+    #[error("cannot list the iceoryx2 nodes under {root}")]
+    ListNodes {
+        root: String,
+        #[source]
+        source: NodeListFailure,
     },
     /// The topic name is not a valid iceoryx2 service name.
     #[error("invalid topic name `{topic}`")]

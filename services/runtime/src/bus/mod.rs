@@ -15,7 +15,7 @@
 //! - [`error`]: [`BusError`], one variant per failing operation, iceoryx2's error as source.
 //! - [`topology`]: topic limits, consumers and wake-up events ([`topic_settings`],
 //!   [`consumers`], [`wake_topic`]); [`TopicOf`], what a port may be opened on.
-//! - [`namespace`]: the run's iceoryx2 config, dead-node cleanup, teardown.
+//! - [`namespace`]: the run's iceoryx2 config, its nodes' states, dead-node cleanup, teardown.
 //! - [`events`]: [`EventOutbox`], the run's event topic for monitors.
 //! - here: [`Bus`] (one node per process), [`Outbox`], [`Inbox`].
 
@@ -38,7 +38,10 @@ pub mod topology;
 
 pub use error::BusError;
 pub use events::EventOutbox;
-pub use namespace::{config, namespace_leftovers, reap_dead_nodes, remove_namespace};
+pub use namespace::{
+    NodeEntry, NodeLiveness, config, list_nodes, namespace_leftovers, reap_dead_nodes,
+    remove_namespace,
+};
 pub use topology::{TopicOf, TopicSettings, consumers, topic_settings, wake_topic};
 
 /// One process's connection to the run.

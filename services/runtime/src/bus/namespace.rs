@@ -50,6 +50,60 @@ pub fn reap_dead_nodes(ns: &Namespace) -> Result<Vec<String>, BusError> {
     Ok(dead)
 }
 
+/// The state of one iceoryx2 node of a namespace, as its owner's file lock shows it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NodeLiveness {
+    /// Its process holds the lock: alive.
+    Alive,
+    /// The lock is released but the node's files are there: its process died.
+    Dead,
+    /// This process may not look (another user's node).
+    Inaccessible,
+    /// Half made or half removed (a process starting or stopping, or damaged files).
+    Undefined,
+}
+
+/// One node of a namespace.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NodeEntry {
+    /// The node's name (`octo-supervisor`, `octo-plant`, …; `?` when its details are unreadable).
+    pub name: String,
+    /// Its owner's process id, when known.
+    pub pid: Option<u32>,
+    pub liveness: NodeLiveness,
+}
+
+/// Every node of the namespace `ns` and its state. Touches nothing.
+pub fn list_nodes(ns: &Namespace) -> Result<Vec<NodeEntry>, BusError> {
+    use iceoryx2::node::NodeView;
+    let cfg = config(ns)?;
+    let mut nodes = Vec::new();
+    let entry = |details: &Option<iceoryx2::node::NodeDetails>, liveness| NodeEntry {
+        name: details
+            .as_ref()
+            .map_or_else(|| "?".to_string(), |d| d.name().to_string()),
+        pid: details
+            .as_ref()
+            .and_then(|d| u32::try_from(d.process_id().value()).ok()),
+        liveness,
+    };
+    Node::<ipc::Service>::list(&cfg, |state| {
+        nodes.push(match &state {
+            NodeState::Alive(view) => entry(view.details(), NodeLiveness::Alive),
+            NodeState::Dead(view) => entry(view.details(), NodeLiveness::Dead),
+            NodeState::Inaccessible(_) => entry(&None, NodeLiveness::Inaccessible),
+            NodeState::Undefined(_) => entry(&None, NodeLiveness::Undefined),
+        });
+        CallbackProgression::Continue
+    })
+    .map_err(|source| BusError::ListNodes {
+        root: ns.root_path.display().to_string(),
+        source,
+    })?;
+    Ok(nodes)
+}
+
 /// Removes every file of a namespace: its /dev/shm segments (by prefix) and its root folder.
 /// Call only when no process of the run is left.
 pub fn remove_namespace(ns: &Namespace) -> std::io::Result<usize> {
