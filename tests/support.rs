@@ -184,3 +184,30 @@ pub fn hover_scenario(dir: &Path, file: &str, duration_s: f64, extra: &str) -> P
     std::fs::write(&file, toml).expect("scenario written");
     file
 }
+
+/// A fresh folder to serve as one test's `XDG_RUNTIME_DIR` (`/tmp/ot<pid>-<tag>`, mode 0755,
+/// so another user may enter it but not the namespace root 0700 inside): its namespace root
+/// `<dir>/octoftc` keeps the test's runs apart from every other run. Short on purpose: a root
+/// longer than `octo_runtime::runs_root::ROOT_PATH_MAX` would not be used.
+pub fn runtime_dir(tag: &str) -> PathBuf {
+    use std::os::unix::fs::PermissionsExt as _;
+    let dir = PathBuf::from(format!("/tmp/ot{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("runtime dir can be created");
+    std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).expect("chmod");
+    assert_eq!(
+        octo_runtime::runs_root::root_for(Some(dir.as_os_str()), 0),
+        dir.join("octoftc"),
+        "the test's XDG_RUNTIME_DIR is too long to be used"
+    );
+    dir
+}
+
+/// Runs `octo` with `args` and `XDG_RUNTIME_DIR=xdg`.
+pub fn octo_in(xdg: &Path, args: &[&str]) -> Output {
+    Command::new(bin("octo"))
+        .args(args)
+        .env("XDG_RUNTIME_DIR", xdg)
+        .output()
+        .expect("octo can be started")
+}

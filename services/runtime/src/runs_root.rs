@@ -92,9 +92,7 @@ pub enum RunsRootError {
         "the namespace root {path} is a symbolic link{target}; octoftc does not follow it (another user could point it anywhere): remove it (`rm {path}`) and try again, or set XDG_RUNTIME_DIR to a private folder"
     )]
     Symlink { path: String, target: String },
-    #[error(
-        "the namespace root {path} is not a directory: remove it (`rm {path}`) and try again"
-    )]
+    #[error("the namespace root {path} is not a directory: remove it (`rm {path}`) and try again")]
     NotADirectory { path: String },
     #[error(
         "the namespace root {path} is owned by uid {owner}, not by you (uid {uid}): another user may have made it to reach your runs; remove it (as root: `rm -r {path}`) and try again, or set XDG_RUNTIME_DIR to a private folder"
@@ -259,7 +257,10 @@ mod tests {
             owner: 1000,
             mode: 0o120_777,
         });
-        assert!(link.contains("/tmp/octoftc-1000 is a symbolic link"), "{link}");
+        assert!(
+            link.contains("/tmp/octoftc-1000 is a symbolic link"),
+            "{link}"
+        );
         let foreign = refused(dir(65534, 0o700));
         assert!(
             foreign.contains("/tmp/octoftc-1000 is owned by uid 65534, not by you (uid 1000)"),

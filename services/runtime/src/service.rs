@@ -36,6 +36,18 @@ const REPORT_PERIOD_NS: u64 = 100_000_000;
 /// 1 ms tick), so a dead supervisor is seen within 64 × 10 ms.
 pub const SUPERVISOR_CHECK_POLLS: u32 = 64;
 
+/// Set (to anything) in a service's environment, it leaves out the parent-death signal, so that
+/// only the parent checks stop the service: for the test that proves they do on their own.
+pub const NO_PDEATHSIG_ENV: &str = "OCTO_TEST_NO_PDEATHSIG";
+
+/// Asks for SIGTERM on the parent's death, unless [`NO_PDEATHSIG_ENV`] is set.
+fn ask_for_parent_death_signal() -> std::io::Result<()> {
+    if std::env::var_os(NO_PDEATHSIG_ENV).is_some() {
+        return Ok(());
+    }
+    die_with_parent()
+}
+
 /// True while the process's parent is `supervisor_pid` (after the parent's death the process
 /// is re-parented to init or a subreaper).
 fn supervised_by(supervisor_pid: u32) -> bool {
@@ -70,7 +82,10 @@ pub enum ServiceError {
     #[error(
         "the run's supervisor (pid {supervisor_pid}) is not this process's parent (pid {parent_pid}): it has died, or this service was not started by it; not joining the run"
     )]
-    SupervisorGone { supervisor_pid: u32, parent_pid: u32 },
+    SupervisorGone {
+        supervisor_pid: u32,
+        parent_pid: u32,
+    },
 }
 
 impl ServiceError {
@@ -124,7 +139,7 @@ impl ServiceContext {
     pub fn join(stage: Stage) -> Result<Self, ServiceError> {
         // Before anything else, so that the window in which a dying supervisor leaves this
         // process behind is as short as it can be (the parent check in `join_spec` closes it).
-        let pdeathsig = die_with_parent();
+        let pdeathsig = ask_for_parent_death_signal();
         let run_dir = RunSpec::run_dir_from_args(std::env::args().skip(1))?;
         let spec = RunSpec::load(&run_dir)?;
         let ctx = Self::join_spec(stage, spec)?;
@@ -143,7 +158,7 @@ impl ServiceContext {
         quiet_iceoryx2_logs();
         // Set again (a no-op after `join`): a supervisor that dies from here on sends SIGTERM;
         // one that died before is caught by the parent check below.
-        let _ = die_with_parent();
+        let _ = ask_for_parent_death_signal();
         if !supervised_by(spec.supervisor_pid) {
             return Err(ServiceError::SupervisorGone {
                 supervisor_pid: spec.supervisor_pid,
@@ -225,7 +240,7 @@ impl ServiceContext {
         if self.signalled.load(Ordering::Relaxed) {
             self.stop = true;
             if !supervised_by(self.spec.supervisor_pid) {
-                self.supervisor_died();
+                self.supervisor_died("SIGTERM");
             }
             return true;
         }
@@ -234,7 +249,7 @@ impl ServiceContext {
             self.polls_since_check = 0;
             if !supervised_by(self.spec.supervisor_pid) {
                 self.stop = true;
-                self.supervisor_died();
+                self.supervisor_died("parent check");
                 return true;
             }
         }
@@ -250,13 +265,15 @@ impl ServiceContext {
         self.stop
     }
 
-    /// Logged once, when the service stops because its supervisor is gone.
+    /// Logged once, when the service stops because its supervisor is gone, `noticed` by the
+    /// parent-death signal or the periodic parent check.
     #[cold]
-    fn supervisor_died(&self) {
+    fn supervisor_died(&self, noticed: &'static str) {
         tracing::warn!(
             service = self.stage.binary(),
             supervisor = self.spec.supervisor_pid,
             frame = self.frame,
+            noticed,
             "the supervisor is gone: stopping"
         );
     }
