@@ -105,7 +105,8 @@ pub fn list_nodes(ns: &Namespace) -> Result<Vec<NodeEntry>, BusError> {
 }
 
 /// Removes every file of a namespace: its /dev/shm segments (by prefix) and its root folder.
-/// Call only when no process of the run is left.
+/// Call only when no process of the run is left. What another process removes at the same time
+/// (two clean-ups of one dead run) is no error.
 pub fn remove_namespace(ns: &Namespace) -> std::io::Result<usize> {
     let mut removed = 0;
     if let Ok(entries) = std::fs::read_dir("/dev/shm") {
@@ -118,8 +119,11 @@ pub fn remove_namespace(ns: &Namespace) -> std::io::Result<usize> {
         }
     }
     if StdPath::new(&ns.root_path).exists() {
-        std::fs::remove_dir_all(&ns.root_path)?;
-        removed += 1;
+        match std::fs::remove_dir_all(&ns.root_path) {
+            Ok(()) => removed += 1,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(e),
+        }
     }
     Ok(removed)
 }
