@@ -24,6 +24,21 @@ pub struct MonitorArgs {
     /// Interval between snapshots or screen refreshes, ms (at least 50).
     #[arg(long, value_name = "MS", default_value_t = 250)]
     pub interval_ms: u64,
+    /// Serve the run to Foxglove instead: the flight log's channels (measurement, reference,
+    /// virtual input, fault estimate, motor command, events, 3-D transform and scene) over the
+    /// Foxglove WebSocket protocol on 127.0.0.1 (open ws://127.0.0.1:PORT in Foxglove; the
+    /// layout docs/foxglove-layout.json shows them). Prints `foxglove ws://127.0.0.1:PORT run
+    /// ID` once listening; ends with the run or on SIGINT. A port in use is exit 2.
+    #[arg(long, conflicts_with_all = ["once", "follow", "json"])]
+    pub foxglove: bool,
+    /// The port of --foxglove (0: any free port).
+    #[arg(
+        long,
+        value_name = "PORT",
+        default_value_t = 8765,
+        requires = "foxglove"
+    )]
+    pub port: u16,
 }
 
 /// Attaches to the run and shows it until it ends, the user quits or SIGINT/SIGTERM. No live
@@ -32,6 +47,16 @@ pub struct MonitorArgs {
 pub fn run_monitor(args: MonitorArgs) -> Result<(), CliError> {
     let run = pick_run(args.run.as_deref()).map_err(|e| e.into_cli("", false))?;
     let interrupt = interrupt_flag();
+    if args.foxglove {
+        use crate::monitor::foxglove::{LiveViewError, serve};
+        return match serve(&run, args.port, &interrupt, |port| {
+            println!("foxglove ws://127.0.0.1:{port} run {}", run.run_id);
+        }) {
+            Ok(()) => Ok(()),
+            Err(e @ LiveViewError::Bind { .. }) => Err(e).or_bad_input(""),
+            Err(e) => Err(e).or_failure(""),
+        };
+    }
     let interval = Duration::from_millis(args.interval_ms.max(50));
     let scripted = args.once || args.follow || args.json || !std::io::stdout().is_terminal();
     let result = if scripted {

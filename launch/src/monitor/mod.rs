@@ -11,8 +11,10 @@
 //! - [`text`]: a snapshot as text or one JSON line.
 //! - [`tui`]: the ratatui screen, a pure function of a snapshot (tested on a test backend).
 //! - [`attach`]: the subscriptions ([`attach::Source`]) and the output loops.
+//! - [`foxglove`]: the live Foxglove WebSocket view (`--foxglove`).
 
 pub mod attach;
+pub mod foxglove;
 pub mod snapshot;
 pub mod state;
 pub mod text;

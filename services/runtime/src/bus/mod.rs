@@ -67,6 +67,13 @@ pub fn quiet_iceoryx2_logs() {
     set_log_level_from_env_or(LogLevel::Warn);
 }
 
+/// Iceoryx2's log level for a read-only node leaving a run that already ended: errors only
+/// (its supervisor removed the namespace first, and iceoryx2 warns about every file it no
+/// longer finds), unless `IOX2_LOG_LEVEL` says otherwise.
+pub fn quiet_iceoryx2_logs_after_the_run() {
+    set_log_level_from_env_or(LogLevel::Error);
+}
+
 impl Bus {
     /// Joins the namespace as node `name`.
     pub fn join(ns: &Namespace, name: &str) -> Result<Self, BusError> {
