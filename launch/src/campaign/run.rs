@@ -11,7 +11,8 @@ use shared_types::scenario::Method;
 
 use super::rows::{FaultRow, FlightRow, rows_of};
 use super::spec::{CampaignIdentity, CampaignSpec, Shard};
-use crate::sim;
+use crate::flight_log;
+use crate::sim::{self, SimConfig};
 
 /// The flights of a campaign (or of one shard, or a merge of shards) and what it planned.
 #[derive(Debug, Clone, PartialEq)]
@@ -80,10 +81,20 @@ pub fn run_campaign(
                 }
                 let name = &spec.scenarios[p.scenario_index].scenario.name;
                 let flight = spec.flight(p);
-                let result = sim::simulate_flight(&flight, p.method)
-                    .with_context(|| format!("{name} flight {} with {}", p.k, p.method))?;
-                if let Some(dir) = &spec.timeseries_dir {
-                    let folder = dir.join(format!("{name}-{}-{}", p.method, p.k));
+                let folder = spec
+                    .timeseries_dir
+                    .as_ref()
+                    .map(|dir| dir.join(format!("{name}-{}-{}", p.method, p.k)));
+                let result = match folder.as_ref().filter(|_| spec.flight_logs) {
+                    Some(folder) => {
+                        flight_log::simulate_logged(&flight, p.method, &SimConfig::default(), folder)
+                            .map(|(result, _)| result)
+                            .map_err(anyhow::Error::from)
+                    }
+                    None => sim::simulate_flight(&flight, p.method).map_err(anyhow::Error::from),
+                }
+                .with_context(|| format!("{name} flight {} with {}", p.k, p.method))?;
+                if let Some(folder) = &folder {
                     std::fs::create_dir_all(&folder)
                         .with_context(|| format!("cannot create {}", folder.display()))?;
                     let path = folder.join("timeseries.csv");

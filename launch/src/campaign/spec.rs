@@ -119,6 +119,8 @@ pub struct CampaignSpec {
     /// Write each flight's time series under this folder as
     /// `<scenario>-<method>-<k>/timeseries.csv`.
     pub timeseries_dir: Option<PathBuf>,
+    /// Also write each flight's `flight.mcap` beside its time series.
+    pub flight_logs: bool,
 }
 
 impl CampaignSpec {
@@ -182,6 +184,7 @@ impl CampaignSpec {
             shard,
             jobs,
             timeseries_dir: None,
+            flight_logs: false,
         })
     }
 

@@ -87,6 +87,11 @@ pub struct FlyArgs {
     /// the flight index).
     #[arg(long)]
     pub timeseries: bool,
+    /// What each flight writes besides the campaign's rows: `none` (default), `summary` (as
+    /// --timeseries), `full` (also flights/SCENARIO-METHOD-K/flight.mcap, for Foxglove and
+    /// `octo replay`; about 0.3 kB per frame).
+    #[arg(long, value_enum, default_value = "none")]
+    pub log: shared_types::run_folder::LogLevel,
     /// Campaign folder to write; created, and refused if it exists and is not empty.
     #[arg(long, value_name = "DIR", required = true)]
     pub out: Option<PathBuf>,
@@ -262,9 +267,10 @@ fn run_fly(args: FlyArgs) -> Result<(), CliError> {
     .or_bad_input("")?;
     check_out(&out).map_err(CliError::bad_input)?;
     check_readme(args.readme.as_ref())?;
-    if args.timeseries {
+    if args.timeseries || args.log.writes_timeseries() {
         spec.timeseries_dir = Some(out.join(FLIGHTS_DIR));
     }
+    spec.flight_logs = args.log.writes_mcap();
     std::fs::create_dir_all(&out).or_failure(format!("cannot create {}", out.display()))?;
     let interrupt = interrupt_flag();
     tracing::info!(
