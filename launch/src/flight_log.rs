@@ -125,3 +125,65 @@ fn flight_fault_events(flight: &Flight) -> Vec<shared_types::messages::Event> {
     events.sort_by_key(|e| e.frame);
     events
 }
+
+/// The flight's 10 ms time series rebuilt from its log (the truth, the stages' samples and the
+/// rotors), in the layout of `timeseries.csv`: what [`crate::figures`] draws.
+pub fn timeseries_of(log: &octo_flightlog::reader::FlightLog) -> crate::timeseries::Timeseries {
+    use crate::timeseries::{COLUMNS, Timeseries, TimeseriesRow};
+    use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
+    let mut out = Timeseries::with_capacity(log.frames.len() / 10 + 1);
+    for (k, f) in log.frames.iter().enumerate().step_by(10) {
+        let (Some(x), Some(u), Some(e)) = (f.truth, f.virtual_input, f.estimate) else {
+            continue;
+        };
+        let mut r = [0.0; COLUMNS];
+        let p = x.position_m;
+        let error_m = (0..3)
+            .map(|i| (p[i] - u.position_ref_m[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let [roll, pitch, _] = x.attitude_rad;
+        let head = [
+            k as f64 * FRAME_PERIOD_S,
+            p[0],
+            p[1],
+            p[2],
+            u.position_ref_m[0],
+            u.position_ref_m[1],
+            u.position_ref_m[2],
+            error_m,
+            x.velocity_m_s[0],
+            x.velocity_m_s[1],
+            x.velocity_m_s[2],
+            x.attitude_rad[0],
+            x.attitude_rad[1],
+            x.attitude_rad[2],
+            u.attitude_ref_rad[0],
+            u.attitude_ref_rad[1],
+            u.attitude_ref_rad[2],
+            x.body_rate_rad_s[0],
+            x.body_rate_rad_s[1],
+            x.body_rate_rad_s[2],
+            u.thrust_n,
+            u.torque_n_m[0],
+            u.torque_n_m[1],
+            u.torque_n_m[2],
+            (roll.cos() * pitch.cos()).clamp(-1.0, 1.0).acos(),
+            k as f64,
+        ];
+        r[..26].copy_from_slice(&head);
+        let applied = f.applied_rad_s.unwrap_or([f64::NAN; ROTOR_COUNT]);
+        let eta = f.effectiveness.unwrap_or([f64::NAN; ROTOR_COUNT]);
+        for i in 0..ROTOR_COUNT {
+            r[26 + i] = x.rotor_speed_rad_s[i];
+            r[26 + ROTOR_COUNT + i] = applied[i];
+            r[26 + 2 * ROTOR_COUNT + i] = eta[i];
+        }
+        let tail = 26 + 3 * ROTOR_COUNT;
+        r[tail..tail + 3].copy_from_slice(&e.residual_rad);
+        r[tail + 3..tail + 6].copy_from_slice(&e.threshold_rad);
+        r[tail + 6] = f64::from(e.failed_mask);
+        out.push(TimeseriesRow(r));
+    }
+    out
+}

@@ -200,3 +200,74 @@ pub fn expected_schemas() -> Vec<(&'static str, foxglove::Schema)> {
         (SCENE.topic, schema_of::<foxglove::messages::SceneUpdate>()),
     ]
 }
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeMap;
+
+    use super::*;
+
+    /// Every `value` path of a JSON value (the layout's plot series), recursively.
+    fn paths(v: &serde_json::Value, out: &mut Vec<String>) {
+        match v {
+            serde_json::Value::Object(m) => {
+                for (k, x) in m {
+                    match (k.as_str(), x) {
+                        ("value" | "topicPath", serde_json::Value::String(s)) => {
+                            out.push(s.clone())
+                        }
+                        _ => paths(x, out),
+                    }
+                }
+            }
+            serde_json::Value::Array(a) => a.iter().for_each(|x| paths(x, out)),
+            _ => {}
+        }
+    }
+
+    /// Proves the shipped Foxglove layout (docs/foxglove-layout.json) plots only channels the
+    /// log has and fields their messages have: a renamed field or topic fails here, not in a
+    /// user's Foxglove.
+    #[test]
+    fn the_shipped_layout_names_existing_channels_and_fields() {
+        let text = include_str!("../../../docs/foxglove-layout.json");
+        let layout: serde_json::Value = serde_json::from_str(text).unwrap_or_default();
+        let mut found = Vec::new();
+        paths(&layout, &mut found);
+        assert!(found.len() > 20, "the layout plots {} paths", found.len());
+        let schemas: BTreeMap<_, _> = expected_schemas().into_iter().collect();
+        for path in &found {
+            let (topic, field) = match path.split_once('.') {
+                Some((t, f)) => (t, Some(f.split('[').next().unwrap_or(f))),
+                None => (path.as_str(), None),
+            };
+            let schema = schemas
+                .get(topic)
+                .unwrap_or_else(|| panic!("{path}: no channel {topic}"));
+            if let Some(field) = field {
+                let pool = prost_reflect::DescriptorPool::decode(schema.data.as_ref())
+                    .unwrap_or_else(|e| panic!("{topic}: {e}"));
+                let message = pool
+                    .get_message_by_name(&schema.name)
+                    .unwrap_or_else(|| panic!("{topic}: no message {}", schema.name));
+                assert!(
+                    message.get_field_by_name(field).is_some(),
+                    "{path}: {} has no field {field}",
+                    schema.name
+                );
+            }
+        }
+    }
+
+    /// Proves every channel of the table has a schema, once.
+    #[test]
+    fn every_channel_has_one_schema() {
+        let schemas = expected_schemas();
+        assert_eq!(schemas.len(), CHANNELS.len());
+        for (c, (topic, s)) in CHANNELS.iter().zip(&schemas) {
+            assert_eq!(c.topic, *topic);
+            assert_eq!(s.encoding, "protobuf");
+            assert!(!s.data.is_empty(), "{topic} has an empty schema");
+        }
+    }
+}

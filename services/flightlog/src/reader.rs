@@ -71,6 +71,10 @@ pub enum ReadError {
 /// What the log holds of one frame's stage inputs and outputs.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LoggedFrame {
+    /// The true state (for plots: nothing is replayed from it).
+    pub truth: Option<StateSample>,
+    /// Each rotor's effectiveness in force.
+    pub effectiveness: Option<[f64; ROTOR_COUNT]>,
     pub measurement: Option<StateSample>,
     pub virtual_input: Option<VirtualInput>,
     pub estimate: Option<FaultEstimate>,
@@ -231,11 +235,14 @@ impl Decoded for FaultEstimate {
 }
 
 /// The rotors' record: only what replay needs (the applied commands).
-struct Applied([f64; ROTOR_COUNT]);
+struct Applied([f64; ROTOR_COUNT], [f64; ROTOR_COUNT]);
 
 impl Decoded for Applied {
     fn decode(m: &DynamicMessage) -> Result<Self, String> {
-        Ok(Applied(array_of(m, "applied_rad_s")?))
+        Ok(Applied(
+            array_of(m, "applied_rad_s")?,
+            array_of(m, "effectiveness")?,
+        ))
     }
 }
 
@@ -432,7 +439,11 @@ impl FlightLog {
             // under the plant frame it was logged at (the frame it was received for).
             let f = current;
             if topic == messages::TRUTH.topic {
-                current = header_of(&m).map_err(decode_err)?.frame;
+                let s = StateSample::decode(&m).map_err(decode_err)?;
+                current = s.header.frame;
+                slot(&mut frames, current, max_frames)
+                    .ok_or_else(|| out_of_range(current))?
+                    .truth = Some(s);
             } else if topic == messages::MEASUREMENT.topic {
                 let s = StateSample::decode(&m).map_err(decode_err)?;
                 slot(&mut frames, f, max_frames)
@@ -475,10 +486,10 @@ impl FlightLog {
                     .ok_or_else(|| out_of_range(f))?
                     .command = Some(s);
             } else if topic == messages::ROTORS.topic {
-                let Applied(applied) = Applied::decode(&m).map_err(decode_err)?;
-                slot(&mut frames, f, max_frames)
-                    .ok_or_else(|| out_of_range(f))?
-                    .applied_rad_s = Some(applied);
+                let Applied(applied, effectiveness) = Applied::decode(&m).map_err(decode_err)?;
+                let slot = slot(&mut frames, f, max_frames).ok_or_else(|| out_of_range(f))?;
+                slot.applied_rad_s = Some(applied);
+                slot.effectiveness = Some(effectiveness);
             } else {
                 events.push(LoggedEvent::decode(&m).map_err(decode_err)?);
             }
