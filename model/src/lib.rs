@@ -7,6 +7,7 @@
 //! builds anywhere a `std` target does.
 //!
 //! # Layout
+//! - [`bounds`]: the allowed range of every vehicle and trajectory value ([`bounds::Bound`]).
 //! - [`params`]: the reference vehicle ([`params::VehicleParams`], defaults in
 //!   `docs/paper-errata.md` and `docs/scenarios.md`) and its rotor geometry, numbered so that
 //!   Table II holds.
@@ -17,6 +18,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod bounds;
 pub mod effectiveness;
 pub mod params;
 pub mod trajectory;

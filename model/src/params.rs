@@ -144,44 +144,57 @@ impl VehicleParams {
             .sqrt()
     }
 
-    /// Checks that every parameter is physically meaningful. Returns the offending field name
-    /// and the problem.
+    /// Checks that every parameter is physically meaningful: each within its bound
+    /// ([`crate::bounds::vehicle`]), the lowest rotor speed below the highest, and enough
+    /// thrust to hover. Returns the offending field name and the problem.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        let positive = [
-            ("mass_kg", self.mass_kg),
-            ("gravity_m_s2", self.gravity_m_s2),
-            ("arm_length_m", self.arm_length_m),
-            ("inertia_kg_m2[0]", self.inertia_kg_m2[0]),
-            ("inertia_kg_m2[1]", self.inertia_kg_m2[1]),
-            ("inertia_kg_m2[2]", self.inertia_kg_m2[2]),
+        use crate::bounds::vehicle as b;
+        let checks = [
+            ("mass_kg", self.mass_kg, b::MASS_KG),
+            ("gravity_m_s2", self.gravity_m_s2, b::GRAVITY_M_S2),
+            ("arm_length_m", self.arm_length_m, b::ARM_LENGTH_M),
+            ("inertia_kg_m2[0]", self.inertia_kg_m2[0], b::INERTIA_KG_M2),
+            ("inertia_kg_m2[1]", self.inertia_kg_m2[1], b::INERTIA_KG_M2),
+            ("inertia_kg_m2[2]", self.inertia_kg_m2[2], b::INERTIA_KG_M2),
             (
                 "thrust_coefficient_n_s2_rad2",
                 self.thrust_coefficient_n_s2_rad2,
+                b::THRUST_COEFFICIENT,
             ),
             (
                 "drag_coefficient_n_m_s2_rad2",
                 self.drag_coefficient_n_m_s2_rad2,
+                b::DRAG_COEFFICIENT,
             ),
-            ("rotor_speed_max_rad_s", self.rotor_speed_max_rad_s),
-            ("motor_time_constant_up_s", self.motor_time_constant_up_s),
+            (
+                "rotor_speed_max_rad_s",
+                self.rotor_speed_max_rad_s,
+                b::ROTOR_SPEED_MAX_RAD_S,
+            ),
+            (
+                "rotor_speed_min_rad_s",
+                self.rotor_speed_min_rad_s,
+                b::ROTOR_SPEED_MIN_RAD_S,
+            ),
+            (
+                "motor_time_constant_up_s",
+                self.motor_time_constant_up_s,
+                b::MOTOR_TIME_CONSTANT_S,
+            ),
             (
                 "motor_time_constant_down_s",
                 self.motor_time_constant_down_s,
+                b::MOTOR_TIME_CONSTANT_S,
             ),
         ];
-        for (name, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err((name, format!("must be a finite number > 0, got {value}")));
-            }
+        for (name, value, bound) in checks {
+            bound.check(value).map_err(|problem| (name, problem))?;
         }
-        if !(self.rotor_speed_min_rad_s.is_finite()
-            && self.rotor_speed_min_rad_s >= 0.0
-            && self.rotor_speed_min_rad_s < self.rotor_speed_max_rad_s)
-        {
+        if self.rotor_speed_min_rad_s >= self.rotor_speed_max_rad_s {
             return Err((
                 "rotor_speed_min_rad_s",
                 format!(
-                    "must be >= 0 and below rotor_speed_max_rad_s ({}), got {}",
+                    "must be below rotor_speed_max_rad_s ({}), got {}",
                     self.rotor_speed_max_rad_s, self.rotor_speed_min_rad_s
                 ),
             ));
@@ -229,6 +242,21 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(bad.validate().map_err(|e| e.0), Err("mass_kg"));
+        let huge = VehicleParams {
+            inertia_kg_m2: [0.029, 1e300, 0.055],
+            ..Default::default()
+        };
+        let (field, problem) = huge.validate().unwrap_err();
+        assert_eq!(field, "inertia_kg_m2[1]");
+        assert!(problem.contains("1e-5..=100 kg·m²") && problem.contains("1e300"), "{problem}");
+        let stiff = VehicleParams {
+            motor_time_constant_up_s: 1e-4,
+            ..Default::default()
+        };
+        assert_eq!(
+            stiff.validate().map_err(|e| e.0),
+            Err("motor_time_constant_up_s")
+        );
         let weak = VehicleParams {
             rotor_speed_max_rad_s: 300.0,
             ..Default::default()

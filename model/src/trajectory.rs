@@ -44,10 +44,16 @@ fn default_helix_climb_m_s() -> f64 {
 }
 
 impl TrajectorySpec {
-    /// Checks every value: finite, a non-negative radius and climb rate, a hover point above
-    /// the ground. The error is the field (`radius_m`, `position_m[2]`) and the problem.
+    /// Checks every value against its bound ([`crate::bounds::trajectory`]): a hover point
+    /// within ±10 km horizontally and 0..=10 km up, a helix centre within ±10 km, a bounded
+    /// radius, angular rate, tangential speed and climb rate. The error is the field
+    /// (`radius_m`, `position_m[2]`) and the problem. The helix's top (climb rate × duration)
+    /// is checked by the scenario, which knows the duration ([`Self::top_altitude_m`]).
     pub fn validate(&self) -> Result<(), (String, String)> {
-        let err = |field: &str, problem: String| Err((field.to_string(), problem));
+        use crate::bounds::trajectory as b;
+        let check = |field: &str, v: f64, bound: crate::bounds::Bound| {
+            bound.check(v).map_err(|problem| (field.to_string(), problem))
+        };
         match *self {
             TrajectorySpec::Helix {
                 radius_m,
@@ -55,47 +61,51 @@ impl TrajectorySpec {
                 angular_rate_rad_s,
                 climb_rate_m_s,
             } => {
-                for (field, v) in [
-                    ("radius_m", radius_m),
-                    ("center_m[0]", center_m[0]),
-                    ("center_m[1]", center_m[1]),
-                    ("angular_rate_rad_s", angular_rate_rad_s),
-                    ("climb_rate_m_s", climb_rate_m_s),
-                ] {
-                    if !v.is_finite() {
-                        return err(field, format!("must be finite, got {v}"));
-                    }
-                }
-                if radius_m < 0.0 {
-                    return err("radius_m", format!("must be >= 0, got {radius_m}"));
-                }
+                check("radius_m", radius_m, b::RADIUS_M)?;
+                check("center_m[0]", center_m[0], b::HORIZONTAL_M)?;
+                check("center_m[1]", center_m[1], b::HORIZONTAL_M)?;
+                check("angular_rate_rad_s", angular_rate_rad_s, b::ANGULAR_RATE_RAD_S)?;
+                let speed = radius_m * angular_rate_rad_s.abs();
+                b::TANGENTIAL_SPEED_M_S.check(speed).map_err(|p| {
+                    (
+                        "angular_rate_rad_s".to_string(),
+                        format!(
+                            "gives a tangential speed radius_m × |angular_rate_rad_s| that {p}"
+                        ),
+                    )
+                })?;
                 if climb_rate_m_s < 0.0 {
-                    return err(
-                        "climb_rate_m_s",
+                    return Err((
+                        "climb_rate_m_s".to_string(),
                         format!(
                             "must be >= 0 (the helix starts on the ground), got {climb_rate_m_s}"
                         ),
-                    );
+                    ));
                 }
+                check("climb_rate_m_s", climb_rate_m_s, b::CLIMB_RATE_M_S)?;
             }
             TrajectorySpec::Hover { position_m } => {
-                for (i, v) in position_m.iter().enumerate() {
-                    if !v.is_finite() {
-                        return err(
-                            &format!("position_m[{i}]"),
-                            format!("must be finite, got {v}"),
-                        );
-                    }
-                }
+                check("position_m[0]", position_m[0], b::HORIZONTAL_M)?;
+                check("position_m[1]", position_m[1], b::HORIZONTAL_M)?;
                 if position_m[2] < 0.0 {
-                    return err(
-                        "position_m[2]",
+                    return Err((
+                        "position_m[2]".to_string(),
                         format!("is below the ground (z up), got {}", position_m[2]),
-                    );
+                    ));
                 }
+                check("position_m[2]", position_m[2], b::ALTITUDE_M)?;
             }
         }
         Ok(())
+    }
+
+    /// The highest the reference climbs in `duration_s`, m (the helix climbs all along; a
+    /// hover point stays where it is).
+    pub fn top_altitude_m(&self, duration_s: f64) -> f64 {
+        match *self {
+            TrajectorySpec::Helix { climb_rate_m_s, .. } => climb_rate_m_s * duration_s,
+            TrajectorySpec::Hover { position_m } => position_m[2],
+        }
     }
 
     /// The paper's helix with its parameters of eq. (23).
@@ -162,6 +172,32 @@ impl Trajectory {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn far_away_or_absurd_references_are_refused_with_the_field() {
+        let hover = |p: [f64; 3]| TrajectorySpec::Hover { position_m: p }.validate();
+        assert!(hover([10_000.0, -10_000.0, 10_000.0]).is_ok());
+        let (field, problem) = hover([1e300, 0.0, 1.0]).unwrap_err();
+        assert_eq!(field, "position_m[0]");
+        assert!(problem.contains("-10000..=10000 m") && problem.contains("1e300"), "{problem}");
+        assert_eq!(hover([0.0, f64::NAN, 1.0]).unwrap_err().0, "position_m[1]");
+        assert_eq!(hover([0.0, 0.0, 1e300]).unwrap_err().0, "position_m[2]");
+        assert_eq!(hover([0.0, 0.0, -1.0]).unwrap_err().0, "position_m[2]");
+        let helix = |r: f64, w: f64, climb: f64| {
+            TrajectorySpec::Helix {
+                radius_m: r,
+                center_m: [7.5, 7.5],
+                angular_rate_rad_s: w,
+                climb_rate_m_s: climb,
+            }
+            .validate()
+            .map_err(|e| e.0)
+        };
+        assert_eq!(helix(5.0, 0.05, 0.1), Ok(()));
+        assert_eq!(helix(1e9, 0.05, 0.1), Err("radius_m".to_string()));
+        assert_eq!(helix(500.0, 0.5, 0.1), Err("angular_rate_rad_s".to_string()));
+        assert_eq!(helix(5.0, 0.05, 1e20), Err("climb_rate_m_s".to_string()));
+    }
 
     #[test]
     fn helix_matches_eq_23_and_its_derivatives() {

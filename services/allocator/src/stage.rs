@@ -99,6 +99,10 @@ pub struct AllocatorStage {
     min_sq: f64,
     max_sq: f64,
     kind: Kind,
+    /// The fixed pseudo-inverse: what a frame whose allocation came out non-finite gets.
+    nominal: FixedAllocator,
+    /// Frames whose allocation came out non-finite (see [`AllocatorStage::allocate`]).
+    fallbacks: u64,
 }
 
 impl AllocatorStage {
@@ -120,10 +124,21 @@ impl AllocatorStage {
             min_sq: params.rotor_speed_min_rad_s.powi(2),
             max_sq: params.rotor_speed_max_rad_s.powi(2),
             kind,
+            nominal: FixedAllocator::new(params)?,
+            fallbacks: 0,
         })
     }
 
-    /// Rotor speed commands (rad/s, within the limits) for U and the fault estimate.
+    /// Frames whose allocation came out non-finite and were flown on the fixed pseudo-inverse.
+    pub fn fallbacks(&self) -> u64 {
+        self.fallbacks
+    }
+
+    /// Rotor speed commands (rad/s, within the limits) for U and the fault estimate: always
+    /// finite, whatever the inputs. Should the method's allocation come out NaN (an overflow on
+    /// absurd inputs: the receivers refuse those, this is the last line), the frame gets the
+    /// fixed pseudo-inverse's (counted in [`Self::fallbacks`]), and a NaN left even then the
+    /// lowest speed.
     pub fn allocate(
         &mut self,
         thrust_n: f64,
@@ -141,10 +156,18 @@ impl AllocatorStage {
             Kind::Offline(table) => table.allocate(failed, &u),
             Kind::Constrained(c) => c.allocate(&u, &estimate.health),
         };
+        let v = if v.iter().any(|x| x.is_nan()) {
+            self.fallbacks += 1;
+            self.nominal.squared_speeds(&u)
+        } else {
+            v
+        };
         std::array::from_fn(|i| {
             let off = failed & (1 << i) != 0 && !matches!(self.kind, Kind::Fixed(_));
             if off {
                 0.0
+            } else if v[i].is_nan() {
+                self.min_sq.sqrt()
             } else {
                 v[i].clamp(self.min_sq, self.max_sq).sqrt()
             }

@@ -167,7 +167,7 @@ const MOTOR_NOISE_STREAM: u64 = 1;
 /// Stream of the seeded generator used for sensor noise.
 const SENSOR_NOISE_STREAM: u64 = 2;
 /// Most faults a plant can hold (a scenario with more is refused by [`Plant::new`]).
-pub const MAX_FAULTS: usize = 64;
+pub const MAX_FAULTS: usize = shared_types::scenario::bounds::faults::COUNT.hi as usize;
 
 /// Why a plant could not be built.
 #[derive(Debug, Clone, PartialEq, Eq)]

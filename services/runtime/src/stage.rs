@@ -5,13 +5,15 @@
 //! - [`run_join`]: two inputs of the same frame, one output (the allocator: virtual input +
 //!   fault estimate → motor command).
 //!
-//! Both validate every incoming sample: one with NaN or infinity is refused, counted in the
-//! telemetry and replaced by the last good value (re-stamped with the new frame), so it never
-//! travels further down the chain. Both honour the run's injected stage faults (stall, NaN,
+//! Both take every incoming sample through a [`Receiver`]: one of a frame beyond the run is
+//! refused and counted; one that fails [`Validate`] (NaN, infinity, a value out of its sanity
+//! range, a bad header) is refused, counted in the telemetry and replaced by the last good
+//! value (re-stamped with the new frame), so it never travels further down the chain. Both honour the run's injected stage faults (stall, NaN,
 //! exit) for the deadline tests.
 
 use iceoryx2::prelude::ZeroCopySend;
 use shared_types::messages::topics::Topic;
+use octo_model::FRAME_PERIOD_S;
 use shared_types::messages::{Framed, Header, LifecycleState, Validate};
 use shared_types::scenario::{StageFaultKind, StageFaultSpec};
 
@@ -107,11 +109,17 @@ impl<T: Framed + Validate> Guard<T> {
             tracing::warn!(
                 frame = sample.header().frame,
                 refused = *rejected,
-                "refused a sample with NaN or infinity; using the last good one"
+                "refused a sample (non-finite, out of range or a bad header); using the last good one"
             );
         }
+        // The last good values, stamped with the refused sample's frame (and that frame's
+        // time: the refused header's own time may be what was wrong with it).
+        let header = Header {
+            sim_time_s: sample.header().frame as f64 * FRAME_PERIOD_S,
+            ..*sample.header()
+        };
         self.last_good.map(|mut g| {
-            *g.header_mut() = *sample.header();
+            *g.header_mut() = header;
             g
         })
     }
@@ -119,6 +127,100 @@ impl<T: Framed + Validate> Guard<T> {
     /// The last good sample.
     pub fn last(&self) -> Option<&T> {
         self.last_good.as_ref()
+    }
+}
+
+/// Why a received sample gives a stage nothing to act on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Skip {
+    /// A frame already handled (the plant published it again, or the stage has taken a newer
+    /// one): dropped, not counted.
+    Stale,
+    /// A frame the run does not have (at or beyond its frame count): refused and counted.
+    Impossible,
+}
+
+/// What a stage does with a sample it received before acting on it — first the frame
+/// ([`Receiver::frame`]), then the values ([`Receiver::admit`]). Pure (no bus, no clock): the
+/// stage loops call exactly these, and tests feed them anything.
+#[derive(Debug, Clone)]
+pub struct Receiver<T> {
+    guard: Guard<T>,
+    next_frame: u64,
+    frames: u64,
+}
+
+impl<T: Framed + Validate> Receiver<T> {
+    /// A receiver for a run of `frames` frames.
+    pub fn new(frames: u64) -> Self {
+        Self {
+            guard: Guard::default(),
+            next_frame: 0,
+            frames,
+        }
+    }
+
+    /// True when `sample`'s frame is one of the run's; else counts it in `rejected`.
+    pub fn possible(&self, sample: &T, rejected: &mut u64) -> bool {
+        let frame = sample.header().frame;
+        if frame < self.frames {
+            return true;
+        }
+        *rejected += 1;
+        if *rejected <= 5 || rejected.is_power_of_two() {
+            tracing::warn!(
+                frame,
+                frames = self.frames,
+                refused = *rejected,
+                "refused a sample of a frame beyond the run"
+            );
+        }
+        false
+    }
+
+    /// The frame to handle `sample` as: a frame of the run not handled yet (it becomes the
+    /// last handled), else why not.
+    pub fn frame(&mut self, sample: &T, rejected: &mut u64) -> Result<u64, Skip> {
+        if !self.possible(sample, rejected) {
+            return Err(Skip::Impossible);
+        }
+        let frame = sample.header().frame;
+        if frame < self.next_frame {
+            return Err(Skip::Stale);
+        }
+        // frame < frames <= u64::MAX: no overflow.
+        self.next_frame = frame + 1;
+        Ok(frame)
+    }
+
+    /// The values to act on for `sample`: see [`Guard::admit`].
+    pub fn admit(&mut self, sample: T, rejected: &mut u64) -> Option<T> {
+        self.guard.admit(sample, rejected)
+    }
+
+    /// The last good sample.
+    pub fn last(&self) -> Option<&T> {
+        self.guard.last()
+    }
+}
+
+/// How a sample of frame `frame` stands to a stage waiting for frame `due`'s.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Arrival {
+    /// The awaited frame's.
+    Due,
+    /// An earlier frame's (late, superseded): dropped, not counted.
+    Late,
+    /// A frame not reached yet: no stage can have produced it; refused and counted.
+    Ahead,
+}
+
+/// See [`Arrival`].
+pub fn arrival(due: u64, frame: u64) -> Arrival {
+    match frame.cmp(&due) {
+        std::cmp::Ordering::Equal => Arrival::Due,
+        std::cmp::Ordering::Less => Arrival::Late,
+        std::cmp::Ordering::Greater => Arrival::Ahead,
     }
 }
 
@@ -168,8 +270,7 @@ where
     let input = ctx.bus.inbox(input_topic)?;
     let output = ctx.bus.outbox(output_topic)?;
     let mut injections = Injections::of(ctx);
-    let mut guard = Guard::<I>::default();
-    let mut next_frame = 0u64;
+    let mut receiver = Receiver::<I>::new(ctx.spec.brief.frames());
     let mut failure = None;
     if ctx.wait_for_start()?.is_none() {
         ctx.finish(LifecycleState::Finished);
@@ -180,23 +281,25 @@ where
             return Flow::Stop;
         }
         let sample = match input.latest() {
-            Ok(Some(s)) if s.header().frame >= next_frame => s,
-            Ok(_) => return Flow::Idle,
+            Ok(Some(s)) => s,
+            Ok(None) => return Flow::Idle,
             Err(e) => {
                 failure = Some(e);
                 return Flow::Stop;
             }
         };
+        let Ok(frame) = receiver.frame(&sample, &mut ctx.timing.rejected_samples) else {
+            return Flow::Idle;
+        };
         let t0 = monotonic_ns();
         ctx.timing.start_frame(t0);
-        let frame = sample.header().frame;
-        next_frame = frame + 1;
         let poison = injections.apply(frame);
-        let Some(value) = guard.admit(sample, &mut ctx.timing.rejected_samples) else {
+        let Some(value) = receiver.admit(sample, &mut ctx.timing.rejected_samples) else {
             return Flow::Worked;
         };
         let out = step(&value);
-        match publish(ctx, &output, out, sample.header(), poison, t0) {
+        // The admitted value's header: the sample's own, or (refused) its frame re-stamped.
+        match publish(ctx, &output, out, value.header(), poison, t0) {
             Ok(()) => Flow::Worked,
             Err(e) => {
                 failure = Some(e);
@@ -231,11 +334,11 @@ where
     let b_in = ctx.bus.inbox(b_topic)?;
     let output = ctx.bus.outbox(output_topic)?;
     let mut injections = Injections::of(ctx);
-    let mut a_guard = Guard::<A>::default();
-    let mut b_guard = Guard::<B>::default();
+    let frames = ctx.spec.brief.frames();
+    let mut a_rx = Receiver::<A>::new(frames);
+    let mut b_rx = Receiver::<B>::new(frames);
     let mut pending_a: Option<A> = None;
     let mut latest_b: Option<B> = None;
-    let mut next_frame = 0u64;
     let realtime = ctx.spec.mode == Mode::Realtime;
     let mut failure = None;
     if ctx.wait_for_start()?.is_none() {
@@ -248,10 +351,11 @@ where
         }
         match (a_in.latest(), b_in.latest()) {
             (Ok(a), Ok(b)) => {
-                if let Some(a) = a.filter(|a| a.header().frame >= next_frame) {
+                let rejected = &mut ctx.timing.rejected_samples;
+                if let Some(a) = a.filter(|a| a_rx.frame(a, rejected).is_ok()) {
                     pending_a = Some(a);
                 }
-                if let Some(b) = b {
+                if let Some(b) = b.filter(|b| b_rx.possible(b, rejected)) {
                     latest_b = Some(b);
                 }
             }
@@ -278,21 +382,20 @@ where
             ctx.timing.deadline_misses += 1;
         }
         pending_a = None;
-        next_frame = frame + 1;
         let t0 = monotonic_ns();
         ctx.timing.start_frame(t0);
         let poison = injections.apply(frame);
-        let Some(a_value) = a_guard.admit(a, &mut ctx.timing.rejected_samples) else {
+        let Some(a_value) = a_rx.admit(a, &mut ctx.timing.rejected_samples) else {
             return Flow::Worked;
         };
         let b_value = match latest_b {
-            Some(b) if b.header().frame == frame || !b_ready => b_guard
+            Some(b) if b.header().frame == frame || !b_ready => b_rx
                 .admit(b, &mut ctx.timing.rejected_samples)
                 .unwrap_or_default(),
-            _ => b_guard.last().copied().unwrap_or_default(),
+            _ => b_rx.last().copied().unwrap_or_default(),
         };
         let out = step(&a_value, &b_value);
-        match publish(ctx, &output, out, a.header(), poison, t0) {
+        match publish(ctx, &output, out, a_value.header(), poison, t0) {
             Ok(()) => Flow::Worked,
             Err(e) => {
                 failure = Some(e);

@@ -124,6 +124,9 @@ pub enum InjectionError {
     /// A noise σ that is negative or not finite.
     #[error("a noise σ must be finite and at least 0 rad/s, not {0}")]
     Noise(f64),
+    /// A frame at or beyond the end of the run (and not [`INJECT_NOW`]).
+    #[error("frame {0} is beyond the run")]
+    Frame(u64),
 }
 
 impl Injection {
@@ -172,6 +175,16 @@ impl Injection {
             }
             _ => Ok(kind),
         }
+    }
+
+    /// [`Injection::check`], and the frame one of a run of `frames` frames (or [`INJECT_NOW`]):
+    /// what the plant checks on receipt.
+    pub fn check_for_run(&self, frames: u64) -> Result<InjectionKind, InjectionError> {
+        let kind = self.check()?;
+        if self.at_frame != INJECT_NOW && self.at_frame >= frames {
+            return Err(InjectionError::Frame(self.at_frame));
+        }
+        Ok(kind)
     }
 }
 

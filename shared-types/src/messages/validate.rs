@@ -1,4 +1,8 @@
-//! What a receiver checks: every float finite, every code known, every motor in range.
+//! What a receiver checks: every float finite and within a physical sanity range
+//! ([`limits`]), every header's frame within the longest run with its time matching it, every
+//! code known, every motor in range.
+
+use octo_model::FRAME_PERIOD_S;
 
 use super::codes::UnknownCode;
 use super::*;
@@ -9,6 +13,13 @@ pub enum SampleError {
     /// A field holds NaN or an infinity.
     #[error("field `{0}` is not finite")]
     NotFinite(&'static str),
+    /// A field holds a finite value no flight can produce (a rotor faster than any motor,
+    /// a vehicle a thousand kilometres away, a negative rotor command).
+    #[error("field `{0}` is out of range")]
+    OutOfRange(&'static str),
+    /// The header's frame is beyond the longest run, or its time is not the frame's.
+    #[error("the header is not of a frame of any run (frame {0})")]
+    Frame(u64),
     /// A code field names no known value.
     #[error(transparent)]
     UnknownCode(#[from] UnknownCode),
@@ -17,11 +28,34 @@ pub enum SampleError {
     Injection(#[from] InjectionError),
 }
 
-/// Checks that every floating-point field of a sample is finite, naming the first that is not.
+/// Checks a sample before it is used: every floating-point field finite and within its sanity
+/// range, the frame header consistent, every code known, naming the first field that is not.
 /// Every stage calls this on what it receives; a refused sample is counted, never used.
 pub trait Validate {
-    /// `Ok` when every field is finite.
+    /// `Ok` when the sample may be used.
     fn validate(&self) -> Result<(), SampleError>;
+}
+
+/// The largest magnitude of each quantity a sample may carry. Far beyond anything a flight of
+/// this vehicle produces (a crash ends the run long before), so they never refuse a real
+/// sample; they refuse the finite garbage (1e300) that would overflow the stages' arithmetic.
+pub mod limits {
+    /// Position, and position reference, m.
+    pub const POSITION_M: f64 = 1e6;
+    /// Velocity, m/s.
+    pub const VELOCITY_M_S: f64 = 1e4;
+    /// Euler angles (yaw may wind up over a long spin), and attitude references, rad.
+    pub const ANGLE_RAD: f64 = 1e4;
+    /// Euler and body rates, rad/s.
+    pub const RATE_RAD_S: f64 = 1e4;
+    /// Rotor speed, measured or commanded, rad/s (commands are also >= 0).
+    pub const ROTOR_SPEED_RAD_S: f64 = 1e5;
+    /// Thrust, N.
+    pub const THRUST_N: f64 = 1e6;
+    /// Torque, N·m.
+    pub const TORQUE_N_M: f64 = 1e6;
+    /// The highest frame of the longest run (86 400 s at 1 kHz).
+    pub const MAX_FRAME: u64 = 86_400_000;
 }
 
 fn finite(name: &'static str, values: &[f64]) -> Result<(), SampleError> {
@@ -32,30 +66,76 @@ fn finite(name: &'static str, values: &[f64]) -> Result<(), SampleError> {
     }
 }
 
+/// Every value finite and |v| <= `limit`.
+fn bounded(name: &'static str, values: &[f64], limit: f64) -> Result<(), SampleError> {
+    finite(name, values)?;
+    if values.iter().all(|v| v.abs() <= limit) {
+        Ok(())
+    } else {
+        Err(SampleError::OutOfRange(name))
+    }
+}
+
+/// Every value finite and within `lo..=hi`.
+fn within(name: &'static str, values: &[f64], lo: f64, hi: f64) -> Result<(), SampleError> {
+    finite(name, values)?;
+    if values.iter().all(|v| (lo..=hi).contains(v)) {
+        Ok(())
+    } else {
+        Err(SampleError::OutOfRange(name))
+    }
+}
+
+impl Header {
+    /// The frame is one a run can have (at most [`limits::MAX_FRAME`]) and the time is that
+    /// frame's (within half a frame): what the plant stamps and every stage passes on.
+    pub fn check(&self) -> Result<(), SampleError> {
+        finite("sim_time_s", &[self.sim_time_s])?;
+        let expected = self.frame as f64 * FRAME_PERIOD_S;
+        if self.frame > limits::MAX_FRAME
+            || (self.sim_time_s - expected).abs() > 0.5 * FRAME_PERIOD_S
+        {
+            return Err(SampleError::Frame(self.frame));
+        }
+        Ok(())
+    }
+}
+
 impl Validate for StateSample {
     fn validate(&self) -> Result<(), SampleError> {
-        finite("sim_time_s", &[self.header.sim_time_s])?;
-        finite("position_m", &self.position_m)?;
-        finite("velocity_m_s", &self.velocity_m_s)?;
-        finite("attitude_rad", &self.attitude_rad)?;
-        finite("euler_rate_rad_s", &self.euler_rate_rad_s)?;
-        finite("body_rate_rad_s", &self.body_rate_rad_s)?;
-        finite("rotor_speed_rad_s", &self.rotor_speed_rad_s)
+        self.header.check()?;
+        bounded("position_m", &self.position_m, limits::POSITION_M)?;
+        bounded("velocity_m_s", &self.velocity_m_s, limits::VELOCITY_M_S)?;
+        bounded("attitude_rad", &self.attitude_rad, limits::ANGLE_RAD)?;
+        bounded("euler_rate_rad_s", &self.euler_rate_rad_s, limits::RATE_RAD_S)?;
+        bounded("body_rate_rad_s", &self.body_rate_rad_s, limits::RATE_RAD_S)?;
+        bounded(
+            "rotor_speed_rad_s",
+            &self.rotor_speed_rad_s,
+            limits::ROTOR_SPEED_RAD_S,
+        )
     }
 }
 
 impl Validate for VirtualInput {
     fn validate(&self) -> Result<(), SampleError> {
-        finite("thrust_n", &[self.thrust_n])?;
-        finite("torque_n_m", &self.torque_n_m)?;
-        finite("position_ref_m", &self.position_ref_m)?;
-        finite("attitude_ref_rad", &self.attitude_ref_rad)
+        self.header.check()?;
+        bounded("thrust_n", &[self.thrust_n], limits::THRUST_N)?;
+        bounded("torque_n_m", &self.torque_n_m, limits::TORQUE_N_M)?;
+        bounded("position_ref_m", &self.position_ref_m, limits::POSITION_M)?;
+        bounded("attitude_ref_rad", &self.attitude_ref_rad, limits::ANGLE_RAD)
     }
 }
 
 impl Validate for MotorCommand {
     fn validate(&self) -> Result<(), SampleError> {
-        finite("rotor_speed_cmd_rad_s", &self.rotor_speed_cmd_rad_s)
+        self.header.check()?;
+        within(
+            "rotor_speed_cmd_rad_s",
+            &self.rotor_speed_cmd_rad_s,
+            0.0,
+            limits::ROTOR_SPEED_RAD_S,
+        )
     }
 }
 
@@ -92,16 +172,41 @@ impl Validate for Status {
 impl Validate for Telemetry {
     fn validate(&self) -> Result<(), SampleError> {
         self.stage()?;
+        for (name, p) in [
+            ("exec", &self.exec),
+            ("period", &self.period),
+            ("latency", &self.latency),
+            ("lateness", &self.lateness),
+            ("wakeup", &self.wakeup),
+        ] {
+            // Timings in µs: finite, not negative (at most a day).
+            within(
+                name,
+                &[p.p50_us, p.p99_us, p.p999_us, p.max_us],
+                0.0,
+                86_400e6,
+            )?;
+        }
         Ok(())
     }
 }
 
 impl Validate for FaultEstimate {
     fn validate(&self) -> Result<(), SampleError> {
-        finite("residual_rad", &self.residual_rad)?;
-        finite("threshold_rad", &self.threshold_rad)?;
-        finite("health", &self.health)?;
-        finite("isolation_confidence", &[self.isolation_confidence])
+        self.header.check()?;
+        bounded("residual_rad", &self.residual_rad, limits::ANGLE_RAD)?;
+        within("threshold_rad", &self.threshold_rad, 0.0, limits::ANGLE_RAD)?;
+        within("health", &self.health, 0.0, 1.0)?;
+        within(
+            "isolation_confidence",
+            &[self.isolation_confidence],
+            0.0,
+            1.0,
+        )?;
+        if self.detected_frame != NOT_DETECTED && self.detected_frame > self.header.frame {
+            return Err(SampleError::OutOfRange("detected_frame"));
+        }
+        Ok(())
     }
 }
 

@@ -7,6 +7,7 @@ use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize, Serializer};
 
 use super::FieldError;
+use super::bounds::{Bound, check, check_int, faults as b};
 
 /// How a rotor fails.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -94,7 +95,9 @@ impl Drawn {
         }
     }
 
-    fn check(&self, name: &str, lo: f64, hi: f64, what: &str) -> Result<(), FieldError> {
+    /// Both ends within `bound` (its description is `what`, e.g. the run's length) and, for an
+    /// interval, low <= high.
+    fn check(&self, name: &str, bound: Bound, what: &str) -> Result<(), FieldError> {
         if let Drawn::Uniform { low, high } = *self
             && (low > high || low.is_nan() || high.is_nan())
         {
@@ -105,8 +108,11 @@ impl Drawn {
         }
         let (low, high) = self.bounds();
         for v in [low, high] {
-            if !(v.is_finite() && v >= lo && v <= hi) {
-                return Err(FieldError::new(name, format!("{what}, got {v}")));
+            if !bound.contains(v) {
+                return Err(FieldError::new(
+                    name,
+                    format!("{what}, got {}", super::bounds::show(v)),
+                ));
             }
         }
         Ok(())
@@ -366,11 +372,11 @@ impl FaultSpec {
 
     /// Checks the fault against a run of `duration_s`.
     pub fn validate(&self, duration_s: f64) -> Result<(), FieldError> {
+        let run = Bound::closed(0.0, duration_s, "s");
         self.t_s.check(
             "t_s",
-            0.0,
-            duration_s,
-            &format!("must lie within the run, 0..={duration_s} s"),
+            run,
+            &format!("must lie within the run, {}", run.describe()),
         )?;
         match &self.motor {
             MotorChoice::One(m) => check_motor("motor", *m)?,
@@ -378,6 +384,8 @@ impl FaultSpec {
                 if list.is_empty() {
                     return Err(FieldError::new("motor", "the list of motors is empty"));
                 }
+                check_int("motor", list.len() as u64, b::MOTOR_LIST_LEN)
+                    .map_err(|e| FieldError::new("motor", format!("lists too many: {}", e.problem)))?;
                 for (i, m) in list.iter().enumerate() {
                     check_motor(&format!("motor[{i}]"), *m)?;
                 }
@@ -406,26 +414,21 @@ impl FaultSpec {
             return Err(FieldError::new("", needs));
         }
         if let Some(loss) = self.loss {
-            loss.check("loss", 0.0, 1.0, "must be within 0..=1")?;
+            loss.check(
+                "loss",
+                b::LOSS,
+                &format!("must be within {}", b::LOSS.describe()),
+            )?;
         }
-        if let Some(sigma) = self.noise_sigma_rad_s
-            && !(sigma.is_finite() && (0.0..=1000.0).contains(&sigma))
-        {
-            return Err(FieldError::new(
-                "noise_sigma_rad_s",
-                format!("must be within 0..=1000 rad/s, got {sigma}"),
-            ));
+        if let Some(sigma) = self.noise_sigma_rad_s {
+            check("noise_sigma_rad_s", sigma, b::NOISE_SIGMA_RAD_S)?;
         }
         Ok(())
     }
 }
 
 fn check_motor(name: &str, m: u8) -> Result<(), FieldError> {
-    if (1..=ROTOR_COUNT as u8).contains(&m) {
-        Ok(())
-    } else {
-        Err(FieldError::new(name, format!("must be 1..=8, got {m}")))
-    }
+    check_int(name, m.into(), b::MOTOR)
 }
 
 #[cfg(test)]

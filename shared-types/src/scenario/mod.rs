@@ -6,12 +6,12 @@
 
 use std::path::Path;
 
-use octo_model::FRAME_PERIOD_S;
 use octo_model::frame_at_or_after;
 use octo_model::params::VehicleParams;
 use octo_model::trajectory::TrajectorySpec;
 use serde::{Deserialize, Serialize};
 
+pub mod bounds;
 mod faults;
 mod method;
 mod runtime;
@@ -135,9 +135,18 @@ impl FieldError {
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+        let bytes = std::fs::read(path).map_err(|source| ScenarioError::Read {
             path: path.display().to_string(),
             source,
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+            let line = valid.iter().filter(|b| **b == b'\n').count() + 1;
+            let column = valid.iter().rev().take_while(|b| **b != b'\n').count() + 1;
+            ScenarioError::Parse(format!(
+                "in {}: not UTF-8 text: invalid byte at line {line}, column {column}",
+                path.display()
+            ))
         })?;
         Self::from_toml_str(&text).map_err(|e| match e {
             ScenarioError::Parse(msg) => {
@@ -162,6 +171,9 @@ impl Scenario {
         self.trajectory
             .validate()
             .map_err(|(field, problem)| FieldError::new(field, problem).within("trajectory"))?;
+        self.validate_extent().map_err(|e| e.within("trajectory"))?;
+        bounds::check_int("faults", self.faults.len() as u64, bounds::faults::COUNT)
+            .map_err(FieldError::top)?;
         for (i, f) in self.faults.iter().enumerate() {
             f.validate(self.duration_s)
                 .map_err(|e| e.within(&format!("faults[{i}]")))?;
@@ -175,6 +187,12 @@ impl Scenario {
             .map_err(|e| e.within("world"))?;
         self.metrics.validate().map_err(|e| e.within("metrics"))?;
         let frames = self.frames();
+        bounds::check_int(
+            "stage_faults",
+            self.stage_faults.len() as u64,
+            bounds::runtime::STAGE_FAULT_COUNT,
+        )
+        .map_err(FieldError::top)?;
         for (i, f) in self.stage_faults.iter().enumerate() {
             f.validate(frames)
                 .map_err(|e| e.within(&format!("stage_faults[{i}]")))?;
@@ -189,11 +207,17 @@ impl Scenario {
         Ok(())
     }
 
-    /// The scenario's own fields: name and duration.
+    /// The scenario's own fields: name and duration ([`bounds::top`]).
     fn validate_head(&self) -> Result<(), FieldError> {
         if self.name.trim().is_empty() {
             return Err(FieldError::new("name", "must not be empty"));
         }
+        bounds::check_int(
+            "name",
+            self.name.chars().count() as u64,
+            bounds::top::NAME_CHARS,
+        )
+        .map_err(|e| FieldError::new("name", format!("is too long: {}", e.problem)))?;
         if !self
             .name
             .chars()
@@ -207,19 +231,23 @@ impl Scenario {
                 ),
             ));
         }
-        if !(self.duration_s.is_finite() && self.duration_s >= FRAME_PERIOD_S) {
+        bounds::check("duration_s", self.duration_s, bounds::top::DURATION_S)
+    }
+
+    /// The reference stays within the bounds over the whole run: the helix's top (climb rate
+    /// × duration) at most [`bounds::trajectory::ALTITUDE_M`]'s highest.
+    fn validate_extent(&self) -> Result<(), FieldError> {
+        let top = self.trajectory.top_altitude_m(self.duration_s);
+        if let TrajectorySpec::Helix { .. } = self.trajectory
+            && !bounds::trajectory::ALTITUDE_M.contains(top)
+        {
             return Err(FieldError::new(
-                "duration_s",
+                "climb_rate_m_s",
                 format!(
-                    "must be at least one frame (0.001 s), got {}",
-                    self.duration_s
+                    "climbs to {} m in duration_s; the reference's altitude must stay within {}",
+                    bounds::show(top),
+                    bounds::trajectory::ALTITUDE_M.describe()
                 ),
-            ));
-        }
-        if self.duration_s > 86_400.0 {
-            return Err(FieldError::new(
-                "duration_s",
-                format!("must be at most 86400 s, got {}", self.duration_s),
             ));
         }
         Ok(())
@@ -368,6 +396,136 @@ mod tests {
         assert!(error_of(hover).contains("field `trajectory.position_m[2]`"));
         let e = error_of(&MINIMAL.replace("name = ", "name = \"bad name\" #"));
         assert!(e.contains("field `name`"), "{e}");
+    }
+
+    /// Proves every numeric field is bounded: an absurd but finite value (the issue's
+    /// `position_sigma_m = 1e308`, a hover point 1e300 m away, …) is refused with the field's
+    /// path and the allowed range.
+    #[test]
+    fn absurd_finite_values_are_refused_with_the_path_and_the_range() {
+        let hover = |p: &str| {
+            format!("name = \"h\"\nduration_s = 1.0\n[trajectory]\nkind = \"hover\"\nposition_m = {p}\n")
+        };
+        let cases: Vec<(String, &str, &str)> = vec![
+            (
+                format!("{MINIMAL}\n[world.sensors]\nposition_sigma_m = 1e308\n"),
+                "world.sensors.position_sigma_m",
+                "0..=10 m, got 1e308",
+            ),
+            (
+                hover("[1e300, 0.0, 10.0]"),
+                "trajectory.position_m[0]",
+                "-10000..=10000 m, got 1e300",
+            ),
+            (
+                hover("[0.0, 0.0, 1e300]"),
+                "trajectory.position_m[2]",
+                "0..=10000 m",
+            ),
+            (
+                MINIMAL.replace("kind = \"helix\"", "kind = \"helix\"\ncenter_m = [0.0, -1e12]"),
+                "trajectory.center_m[1]",
+                "-10000..=10000 m",
+            ),
+            (
+                MINIMAL.replace("kind = \"helix\"", "kind = \"helix\"\nclimb_rate_m_s = 5.0")
+                    .replace("10.0", "86400.0"),
+                "trajectory.climb_rate_m_s",
+                "0..=10000 m",
+            ),
+            (
+                format!("{MINIMAL}\n[vehicle]\nmass_kg = 1e30\n"),
+                "vehicle.mass_kg",
+                "0.1..=100 kg",
+            ),
+            (
+                format!("{MINIMAL}\n[world.wind]\nspeed_max_m_s = 1e9\n"),
+                "world.wind.speed_max_m_s",
+                "0..=30 m/s",
+            ),
+            (
+                format!("{MINIMAL}\n[world.sensors]\nattitude_bias_walk_rad_sqrt_s = 1e10\n"),
+                "world.sensors.attitude_bias_walk_rad_sqrt_s",
+                "0..=0.1 rad/√s",
+            ),
+            (
+                format!("{MINIMAL}\n[[faults]]\nt_s = 1.0\nmotor = 1\nnoise_sigma_rad_s = 1e300\n"),
+                "faults[0].noise_sigma_rad_s",
+                "0..=1000 rad/s",
+            ),
+            (
+                format!("{MINIMAL}\n[metrics]\nsettle_s = 1e300\n"),
+                "metrics.settle_s",
+                "0..=3600 s",
+            ),
+            (
+                format!("{MINIMAL}\n[supervision]\nhang_frames = 9223372036854775807\n"),
+                "supervision.hang_frames",
+                "10..=600000 frames, got 9223372036854775807",
+            ),
+            (
+                format!("{MINIMAL}\n[supervision]\nmax_restarts = 4000000000\n"),
+                "supervision.max_restarts",
+                "0..=100 restarts",
+            ),
+            (
+                format!("{MINIMAL}\n[output]\ntimeseries_every_frames = 4000000000\n"),
+                "output.timeseries_every_frames",
+                "1..=1000000 frames",
+            ),
+            (
+                format!("{MINIMAL}\n[[stage_faults]]\nstage = \"fdd\"\nframe = 5\nkind = \"nan\"\nduration_ms = nan\n"),
+                "stage_faults[0].duration_ms",
+                "0..=60000 ms",
+            ),
+            (
+                MINIMAL.replace("\"t\"", &format!("\"{}\"", "n".repeat(65))),
+                "name",
+                "1..=64 characters",
+            ),
+            (
+                format!("{MINIMAL}{}", "\n[[faults]]\nt_s = 1.0\nmotor = 1\nloss = 0.5\n".repeat(65)),
+                "faults",
+                "0..=64 faults, got 65",
+            ),
+        ];
+        for (text, field, range) in &cases {
+            let e = error_of(text);
+            assert!(e.contains(&format!("field `{field}`")), "{field}: {e}");
+            assert!(e.contains(range), "{field}: `{range}` not in: {e}");
+        }
+    }
+
+    /// Proves docs/scenarios.md's "Bounds" table lists every bound: each path of
+    /// [`bounds::LISTED`] on a row that gives its range.
+    #[test]
+    fn the_docs_list_every_bound() {
+        let docs = include_str!("../../../docs/scenarios.md");
+        let table = &docs[docs.find("## Bounds").expect("docs/scenarios.md has ## Bounds")..];
+        for (path, bound) in bounds::LISTED {
+            let range = match bound {
+                Ok(b) => b.describe(),
+                Err(rule) => rule.to_string(),
+            };
+            assert!(
+                table
+                    .lines()
+                    .any(|l| l.contains(&format!("`{path}`")) && l.contains(&range)),
+                "docs/scenarios.md's bounds table has no row for `{path}` with `{range}`"
+            );
+        }
+    }
+
+    /// Proves a file that is not UTF-8 is refused with the position of the first bad byte.
+    #[test]
+    fn a_file_that_is_not_utf8_is_refused_with_the_position() {
+        let dir = std::env::temp_dir().join(format!("octo-utf8-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("bad.toml");
+        std::fs::write(&file, b"name = \"x\"\nduration_s = 1\xff.0\n").unwrap();
+        let e = Scenario::load(&file).unwrap_err().to_string();
+        assert!(e.contains("line 2, column 15"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

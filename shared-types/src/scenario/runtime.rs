@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::FieldError;
+use super::bounds::{check, check_int, runtime as b};
 use crate::messages::Stage;
 
 /// What an injected stage fault does.
@@ -95,59 +96,46 @@ impl StageFaultSpec {
                 ),
             ));
         }
-        if self.kind == StageFaultKind::Stall
-            && !(self.duration_ms.is_finite()
-                && self.duration_ms > 0.0
-                && self.duration_ms <= 60_000.0)
-        {
-            return Err(FieldError::new(
-                "duration_ms",
-                format!(
-                    "a stall needs 0 < duration_ms <= 60000, got {}",
-                    self.duration_ms
-                ),
-            ));
-        }
-        Ok(())
+        let bound = if self.kind == StageFaultKind::Stall {
+            b::STALL_MS
+        } else {
+            b::DURATION_MS
+        };
+        check("duration_ms", self.duration_ms, bound).map_err(|e| {
+            if self.kind == StageFaultKind::Stall {
+                FieldError::new("duration_ms", format!("a stall {}", e.problem))
+            } else {
+                e
+            }
+        })
     }
 }
 
 impl DeadlinesConfig {
-    /// Every budget within the 1 ms frame.
+    /// Every budget within the 1 ms frame ([`b::DEADLINE_US`]).
     pub fn validate(&self) -> Result<(), FieldError> {
         for (name, v) in [
             ("controller_us", self.controller_us),
             ("fdd_us", self.fdd_us),
             ("allocator_us", self.allocator_us),
         ] {
-            if !(v.is_finite() && v > 0.0 && v <= 1000.0) {
-                return Err(FieldError::new(
-                    name,
-                    format!("must be within the 1 ms frame, 0 < value <= 1000 µs, got {v}"),
-                ));
-            }
+            check(name, v, b::DEADLINE_US)
+                .map_err(|e| FieldError::new(name, format!("{} (the 1 ms frame)", e.problem)))?;
         }
         Ok(())
     }
 }
 
 impl SupervisionConfig {
-    /// A bounded backoff and a hang threshold of at least 10 frames.
+    /// A bounded number of restarts and backoff, and a hang threshold of 10 frames to 10
+    /// minutes ([`b`]).
     pub fn validate(&self) -> Result<(), FieldError> {
-        if !(self.restart_backoff_ms.is_finite()
-            && (0.0..=10_000.0).contains(&self.restart_backoff_ms))
-        {
-            return Err(FieldError::new(
-                "restart_backoff_ms",
-                format!("must be within 0..=10000, got {}", self.restart_backoff_ms),
-            ));
-        }
-        if self.hang_frames < 10 {
-            return Err(FieldError::new(
-                "hang_frames",
-                format!("must be at least 10, got {}", self.hang_frames),
-            ));
-        }
-        Ok(())
+        check_int("max_restarts", self.max_restarts.into(), b::MAX_RESTARTS)?;
+        check(
+            "restart_backoff_ms",
+            self.restart_backoff_ms,
+            b::RESTART_BACKOFF_MS,
+        )?;
+        check_int("hang_frames", self.hang_frames, b::HANG_FRAMES)
     }
 }

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::FieldError;
+use super::bounds::{check, check_int};
 
 /// How the metrics (`docs/cli.md`, "The summary") are computed.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -53,38 +54,42 @@ impl Default for OutputConfig {
     }
 }
 
-/// Each named value must be finite and at least 0.
-fn non_negative(values: &[(&str, f64)]) -> Result<(), FieldError> {
-    for &(name, v) in values {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(FieldError::new(name, format!("must be >= 0, got {v}")));
-        }
-    }
-    Ok(())
-}
-
 impl MetricsConfig {
-    /// Every value finite and at least 0.
+    /// Every value within its bound ([`super::bounds::metrics`]).
     pub fn validate(&self) -> Result<(), FieldError> {
-        non_negative(&[
-            ("settle_s", self.settle_s),
-            ("recovery_band_m", self.recovery_band_m),
-            ("recovery_band_factor", self.recovery_band_factor),
-            ("recovery_peak_fraction", self.recovery_peak_fraction),
-            ("pre_fault_window_s", self.pre_fault_window_s),
-        ])
+        use super::bounds::metrics as b;
+        for (name, v, bound) in [
+            ("settle_s", self.settle_s, b::SETTLE_S),
+            ("recovery_band_m", self.recovery_band_m, b::RECOVERY_BAND_M),
+            (
+                "recovery_band_factor",
+                self.recovery_band_factor,
+                b::RECOVERY_BAND_FACTOR,
+            ),
+            (
+                "recovery_peak_fraction",
+                self.recovery_peak_fraction,
+                b::RECOVERY_PEAK_FRACTION,
+            ),
+            (
+                "pre_fault_window_s",
+                self.pre_fault_window_s,
+                b::PRE_FAULT_WINDOW_S,
+            ),
+        ] {
+            check(name, v, bound)?;
+        }
+        Ok(())
     }
 }
 
 impl OutputConfig {
-    /// At least one frame between time-series rows.
+    /// At least one frame between time-series rows, at most a million.
     pub fn validate(&self) -> Result<(), FieldError> {
-        if self.timeseries_every_frames == 0 {
-            return Err(FieldError::new(
-                "timeseries_every_frames",
-                "must be at least 1",
-            ));
-        }
-        Ok(())
+        check_int(
+            "timeseries_every_frames",
+            self.timeseries_every_frames.into(),
+            super::bounds::runtime::TIMESERIES_EVERY_FRAMES,
+        )
     }
 }

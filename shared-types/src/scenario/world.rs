@@ -9,6 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::FieldError;
+use super::bounds::{Bound, check, check_int};
 
 /// Which defaults the world starts from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -172,10 +173,10 @@ section! {
     }
 }
 
-/// Most frames of latency a channel may have.
-pub const MAX_LATENCY_FRAMES: u32 = 100;
-/// Most gusts per flight.
-pub const MAX_GUSTS: u32 = 8;
+/// Most frames of latency a channel may have ([`super::bounds::world::LATENCY_FRAMES`]).
+pub const MAX_LATENCY_FRAMES: u32 = super::bounds::world::LATENCY_FRAMES.hi as u32;
+/// Most gusts per flight ([`super::bounds::world::GUST_COUNT`]).
+pub const MAX_GUSTS: u32 = super::bounds::world::GUST_COUNT.hi as u32;
 /// Metres per second in one knot (exact: 1852 m per hour).
 pub const M_S_PER_KNOT: f64 = 1852.0 / 3600.0;
 /// Wind speed at 20 ft for light turbulence (15 kt), m/s (MIL-F-8785C, MathWorks Dryden block).
@@ -345,29 +346,37 @@ impl WorldModel {
             && self.drag.cda_vertical_m2 == 0.0
     }
 
-    /// Every value in range; the error names the field within `world`.
+    /// Every value in range ([`super::bounds::world`]); the error names the field within
+    /// `world`.
     pub fn validate(&self) -> Result<(), FieldError> {
+        use super::bounds::world as b;
         let d = &self.dispersion;
         within(
             "dispersion",
             &[
-                ("mass_frac", d.mass_frac, 0.0, 0.5),
-                ("inertia_frac", d.inertia_frac, 0.0, 0.5),
+                ("mass_frac", d.mass_frac, b::DISPERSION_FRAC),
+                ("inertia_frac", d.inertia_frac, b::DISPERSION_FRAC),
                 (
                     "thrust_coefficient_frac",
                     d.thrust_coefficient_frac,
-                    0.0,
-                    0.5,
+                    b::DISPERSION_FRAC,
                 ),
-                ("drag_coefficient_frac", d.drag_coefficient_frac, 0.0, 0.5),
+                (
+                    "drag_coefficient_frac",
+                    d.drag_coefficient_frac,
+                    b::DISPERSION_FRAC,
+                ),
                 (
                     "motor_time_constant_frac",
                     d.motor_time_constant_frac,
-                    0.0,
-                    0.5,
+                    b::DISPERSION_FRAC,
                 ),
-                ("rotor_speed_max_frac", d.rotor_speed_max_frac, 0.0, 0.5),
-                ("com_offset_max_m", d.com_offset_max_m, 0.0, 0.05),
+                (
+                    "rotor_speed_max_frac",
+                    d.rotor_speed_max_frac,
+                    b::DISPERSION_FRAC,
+                ),
+                ("com_offset_max_m", d.com_offset_max_m, b::COM_OFFSET_MAX_M),
             ],
         )?;
         within(
@@ -375,25 +384,40 @@ impl WorldModel {
             &[(
                 "lower_loss_at_hover",
                 self.coaxial.lower_loss_at_hover,
-                0.0,
-                0.5,
+                b::LOWER_LOSS_AT_HOVER,
             )],
         )?;
         within(
             "rotor",
-            &[("inertia_kg_m2", self.rotor.inertia_kg_m2, 0.0, 0.01)],
+            &[(
+                "inertia_kg_m2",
+                self.rotor.inertia_kg_m2,
+                b::ROTOR_INERTIA_KG_M2,
+            )],
         )?;
         let w = &self.wind;
         within(
             "wind",
             &[
-                ("speed_min_m_s", w.speed_min_m_s, 0.0, 30.0),
-                ("speed_max_m_s", w.speed_max_m_s, 0.0, 30.0),
-                ("from_deg", w.from_deg, -1.0, 360.0),
-                ("turbulence_w20_m_s", w.turbulence_w20_m_s, 0.0, 25.0),
-                ("gust_peak_max_m_s", w.gust_peak_max_m_s, 0.0, 20.0),
-                ("gust_duration_min_s", w.gust_duration_min_s, 0.01, 60.0),
-                ("gust_duration_max_s", w.gust_duration_max_s, 0.01, 60.0),
+                ("speed_min_m_s", w.speed_min_m_s, b::WIND_SPEED_M_S),
+                ("speed_max_m_s", w.speed_max_m_s, b::WIND_SPEED_M_S),
+                ("from_deg", w.from_deg, b::WIND_FROM_DEG),
+                (
+                    "turbulence_w20_m_s",
+                    w.turbulence_w20_m_s,
+                    b::TURBULENCE_W20_M_S,
+                ),
+                ("gust_peak_max_m_s", w.gust_peak_max_m_s, b::GUST_PEAK_MAX_M_S),
+                (
+                    "gust_duration_min_s",
+                    w.gust_duration_min_s,
+                    b::GUST_DURATION_S,
+                ),
+                (
+                    "gust_duration_max_s",
+                    w.gust_duration_max_s,
+                    b::GUST_DURATION_S,
+                ),
             ],
         )?;
         if w.speed_min_m_s > w.speed_max_m_s {
@@ -414,53 +438,61 @@ impl WorldModel {
                 ),
             ));
         }
-        if w.gust_count > MAX_GUSTS {
-            return Err(FieldError::new(
-                "wind.gust_count",
-                format!("must be at most {MAX_GUSTS}, got {}", w.gust_count),
-            ));
-        }
+        check_int("wind.gust_count", w.gust_count.into(), b::GUST_COUNT)?;
         let g = &self.drag;
         within(
             "drag",
             &[
-                ("cda_horizontal_m2", g.cda_horizontal_m2, 0.0, 2.0),
-                ("cda_vertical_m2", g.cda_vertical_m2, 0.0, 2.0),
-                ("air_density_kg_m3", g.air_density_kg_m3, 0.5, 1.5),
+                ("cda_horizontal_m2", g.cda_horizontal_m2, b::CDA_M2),
+                ("cda_vertical_m2", g.cda_vertical_m2, b::CDA_M2),
+                ("air_density_kg_m3", g.air_density_kg_m3, b::AIR_DENSITY_KG_M3),
             ],
         )?;
         let s = &self.sensors;
         within(
             "sensors",
             &[
-                ("position_sigma_m", s.position_sigma_m, 0.0, 10.0),
-                ("velocity_sigma_m_s", s.velocity_sigma_m_s, 0.0, 10.0),
-                ("attitude_sigma_rad", s.attitude_sigma_rad, 0.0, 0.5),
+                ("position_sigma_m", s.position_sigma_m, b::POSITION_SIGMA_M),
+                (
+                    "velocity_sigma_m_s",
+                    s.velocity_sigma_m_s,
+                    b::VELOCITY_SIGMA_M_S,
+                ),
+                (
+                    "attitude_sigma_rad",
+                    s.attitude_sigma_rad,
+                    b::ATTITUDE_SIGMA_RAD,
+                ),
                 (
                     "attitude_bias_max_roll_pitch_rad",
                     s.attitude_bias_max_roll_pitch_rad,
-                    0.0,
-                    0.2,
+                    b::ATTITUDE_BIAS_ROLL_PITCH_RAD,
                 ),
                 (
                     "attitude_bias_max_yaw_rad",
                     s.attitude_bias_max_yaw_rad,
-                    0.0,
-                    0.5,
+                    b::ATTITUDE_BIAS_YAW_RAD,
                 ),
-                ("rate_sigma_rad_s", s.rate_sigma_rad_s, 0.0, 10.0),
-                ("rate_bias_max_rad_s", s.rate_bias_max_rad_s, 0.0, 1.0),
+                (
+                    "attitude_bias_walk_rad_sqrt_s",
+                    s.attitude_bias_walk_rad_sqrt_s,
+                    b::ATTITUDE_BIAS_WALK,
+                ),
+                ("rate_sigma_rad_s", s.rate_sigma_rad_s, b::RATE_SIGMA_RAD_S),
+                (
+                    "rate_bias_max_rad_s",
+                    s.rate_bias_max_rad_s,
+                    b::RATE_BIAS_MAX_RAD_S,
+                ),
                 (
                     "rate_bias_walk_rad_s_sqrt_s",
                     s.rate_bias_walk_rad_s_sqrt_s,
-                    0.0,
-                    1.0,
+                    b::RATE_BIAS_WALK,
                 ),
                 (
                     "rotor_speed_sigma_rad_s",
                     s.rotor_speed_sigma_rad_s,
-                    0.0,
-                    500.0,
+                    b::ROTOR_SPEED_SIGMA_RAD_S,
                 ),
             ],
         )?;
@@ -471,26 +503,16 @@ impl WorldModel {
             ("velocity_latency_frames", s.velocity_latency_frames),
             ("rotor_speed_latency_frames", s.rotor_speed_latency_frames),
         ] {
-            if v > MAX_LATENCY_FRAMES {
-                return Err(FieldError::new(
-                    format!("sensors.{name}"),
-                    format!("must be at most {MAX_LATENCY_FRAMES} frames, got {v}"),
-                ));
-            }
+            check_int(&format!("sensors.{name}"), v.into(), b::LATENCY_FRAMES)?;
         }
         Ok(())
     }
 }
 
-/// Each value finite and within [lo, hi]; the error names `section.field`.
-fn within(section: &str, values: &[(&str, f64, f64, f64)]) -> Result<(), FieldError> {
-    for &(name, v, lo, hi) in values {
-        if !(v.is_finite() && v >= lo && v <= hi) {
-            return Err(FieldError::new(
-                format!("{section}.{name}"),
-                format!("must be within {lo}..={hi}, got {v}"),
-            ));
-        }
+/// Each value within its bound; the error names `section.field`.
+fn within(section: &str, values: &[(&str, f64, Bound)]) -> Result<(), FieldError> {
+    for &(name, v, bound) in values {
+        check(&format!("{section}.{name}"), v, bound)?;
     }
     Ok(())
 }

@@ -8,7 +8,7 @@ use octo_runtime::clock::{monotonic_ns, sleep_until_ns};
 use octo_runtime::deadline::{attribute, delivery};
 use octo_runtime::service::{ServiceContext, ServiceError};
 use octo_runtime::spec::Mode;
-use octo_runtime::stage::{Guard, Injections};
+use octo_runtime::stage::{Arrival, Guard, Injections, arrival};
 use octo_runtime::wait::Flow;
 use shared_types::messages::{
     Event, EventKind, INJECT_NOW, Injection, InjectionKind, Stage, Validate,
@@ -56,11 +56,25 @@ impl Inputs {
         Ok(())
     }
 
-    /// The motor command of `frame` if it has come (older ones are dropped).
-    fn command_for(&mut self, frame: u64) -> Result<Option<MotorCommand>, ServiceError> {
+    /// The motor command of `frame` if it has come (older ones are dropped; one of a frame
+    /// not reached yet is refused and counted in `rejected`).
+    fn command_for(
+        &mut self,
+        frame: u64,
+        rejected: &mut u64,
+    ) -> Result<Option<MotorCommand>, ServiceError> {
         while let Some(c) = self.cmd.next()? {
-            if c.header.frame == frame {
-                self.pending_cmd = Some(c);
+            match arrival(frame, c.header.frame) {
+                Arrival::Due => self.pending_cmd = Some(c),
+                Arrival::Late => {}
+                Arrival::Ahead => {
+                    *rejected += 1;
+                    tracing::warn!(
+                        frame,
+                        command_frame = c.header.frame,
+                        "refused a motor command of a frame not reached yet"
+                    );
+                }
             }
         }
         Ok(self.pending_cmd.take_if(|c| c.header.frame == frame))
@@ -150,9 +164,10 @@ impl Flying {
         inputs: &mut Inputs,
     ) -> Result<(), ServiceError> {
         while let Some(i) = inputs.injections.next()? {
-            // The same check `octo inject` made: an unknown kind or a motor out of range is
-            // refused and counted, never truncated or taken for "clear".
-            if let Err(e) = i.validate() {
+            // The same check `octo inject` made: an unknown kind, a motor out of range or a
+            // frame beyond the run is refused and counted, never truncated or taken for
+            // "clear".
+            if let Err(e) = i.check_for_run(self.frames) {
                 ctx.timing.rejected_samples += 1;
                 tracing::warn!(seq = i.seq, "refused an injection: {e}");
                 continue;
@@ -392,7 +407,7 @@ fn lockstep(
         }
         let mut step = || -> Result<bool, ServiceError> {
             let k = flight.plant.frame();
-            let Some(cmd) = inputs.command_for(k)? else {
+            let Some(cmd) = inputs.command_for(k, &mut ctx.timing.rejected_samples)? else {
                 flight.republish_if_stuck()?;
                 return Ok(false);
             };
@@ -442,7 +457,7 @@ fn realtime(
             ctx.timing.overruns += 1;
         }
         ctx.timing.start_frame(woke);
-        let cmd = inputs.command_for(k)?;
+        let cmd = inputs.command_for(k, &mut ctx.timing.rejected_samples)?;
         flight.end(ctx, inputs, cmd)?;
         flight.begin(ctx)?;
     }
