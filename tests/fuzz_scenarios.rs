@@ -133,34 +133,40 @@ enum Mutation {
     Truncate { at: usize },
     /// Insert characters at `at`.
     Insert { at: usize, text: String },
-    /// Append a section setting one key to a value.
-    Append {
-        key: usize,
-        value: String,
-        array_of_tables: bool,
-    },
+    /// Set one key of a section (replacing it, adding it to the section, or adding the
+    /// section) to a value.
+    Append { key: usize, value: String },
     /// Append a hover trajectory or a fault with a random number in it.
-    Fault { t_s: String, motor: String, loss: String },
+    Fault {
+        t_s: String,
+        motor: String,
+        loss: String,
+    },
 }
 
 fn number() -> impl Strategy<Value = String> {
     prop_oneof![
-        4 => proptest::sample::select(EXTREMES).prop_map(str::to_string),
-        2 => any::<f64>().prop_map(|v| format!("{v:?}")),
+        6 => proptest::sample::select(EXTREMES).prop_map(str::to_string),
+        3 => any::<f64>().prop_map(|v| format!("{v:?}")),
         2 => any::<i64>().prop_map(|v| v.to_string()),
-        2 => (-100.0..100.0f64).prop_map(|v| format!("{v:?}")),
-        1 => Just("\"text\"".to_string()),
-        1 => Just("[1.0, 2.0, 3.0]".to_string()),
-        1 => Just("{ a = 1 }".to_string()),
-        1 => Just("true".to_string()),
-        1 => Just("1979-05-27T07:32:00Z".to_string()),
+        2 => (0u32..100).prop_map(|v| v.to_string()),
+        4 => (-100.0..100.0f64).prop_map(|v| format!("{v:?}")),
+        2 => proptest::sample::select(vec![
+            "\"text\"",
+            "[1.0, 2.0, 3.0]",
+            "[0.0, 1e300]",
+            "{ a = 1 }",
+            "true",
+            "1979-05-27T07:32:00Z",
+        ])
+        .prop_map(str::to_string),
     ]
 }
 
 fn mutation() -> impl Strategy<Value = Mutation> {
     let line = 0..200usize;
     prop_oneof![
-        4 => (line.clone(), number()).prop_map(|(line, value)| Mutation::Value { line, value }),
+        6 => (line.clone(), number()).prop_map(|(line, value)| Mutation::Value { line, value }),
         1 => line.clone().prop_map(|line| Mutation::Delete { line }),
         1 => (line.clone(), 0..40usize, any::<char>())
             .prop_map(|(line, at, with)| Mutation::Rename { line, at, with }),
@@ -168,12 +174,37 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         1 => any::<usize>().prop_map(|at| Mutation::Truncate { at }),
         1 => (any::<usize>(), proptest::collection::vec(any::<char>(), 1..8))
             .prop_map(|(at, c)| Mutation::Insert { at, text: c.into_iter().collect() }),
-        3 => (0..KEYS.len(), number(), any::<bool>()).prop_map(|(key, value, array_of_tables)| {
-            Mutation::Append { key, value, array_of_tables }
-        }),
+        8 => (0..KEYS.len(), number()).prop_map(|(key, value)| Mutation::Append { key, value }),
         2 => (number(), prop_oneof![number(), Just("\"any\"".to_string()), Just("[1, 300]".to_string())], number())
             .prop_map(|(t_s, motor, loss)| Mutation::Fault { t_s, motor, loss }),
     ]
+}
+
+/// Sets `name = value` in `[section]` ("": the top level): replaces the key where the section
+/// has it, else adds it to the section, else adds the section.
+fn set_key(lines: &mut Vec<String>, section: &str, name: &str, value: &str) {
+    let is_header = |l: &str| l.trim_start().starts_with('[');
+    let start = if section.is_empty() {
+        Some(0)
+    } else {
+        lines
+            .iter()
+            .position(|l| l.trim() == format!("[{section}]"))
+            .map(|i| i + 1)
+    };
+    let Some(start) = start else {
+        lines.push(format!("[{section}]"));
+        lines.push(format!("{name} = {value}"));
+        return;
+    };
+    let end = (start..lines.len())
+        .find(|&i| is_header(&lines[i]))
+        .unwrap_or(lines.len());
+    let line = format!("{name} = {value}");
+    match (start..end).find(|&i| lines[i].split('=').next().map(str::trim) == Some(name)) {
+        Some(i) => lines[i] = line,
+        None => lines.insert(start, line),
+    }
 }
 
 fn apply(text: &str, m: &Mutation) -> String {
@@ -182,7 +213,9 @@ fn apply(text: &str, m: &Mutation) -> String {
     match m {
         Mutation::Value { line, value } => {
             // The `line`-th line holding `=` (modulo their number).
-            let with_eq: Vec<usize> = (0..lines.len()).filter(|&i| lines[i].contains('=')).collect();
+            let with_eq: Vec<usize> = (0..lines.len())
+                .filter(|&i| lines[i].contains('='))
+                .collect();
             if let Some(&i) = with_eq.get(line % with_eq.len().max(1)) {
                 let key = lines[i].split('=').next().unwrap_or("").to_string();
                 lines[i] = format!("{key}= {value}");
@@ -224,32 +257,28 @@ fn apply(text: &str, m: &Mutation) -> String {
             chars.splice(at..at, inserted.chars());
             return chars.into_iter().collect();
         }
-        Mutation::Append {
-            key,
-            value,
-            array_of_tables,
-        } => {
+        Mutation::Append { key, value } => {
             let (section, name) = KEYS[*key];
-            if section.is_empty() {
-                lines.insert(0, format!("{name} = {value}"));
-            } else if *array_of_tables {
-                lines.push(format!("[{section}]\n{name} = {value}\n[{section}]\n{name} = 1"));
-            } else {
-                lines.push(format!("[{section}]\n{name} = {value}"));
-            }
+            set_key(&mut lines, section, name, value);
         }
         Mutation::Fault { t_s, motor, loss } => {
-            lines.push(format!("[[faults]]\nt_s = {t_s}\nmotor = {motor}\nloss = {loss}"));
+            lines.push(format!(
+                "[[faults]]\nt_s = {t_s}\nmotor = {motor}\nloss = {loss}"
+            ));
         }
     }
     lines.join("\n") + "\n"
 }
 
 fn mutated() -> impl Strategy<Value = String> {
-    (0..seeds().len(), proptest::collection::vec(mutation(), 1..5)).prop_map(|(seed, ms)| {
-        ms.iter()
-            .fold(seeds()[seed].clone(), |text, m| apply(&text, m))
-    })
+    (
+        0..seeds().len(),
+        proptest::collection::vec(mutation(), 1..4),
+    )
+        .prop_map(|(seed, ms)| {
+            ms.iter()
+                .fold(seeds()[seed].clone(), |text, m| apply(&text, m))
+        })
 }
 
 /// True when `message` names a field or a position in the file.

@@ -134,15 +134,22 @@ fn state_sample() -> impl Strategy<Value = StateSample> {
 }
 
 fn virtual_input() -> impl Strategy<Value = VirtualInput> {
-    (header(), float(), floats::<3>(), floats::<3>(), floats::<3>()).prop_map(
-        |(header, thrust_n, torque_n_m, position_ref_m, attitude_ref_rad)| VirtualInput {
-            header,
-            thrust_n,
-            torque_n_m,
-            position_ref_m,
-            attitude_ref_rad,
-        },
+    (
+        header(),
+        float(),
+        floats::<3>(),
+        floats::<3>(),
+        floats::<3>(),
     )
+        .prop_map(
+            |(header, thrust_n, torque_n_m, position_ref_m, attitude_ref_rad)| VirtualInput {
+                header,
+                thrust_n,
+                torque_n_m,
+                position_ref_m,
+                attitude_ref_rad,
+            },
+        )
 }
 
 fn fault_estimate() -> impl Strategy<Value = FaultEstimate> {
@@ -155,17 +162,19 @@ fn fault_estimate() -> impl Strategy<Value = FaultEstimate> {
         frame(0),
         float(),
     )
-        .prop_map(|(header, r, t, health, masks, detected_frame, c)| FaultEstimate {
-            header,
-            residual_rad: r,
-            threshold_rad: t,
-            health,
-            failed_mask: masks[0],
-            suspect_mask: masks[1],
-            withheld_mask: masks[2],
-            detected_frame,
-            isolation_confidence: c,
-        })
+        .prop_map(
+            |(header, r, t, health, masks, detected_frame, c)| FaultEstimate {
+                header,
+                residual_rad: r,
+                threshold_rad: t,
+                health,
+                failed_mask: masks[0],
+                suspect_mask: masks[1],
+                withheld_mask: masks[2],
+                detected_frame,
+                isolation_confidence: c,
+            },
+        )
 }
 
 fn motor_command() -> impl Strategy<Value = MotorCommand> {

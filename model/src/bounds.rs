@@ -43,7 +43,13 @@ impl Bound {
 
     /// True when `v` is finite and within the range.
     pub fn contains(&self, v: f64) -> bool {
-        v.is_finite() && (if self.lo_open { v > self.lo } else { v >= self.lo }) && v <= self.hi
+        v.is_finite()
+            && (if self.lo_open {
+                v > self.lo
+            } else {
+                v >= self.lo
+            })
+            && v <= self.hi
     }
 
     /// The range as the docs and the messages write it: `0..=10 m`, `> 0 and <= 100 kg`.
@@ -65,7 +71,11 @@ impl Bound {
         if self.contains(v) {
             Ok(())
         } else {
-            Err(format!("must be within {}, got {}", self.describe(), show(v)))
+            Err(format!(
+                "must be within {}, got {}",
+                self.describe(),
+                show(v)
+            ))
         }
     }
 
@@ -140,7 +150,14 @@ mod tests {
     fn a_bound_refuses_what_is_outside_and_every_non_finite_value() {
         let b = Bound::closed(0.0, 10.0, "m");
         assert!(b.contains(0.0) && b.contains(10.0) && b.contains(5.0));
-        for v in [-1e-9, 10.000001, 1e308, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        for v in [
+            -1e-9,
+            10.000001,
+            1e308,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
             assert!(!b.contains(v), "{v}");
         }
         assert_eq!(
@@ -153,7 +170,11 @@ mod tests {
         assert_eq!(show(12.5), "12.5");
         assert_eq!(show(-1e300), "-1e300");
         assert_eq!(show(f64::NAN), "NaN");
-        assert!(b.check_int(u64::MAX).unwrap_err().ends_with("18446744073709551615"));
+        assert!(
+            b.check_int(u64::MAX)
+                .unwrap_err()
+                .ends_with("18446744073709551615")
+        );
         assert!(b.check_int(10).is_ok());
     }
 }

@@ -248,7 +248,10 @@ mod tests {
         };
         let (field, problem) = huge.validate().unwrap_err();
         assert_eq!(field, "inertia_kg_m2[1]");
-        assert!(problem.contains("1e-5..=100 kg·m²") && problem.contains("1e300"), "{problem}");
+        assert!(
+            problem.contains("1e-5..=100 kg·m²") && problem.contains("1e300"),
+            "{problem}"
+        );
         let stiff = VehicleParams {
             motor_time_constant_up_s: 1e-4,
             ..Default::default()

@@ -52,7 +52,9 @@ impl TrajectorySpec {
     pub fn validate(&self) -> Result<(), (String, String)> {
         use crate::bounds::trajectory as b;
         let check = |field: &str, v: f64, bound: crate::bounds::Bound| {
-            bound.check(v).map_err(|problem| (field.to_string(), problem))
+            bound
+                .check(v)
+                .map_err(|problem| (field.to_string(), problem))
         };
         match *self {
             TrajectorySpec::Helix {
@@ -64,7 +66,11 @@ impl TrajectorySpec {
                 check("radius_m", radius_m, b::RADIUS_M)?;
                 check("center_m[0]", center_m[0], b::HORIZONTAL_M)?;
                 check("center_m[1]", center_m[1], b::HORIZONTAL_M)?;
-                check("angular_rate_rad_s", angular_rate_rad_s, b::ANGULAR_RATE_RAD_S)?;
+                check(
+                    "angular_rate_rad_s",
+                    angular_rate_rad_s,
+                    b::ANGULAR_RATE_RAD_S,
+                )?;
                 let speed = radius_m * angular_rate_rad_s.abs();
                 b::TANGENTIAL_SPEED_M_S.check(speed).map_err(|p| {
                     (
@@ -179,7 +185,10 @@ mod tests {
         assert!(hover([10_000.0, -10_000.0, 10_000.0]).is_ok());
         let (field, problem) = hover([1e300, 0.0, 1.0]).unwrap_err();
         assert_eq!(field, "position_m[0]");
-        assert!(problem.contains("-10000..=10000 m") && problem.contains("1e300"), "{problem}");
+        assert!(
+            problem.contains("-10000..=10000 m") && problem.contains("1e300"),
+            "{problem}"
+        );
         assert_eq!(hover([0.0, f64::NAN, 1.0]).unwrap_err().0, "position_m[1]");
         assert_eq!(hover([0.0, 0.0, 1e300]).unwrap_err().0, "position_m[2]");
         assert_eq!(hover([0.0, 0.0, -1.0]).unwrap_err().0, "position_m[2]");
@@ -195,7 +204,10 @@ mod tests {
         };
         assert_eq!(helix(5.0, 0.05, 0.1), Ok(()));
         assert_eq!(helix(1e9, 0.05, 0.1), Err("radius_m".to_string()));
-        assert_eq!(helix(500.0, 0.5, 0.1), Err("angular_rate_rad_s".to_string()));
+        assert_eq!(
+            helix(500.0, 0.5, 0.1),
+            Err("angular_rate_rad_s".to_string())
+        );
         assert_eq!(helix(5.0, 0.05, 1e20), Err("climb_rate_m_s".to_string()));
     }
 

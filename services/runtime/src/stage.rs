@@ -12,8 +12,8 @@
 //! exit) for the deadline tests.
 
 use iceoryx2::prelude::ZeroCopySend;
-use shared_types::messages::topics::Topic;
 use octo_model::FRAME_PERIOD_S;
+use shared_types::messages::topics::Topic;
 use shared_types::messages::{Framed, Header, LifecycleState, Validate};
 use shared_types::scenario::{StageFaultKind, StageFaultSpec};
 

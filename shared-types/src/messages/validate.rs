@@ -107,7 +107,11 @@ impl Validate for StateSample {
         bounded("position_m", &self.position_m, limits::POSITION_M)?;
         bounded("velocity_m_s", &self.velocity_m_s, limits::VELOCITY_M_S)?;
         bounded("attitude_rad", &self.attitude_rad, limits::ANGLE_RAD)?;
-        bounded("euler_rate_rad_s", &self.euler_rate_rad_s, limits::RATE_RAD_S)?;
+        bounded(
+            "euler_rate_rad_s",
+            &self.euler_rate_rad_s,
+            limits::RATE_RAD_S,
+        )?;
         bounded("body_rate_rad_s", &self.body_rate_rad_s, limits::RATE_RAD_S)?;
         bounded(
             "rotor_speed_rad_s",
@@ -123,7 +127,11 @@ impl Validate for VirtualInput {
         bounded("thrust_n", &[self.thrust_n], limits::THRUST_N)?;
         bounded("torque_n_m", &self.torque_n_m, limits::TORQUE_N_M)?;
         bounded("position_ref_m", &self.position_ref_m, limits::POSITION_M)?;
-        bounded("attitude_ref_rad", &self.attitude_ref_rad, limits::ANGLE_RAD)
+        bounded(
+            "attitude_ref_rad",
+            &self.attitude_ref_rad,
+            limits::ANGLE_RAD,
+        )
     }
 }
 

@@ -128,7 +128,10 @@ pub const LISTED: &[(&str, Result<Bound, &str>)] = &[
     ("name", Ok(top::NAME_CHARS)),
     ("trajectory.radius_m", Ok(trajectory::RADIUS_M)),
     ("trajectory.center_m[]", Ok(trajectory::HORIZONTAL_M)),
-    ("trajectory.angular_rate_rad_s", Ok(trajectory::ANGULAR_RATE_RAD_S)),
+    (
+        "trajectory.angular_rate_rad_s",
+        Ok(trajectory::ANGULAR_RATE_RAD_S),
+    ),
     (
         "trajectory.angular_rate_rad_s",
         Ok(trajectory::TANGENTIAL_SPEED_M_S),
@@ -156,8 +159,14 @@ pub const LISTED: &[(&str, Result<Bound, &str>)] = &[
         "vehicle.drag_coefficient_n_m_s2_rad2",
         Ok(vehicle::DRAG_COEFFICIENT),
     ),
-    ("vehicle.rotor_speed_min_rad_s", Ok(vehicle::ROTOR_SPEED_MIN_RAD_S)),
-    ("vehicle.rotor_speed_max_rad_s", Ok(vehicle::ROTOR_SPEED_MAX_RAD_S)),
+    (
+        "vehicle.rotor_speed_min_rad_s",
+        Ok(vehicle::ROTOR_SPEED_MIN_RAD_S),
+    ),
+    (
+        "vehicle.rotor_speed_max_rad_s",
+        Ok(vehicle::ROTOR_SPEED_MAX_RAD_S),
+    ),
     (
         "vehicle.motor_time_constant_up_s",
         Ok(vehicle::MOTOR_TIME_CONSTANT_S),
@@ -167,13 +176,22 @@ pub const LISTED: &[(&str, Result<Bound, &str>)] = &[
         Ok(vehicle::MOTOR_TIME_CONSTANT_S),
     ),
     ("world.dispersion.*_frac", Ok(world::DISPERSION_FRAC)),
-    ("world.dispersion.com_offset_max_m", Ok(world::COM_OFFSET_MAX_M)),
-    ("world.coaxial.lower_loss_at_hover", Ok(world::LOWER_LOSS_AT_HOVER)),
+    (
+        "world.dispersion.com_offset_max_m",
+        Ok(world::COM_OFFSET_MAX_M),
+    ),
+    (
+        "world.coaxial.lower_loss_at_hover",
+        Ok(world::LOWER_LOSS_AT_HOVER),
+    ),
     ("world.rotor.inertia_kg_m2", Ok(world::ROTOR_INERTIA_KG_M2)),
     ("world.wind.speed_min_m_s", Ok(world::WIND_SPEED_M_S)),
     ("world.wind.speed_max_m_s", Ok(world::WIND_SPEED_M_S)),
     ("world.wind.from_deg", Ok(world::WIND_FROM_DEG)),
-    ("world.wind.turbulence_w20_m_s", Ok(world::TURBULENCE_W20_M_S)),
+    (
+        "world.wind.turbulence_w20_m_s",
+        Ok(world::TURBULENCE_W20_M_S),
+    ),
     ("world.wind.gust_count", Ok(world::GUST_COUNT)),
     ("world.wind.gust_peak_max_m_s", Ok(world::GUST_PEAK_MAX_M_S)),
     ("world.wind.gust_duration_min_s", Ok(world::GUST_DURATION_S)),
@@ -181,9 +199,18 @@ pub const LISTED: &[(&str, Result<Bound, &str>)] = &[
     ("world.drag.cda_horizontal_m2", Ok(world::CDA_M2)),
     ("world.drag.cda_vertical_m2", Ok(world::CDA_M2)),
     ("world.drag.air_density_kg_m3", Ok(world::AIR_DENSITY_KG_M3)),
-    ("world.sensors.position_sigma_m", Ok(world::POSITION_SIGMA_M)),
-    ("world.sensors.velocity_sigma_m_s", Ok(world::VELOCITY_SIGMA_M_S)),
-    ("world.sensors.attitude_sigma_rad", Ok(world::ATTITUDE_SIGMA_RAD)),
+    (
+        "world.sensors.position_sigma_m",
+        Ok(world::POSITION_SIGMA_M),
+    ),
+    (
+        "world.sensors.velocity_sigma_m_s",
+        Ok(world::VELOCITY_SIGMA_M_S),
+    ),
+    (
+        "world.sensors.attitude_sigma_rad",
+        Ok(world::ATTITUDE_SIGMA_RAD),
+    ),
     (
         "world.sensors.attitude_bias_max_roll_pitch_rad",
         Ok(world::ATTITUDE_BIAS_ROLL_PITCH_RAD),
@@ -196,8 +223,14 @@ pub const LISTED: &[(&str, Result<Bound, &str>)] = &[
         "world.sensors.attitude_bias_walk_rad_sqrt_s",
         Ok(world::ATTITUDE_BIAS_WALK),
     ),
-    ("world.sensors.rate_sigma_rad_s", Ok(world::RATE_SIGMA_RAD_S)),
-    ("world.sensors.rate_bias_max_rad_s", Ok(world::RATE_BIAS_MAX_RAD_S)),
+    (
+        "world.sensors.rate_sigma_rad_s",
+        Ok(world::RATE_SIGMA_RAD_S),
+    ),
+    (
+        "world.sensors.rate_bias_max_rad_s",
+        Ok(world::RATE_BIAS_MAX_RAD_S),
+    ),
     (
         "world.sensors.rate_bias_walk_rad_s_sqrt_s",
         Ok(world::RATE_BIAS_WALK),
@@ -209,16 +242,28 @@ pub const LISTED: &[(&str, Result<Bound, &str>)] = &[
     ("world.sensors.*_latency_frames", Ok(world::LATENCY_FRAMES)),
     ("metrics.settle_s", Ok(metrics::SETTLE_S)),
     ("metrics.recovery_band_m", Ok(metrics::RECOVERY_BAND_M)),
-    ("metrics.recovery_band_factor", Ok(metrics::RECOVERY_BAND_FACTOR)),
-    ("metrics.recovery_peak_fraction", Ok(metrics::RECOVERY_PEAK_FRACTION)),
-    ("metrics.pre_fault_window_s", Ok(metrics::PRE_FAULT_WINDOW_S)),
+    (
+        "metrics.recovery_band_factor",
+        Ok(metrics::RECOVERY_BAND_FACTOR),
+    ),
+    (
+        "metrics.recovery_peak_fraction",
+        Ok(metrics::RECOVERY_PEAK_FRACTION),
+    ),
+    (
+        "metrics.pre_fault_window_s",
+        Ok(metrics::PRE_FAULT_WINDOW_S),
+    ),
     (
         "output.timeseries_every_frames",
         Ok(runtime::TIMESERIES_EVERY_FRAMES),
     ),
     ("deadlines.*_us", Ok(runtime::DEADLINE_US)),
     ("supervision.max_restarts", Ok(runtime::MAX_RESTARTS)),
-    ("supervision.restart_backoff_ms", Ok(runtime::RESTART_BACKOFF_MS)),
+    (
+        "supervision.restart_backoff_ms",
+        Ok(runtime::RESTART_BACKOFF_MS),
+    ),
     ("supervision.hang_frames", Ok(runtime::HANG_FRAMES)),
     ("stage_faults", Ok(runtime::STAGE_FAULT_COUNT)),
     ("stage_faults[].frame", Err("below the run's frame count")),

@@ -384,8 +384,9 @@ impl FaultSpec {
                 if list.is_empty() {
                     return Err(FieldError::new("motor", "the list of motors is empty"));
                 }
-                check_int("motor", list.len() as u64, b::MOTOR_LIST_LEN)
-                    .map_err(|e| FieldError::new("motor", format!("lists too many: {}", e.problem)))?;
+                check_int("motor", list.len() as u64, b::MOTOR_LIST_LEN).map_err(|e| {
+                    FieldError::new("motor", format!("lists too many: {}", e.problem))
+                })?;
                 for (i, m) in list.iter().enumerate() {
                     check_motor(&format!("motor[{i}]"), *m)?;
                 }

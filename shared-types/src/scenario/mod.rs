@@ -404,7 +404,9 @@ mod tests {
     #[test]
     fn absurd_finite_values_are_refused_with_the_path_and_the_range() {
         let hover = |p: &str| {
-            format!("name = \"h\"\nduration_s = 1.0\n[trajectory]\nkind = \"hover\"\nposition_m = {p}\n")
+            format!(
+                "name = \"h\"\nduration_s = 1.0\n[trajectory]\nkind = \"hover\"\nposition_m = {p}\n"
+            )
         };
         let cases: Vec<(String, &str, &str)> = vec![
             (
@@ -423,12 +425,16 @@ mod tests {
                 "0..=10000 m",
             ),
             (
-                MINIMAL.replace("kind = \"helix\"", "kind = \"helix\"\ncenter_m = [0.0, -1e12]"),
+                MINIMAL.replace(
+                    "kind = \"helix\"",
+                    "kind = \"helix\"\ncenter_m = [0.0, -1e12]",
+                ),
                 "trajectory.center_m[1]",
                 "-10000..=10000 m",
             ),
             (
-                MINIMAL.replace("kind = \"helix\"", "kind = \"helix\"\nclimb_rate_m_s = 5.0")
+                MINIMAL
+                    .replace("kind = \"helix\"", "kind = \"helix\"\nclimb_rate_m_s = 5.0")
                     .replace("10.0", "86400.0"),
                 "trajectory.climb_rate_m_s",
                 "0..=10000 m",
@@ -474,7 +480,9 @@ mod tests {
                 "1..=1000000 frames",
             ),
             (
-                format!("{MINIMAL}\n[[stage_faults]]\nstage = \"fdd\"\nframe = 5\nkind = \"nan\"\nduration_ms = nan\n"),
+                format!(
+                    "{MINIMAL}\n[[stage_faults]]\nstage = \"fdd\"\nframe = 5\nkind = \"nan\"\nduration_ms = nan\n"
+                ),
                 "stage_faults[0].duration_ms",
                 "0..=60000 ms",
             ),
@@ -484,7 +492,10 @@ mod tests {
                 "1..=64 characters",
             ),
             (
-                format!("{MINIMAL}{}", "\n[[faults]]\nt_s = 1.0\nmotor = 1\nloss = 0.5\n".repeat(65)),
+                format!(
+                    "{MINIMAL}{}",
+                    "\n[[faults]]\nt_s = 1.0\nmotor = 1\nloss = 0.5\n".repeat(65)
+                ),
                 "faults",
                 "0..=64 faults, got 65",
             ),
@@ -501,7 +512,9 @@ mod tests {
     #[test]
     fn the_docs_list_every_bound() {
         let docs = include_str!("../../../docs/scenarios.md");
-        let table = &docs[docs.find("## Bounds").expect("docs/scenarios.md has ## Bounds")..];
+        let table = &docs[docs
+            .find("## Bounds")
+            .expect("docs/scenarios.md has ## Bounds")..];
         for (path, bound) in bounds::LISTED {
             let range = match bound {
                 Ok(b) => b.describe(),

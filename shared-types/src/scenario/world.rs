@@ -407,7 +407,11 @@ impl WorldModel {
                     w.turbulence_w20_m_s,
                     b::TURBULENCE_W20_M_S,
                 ),
-                ("gust_peak_max_m_s", w.gust_peak_max_m_s, b::GUST_PEAK_MAX_M_S),
+                (
+                    "gust_peak_max_m_s",
+                    w.gust_peak_max_m_s,
+                    b::GUST_PEAK_MAX_M_S,
+                ),
                 (
                     "gust_duration_min_s",
                     w.gust_duration_min_s,
@@ -445,7 +449,11 @@ impl WorldModel {
             &[
                 ("cda_horizontal_m2", g.cda_horizontal_m2, b::CDA_M2),
                 ("cda_vertical_m2", g.cda_vertical_m2, b::CDA_M2),
-                ("air_density_kg_m3", g.air_density_kg_m3, b::AIR_DENSITY_KG_M3),
+                (
+                    "air_density_kg_m3",
+                    g.air_density_kg_m3,
+                    b::AIR_DENSITY_KG_M3,
+                ),
             ],
         )?;
         let s = &self.sensors;
