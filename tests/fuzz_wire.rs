@@ -408,6 +408,44 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(config(cases(256)))]
+
+    /// Proves `octo monitor`'s state takes any samples and events at all without a panic, and
+    /// its snapshot still renders as text and as JSON without a null (a NaN) in it.
+    #[test]
+    fn the_monitor_takes_anything_and_still_renders(
+        states in proptest::collection::vec(state_sample(), 0..4),
+        inputs in proptest::collection::vec(virtual_input(), 0..4),
+        estimates in proptest::collection::vec(fault_estimate(), 0..4),
+        commands in proptest::collection::vec(motor_command(), 0..4),
+        p in proptest::collection::vec(percentiles(), 5),
+        codes in proptest::collection::vec(code(), 8),
+        words in any::<[u64; 4]>(),
+        value in float(),
+    ) {
+        let mut m = octo::monitor::state::MonitorState::new("r", "s", "hybrid", "realtime");
+        m.set_time(words[3]);
+        m.status(&Status { stage: codes[0], state: codes[1], pid: codes[2], reserved: 0, frame: words[0], stamp_ns: words[1] });
+        m.status(&Status { stage: codes[0], state: codes[1], pid: codes[2], reserved: 0, frame: words[2], stamp_ns: words[3] });
+        m.telemetry(&Telemetry {
+            stage: codes[3], exec: p[0], period: p[1], latency: p[2], lateness: p[3], wakeup: p[4],
+            attributed_misses: words, ..Default::default()
+        });
+        m.event(&Event { kind: codes[4], stage: codes[5], motor: codes[6], code: codes[7], value, frame: words[0], ..Default::default() });
+        for s in &states { m.state(s); }
+        for u in &inputs { m.virtual_input(u); }
+        for e in &estimates { m.fault_estimate(e); }
+        for c in &commands { m.motor_command(c); }
+        let snapshot = m.snapshot();
+        let _ = octo::monitor::text::render_text(&snapshot);
+        let json = octo::monitor::text::render_json(&snapshot).unwrap();
+        let parsed: serde_json::Value = serde_json::from_str(&json).unwrap();
+        let vehicle = parsed["vehicle"].to_string();
+        prop_assert!(!vehicle.contains("null"), "a non-finite value reached the snapshot: {vehicle}");
+    }
+}
+
 /// One corruption of a sample travelling between two stages.
 #[derive(Debug, Clone)]
 enum Corrupt {

@@ -214,9 +214,9 @@ impl MonitorState {
         t.last_seen_ns = now;
     }
 
-    /// A telemetry report (of no known stage: ignored).
+    /// A telemetry report (of no known stage, or with non-finite timings: ignored).
     pub fn telemetry(&mut self, t: &Telemetry) {
-        let Ok(stage) = t.stage() else {
+        let (Ok(()), Ok(stage)) = (t.validate(), t.stage()) else {
             return;
         };
         if stage == Stage::Plant {
@@ -238,8 +238,11 @@ impl MonitorState {
         }
     }
 
-    /// The latest state sample.
+    /// The latest state sample (an invalid one is ignored).
     pub fn state(&mut self, s: &StateSample) {
+        if s.validate().is_err() {
+            return;
+        }
         let v = &mut self.vehicle;
         v.frame = s.header.frame;
         v.t_s = s.header.frame as f64 * FRAME_PERIOD_S;
@@ -249,8 +252,11 @@ impl MonitorState {
         v.error_m = distance(&v.position_m, &v.position_ref_m);
     }
 
-    /// The latest virtual input (it carries the reference).
+    /// The latest virtual input (it carries the reference; an invalid one is ignored).
     pub fn virtual_input(&mut self, u: &VirtualInput) {
+        if u.validate().is_err() {
+            return;
+        }
         self.vehicle.position_ref_m = u.position_ref_m;
         self.vehicle.attitude_ref_rad = u.attitude_ref_rad;
         self.vehicle.error_m = distance(&self.vehicle.position_m, &u.position_ref_m);
@@ -330,8 +336,11 @@ impl MonitorState {
         self.vehicle.failed_motors = failed;
     }
 
-    /// The latest motor command.
+    /// The latest motor command (an invalid one is ignored).
     pub fn motor_command(&mut self, c: &MotorCommand) {
+        if c.validate().is_err() {
+            return;
+        }
         self.vehicle.rotor_cmd_rad_s = c.rotor_speed_cmd_rad_s;
     }
 
@@ -507,6 +516,7 @@ mod tests {
             ..Default::default()
         };
         e.header.frame = 100_060;
+        e.header.sim_time_s = 100.06;
         m.fault_estimate(&e);
         // The same mask again is not a new isolation.
         m.fault_estimate(&e);
@@ -549,6 +559,7 @@ mod tests {
             ..Default::default()
         };
         e.header.frame = 160_000;
+        e.header.sim_time_s = 160.0;
         m.fault_estimate(&e);
         let s = m.snapshot();
         let frames: Vec<u64> = s.events.iter().map(|e| e.frame).collect();
@@ -556,6 +567,7 @@ mod tests {
         // A restarted FDD forgets its isolations: said as a reset, not silently.
         let mut fresh = FaultEstimate::default();
         fresh.header.frame = 170_000;
+        fresh.header.sim_time_s = 170.0;
         m.fault_estimate(&fresh);
         let s2 = m.snapshot();
         let last = s2.events.last().unwrap();
