@@ -277,6 +277,7 @@ fn a_service_whose_supervisor_is_gone_at_start_does_not_join() {
         sched_fifo_priority: None,
         // Not the parent of the process started below (this test process is).
         supervisor_pid: 1,
+        log: shared_types::run_folder::LogLevel::None,
     };
     spec.store().unwrap();
     let out = Command::new(bin("octo-controller"))

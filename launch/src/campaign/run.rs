@@ -98,7 +98,7 @@ pub fn run_campaign(
                 }
                 .with_context(|| format!("{name} flight {} with {}", p.k, p.method))?;
                 if let Some(folder) = &folder {
-                    std::fs::create_dir_all(&folder)
+                    std::fs::create_dir_all(folder)
                         .with_context(|| format!("cannot create {}", folder.display()))?;
                     let path = folder.join("timeseries.csv");
                     let file = std::fs::File::create(&path)

@@ -385,7 +385,7 @@ impl FlightLog {
                 continue;
             };
             let id = message.channel.id;
-            if !descriptors.contains_key(&id) {
+            if let std::collections::btree_map::Entry::Vacant(slot) = descriptors.entry(id) {
                 let schema = message
                     .channel
                     .schema
@@ -409,7 +409,7 @@ impl FlightLog {
                 let d = pool
                     .get_message_by_name(&schema.name)
                     .ok_or_else(|| decode_err(format!("no message {}", schema.name)))?;
-                descriptors.insert(id, d);
+                slot.insert(d);
             }
             let wanted = matches!(
                 topic,
