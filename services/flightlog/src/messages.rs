@@ -143,6 +143,7 @@ channels! {
     MOTOR_COMMAND = "/allocator/motor_command": "the allocator's motor command, every frame, as the plant received it";
     ROTORS = "/plant/rotors": "true rotor speeds, the commands applied, the faults in force, every frame";
     TIMING = "/timing": "multi-process runs: each stage's latency, the plant's work and deadline misses, every frame";
+    TELEMETRY = "/telemetry": "multi-process runs: each stage's execution time, period and latency percentiles, misses and refused samples, as its process reports them (every 100 ms and at its end)";
     INJECTIONS = "/injections": "faults injected into the running vehicle (octo inject), as applied";
     FAULTS = "/faults": "the scenario's planned faults, as they begin";
     EVENTS = "/events": "every run event (injections, faults, incidents, restarts)";
@@ -192,6 +193,10 @@ pub fn expected_schemas() -> Vec<(&'static str, foxglove::Schema)> {
         (MOTOR_COMMAND.topic, schema_of::<MotorCommand>()),
         (ROTORS.topic, schema_of::<Rotors>()),
         (TIMING.topic, schema_of::<StageTiming>()),
+        (
+            TELEMETRY.topic,
+            schema_of::<shared_types::messages::Telemetry>(),
+        ),
         (INJECTIONS.topic, schema_of::<LogEvent>()),
         (FAULTS.topic, schema_of::<LogEvent>()),
         (EVENTS.topic, schema_of::<LogEvent>()),

@@ -73,6 +73,8 @@ pub enum LogItem {
     /// A run event (injection applied, planned fault begun, incident, restart), with the wall
     /// clock (Unix time, ns) when it was seen in real time, else 0.
     Event(Event, u64),
+    /// A stage's telemetry report, with the wall clock (real time) or 0.
+    Telemetry(shared_types::messages::Telemetry, u64),
 }
 
 /// The run a log belongs to (its metadata record, `octoftc`).

@@ -278,6 +278,21 @@ impl McapLog {
         Ok(())
     }
 
+    /// Writes a stage's telemetry report, at the time of the last frame written (simulated
+    /// time) or at `wall_ns` (real time).
+    pub fn telemetry(
+        &mut self,
+        t: &shared_types::messages::Telemetry,
+        wall_ns: u64,
+    ) -> Result<(), WriteError> {
+        let at = if self.wall_clock && wall_ns != 0 {
+            wall_ns
+        } else {
+            scene::sim_time_ns(self.stats.frames.saturating_sub(1))
+        };
+        self.write(messages::TELEMETRY, t, at, at)
+    }
+
     /// Writes the metadata (the run, and what only its end knows) and closes the file.
     pub fn finish(
         mut self,
@@ -458,6 +473,7 @@ fn drain(
                     match item {
                         LogItem::Frame(r) => log.frame(r)?,
                         LogItem::Event(e, wall_ns) => log.event(e, *wall_ns)?,
+                        LogItem::Telemetry(t, wall_ns) => log.telemetry(t, *wall_ns)?,
                     }
                 }
                 batch.clear();

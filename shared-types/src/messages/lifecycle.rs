@@ -48,6 +48,7 @@ pub struct Status {
 
 /// Percentiles of one timing histogram, µs.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "log", derive(foxglove::Encode))]
 #[cfg_attr(
     feature = "zero-copy",
     derive(ZeroCopySend),
@@ -65,6 +66,7 @@ pub struct Percentiles {
 
 /// A service's loop timing and counters, published periodically and at the end of the run.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "log", derive(foxglove::Encode))]
 #[cfg_attr(
     feature = "zero-copy",
     derive(ZeroCopySend),

@@ -135,6 +135,7 @@ struct Flying {
     /// supervisor's incidents and restarts, and this process's own).
     log: Option<LogThread>,
     events_in: Inbox<Event>,
+    telemetry_in: Inbox<shared_types::messages::Telemetry>,
 }
 
 /// Most injections one run takes.
@@ -359,6 +360,9 @@ impl Flying {
         while let Some(e) = self.events_in.next()? {
             log.send(LogItem::Event(e, wall_ns));
         }
+        while let Some(t) = self.telemetry_in.next()? {
+            log.send(LogItem::Telemetry(t, wall_ns));
+        }
         let k = self.plant.frame();
         let state_ns = self.last_state.header.publish_stamp_ns;
         let since = |h: &shared_types::messages::Header, from_ns: u64| {
@@ -422,6 +426,7 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         events: EventOutbox::open(&ctx.bus)?,
         log: open_log(&spec, &drawn),
         events_in: ctx.bus.inbox(topics::EVENTS)?,
+        telemetry_in: ctx.bus.inbox(topics::TELEMETRY)?,
         frames: scenario.frames(),
         done: false,
     };
