@@ -657,7 +657,8 @@ fn python() -> PathBuf {
             tried.push(p.display().to_string());
         }
         Err(format!(
-            "no Python with the flight-log test packages (tried OCTO_PYTHON and {tried:?}). \
+            "no Python with the flight-log test packages (tried {tried:?}: OCTO_PYTHON, then the \
+             workspace's target/pyenv). \
              Run launch/test.sh (it makes target/pyenv), or: python3 -m venv target/pyenv && \
              target/pyenv/bin/pip install -r tests/python/requirements.txt (or point \
              OCTO_PYTHON at a Python that has them)"
@@ -719,10 +720,11 @@ fn assert_python_reader_agrees(run_dir: &Path, scenario: &Path, multi_process: b
         assert_eq!(list[topic].1, FRAMES, "{topic}");
     }
     assert_eq!(list["/timing"].1, if multi_process { FRAMES } else { 0 });
+    assert_eq!(list["/telemetry"].1 > 0, multi_process, "{list:?}");
     assert_eq!(list["/tf"].1, FRAMES / 10);
     assert_eq!(list["/faults"].1, 2);
     assert_eq!(list["/fdd/fault_estimate"].0, "faultestimate.FaultEstimate");
-    assert_eq!(list.len(), 14, "{list:?}");
+    assert_eq!(list.len(), 15, "{list:?}");
 }
 
 /// Proves the independent Python reader (the `mcap` package and its protobuf decoder, nothing
@@ -737,7 +739,8 @@ fn the_python_reader_checks_an_in_process_log() {
     assert_python_reader_agrees(&r.in_process, &r.scenario, false);
 }
 
-/// Proves the same for the lockstep log, whose /timing channel holds every frame too.
+/// Proves the same for the lockstep log, whose /timing channel holds every frame too and
+/// /telemetry reports of the four stages' processes (the summary's pids).
 #[test]
 fn the_python_reader_checks_a_lockstep_log() {
     let r = runs();

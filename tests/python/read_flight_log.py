@@ -11,6 +11,8 @@ given):
 
 - every per-frame channel holds exactly one message per frame (frames = the summary's `steps`),
   in frame order; /timing too in multi-process runs, none in-process; /tf one every 10 frames;
+- /telemetry, in multi-process runs, holds reports of each of the four stages' processes (the
+  summary's pids, never more frames than the summary counts), none in-process;
 - the `octoftc` metadata record names the summary's digest, method, scenario, seed and frames;
 - the true state on /plant/truth (and the rotors, the reference, the FDD's failed motors) equals
   timeseries.csv's row of the same frame, to the CSV's printed precision;
@@ -55,6 +57,9 @@ PER_FRAME = [
 ]
 # One message each frame in multi-process runs, none in-process.
 TIMING = "/timing"
+# Multi-process runs: each stage's own reports (every 100 ms of wall clock, so no fixed count).
+TELEMETRY = "/telemetry"
+STAGES = ["plant", "controller", "fdd", "allocator"]
 TF = "/tf"
 FAULTS = "/faults"
 EVENTS = "/events"
@@ -187,6 +192,23 @@ def main() -> int:
             f"{TIMING}: {count.get(TIMING, 0)} messages, expected {want_timing} ({mode} run)")
     want_tf = math.ceil(frames / TF_EVERY_FRAMES)
     r.check(count.get(TF, 0) == want_tf, f"{TF}: {count.get(TF, 0)} messages, expected {want_tf}")
+    telemetry = by_topic.get(TELEMETRY, [])
+    if multi_process:
+        stages = (summary.get("timing") or {}).get("stages", {})
+        for i, name in enumerate(STAGES):
+            reports = [t for t in telemetry if t.stage == i]
+            if not r.check(bool(reports), f"{TELEMETRY}: no report of the {name}"):
+                continue
+            want = stages.get(name, {})
+            r.check(all(t.pid == want.get("pid") for t in reports),
+                    f"{TELEMETRY}: the {name}'s reports name pids {sorted({t.pid for t in reports})}, "
+                    f"the summary {want.get('pid')}")
+            most = max(t.frames for t in reports)
+            r.check(most <= want.get("frames", -1),
+                    f"{TELEMETRY}: the {name} reported {most} frames, the summary counts {want.get('frames')}")
+        r.check(all(t.stage < len(STAGES) for t in telemetry), f"{TELEMETRY}: a report of no stage")
+    else:
+        r.check(not telemetry, f"{TELEMETRY}: {len(telemetry)} reports in a {mode} run")
     for topic, n in stats.items():
         r.check(n == count.get(topic, 0),
                 f"{topic}: the summary's statistics say {n} messages, the file holds {count.get(topic, 0)}")
