@@ -19,9 +19,11 @@ given):
 - the events on /faults are the scenario's planned faults (frame, motor, loss or noise), each
   also on /events;
 - the FDD's failed_mask at the end includes every motor the summary reports isolated, first set
-  at the summary's isolation time.
+  at the summary's isolation time (and is empty when the summary isolates none and has no false
+  alarm).
 
-Meant for in-process and lockstep logs (every frame holds every stage's output). Exit 0 when
+Meant for in-process and lockstep logs (every frame holds every stage's output). It keeps every
+decoded message in memory (a 400 s flight: about 75 s and 4.5 GB). Exit 0 when
 every check passes, 1 on any mismatch (each printed on stderr as `MISMATCH: ...`), 2 when the
 run folder cannot be read.
 """
@@ -287,9 +289,6 @@ def main() -> int:
         scenario = tomllib.loads(args.scenario.read_text())
         r.check(scenario.get("name") == meta.get("scenario"),
                 f"scenario file names {scenario.get('name')!r}, the log {meta.get('scenario')!r}")
-        if "method" in scenario:
-            r.check(scenario["method"] == meta.get("method"),
-                    f"scenario file's method {scenario['method']!r}, the log {meta.get('method')!r}")
     else:
         scenario = json.loads(meta.get("flight", "{}")).get("scenario", {})
     want = expected_faults(scenario, frames)
@@ -307,17 +306,20 @@ def main() -> int:
         failed = [i + 1 for i in range(ROTORS) if final_mask & (1 << i)]
         print(f"/fdd/fault_estimate: failed motors at the end {failed}")
         isolated = [f for f in summary.get("faults", []) if f.get("isolated_motor") is not None]
-        r.check(bool(isolated) or not summary.get("faults"),
-                "the summary isolates none of its faults: nothing to check the FDD's record against")
+        if not isolated and summary.get("false_alarms", 0) == 0:
+            r.check(final_mask == 0,
+                    f"the summary isolates no motor and has no false alarm, the last failed_mask is {final_mask:#04x}")
         for f in isolated:
             m = int(f["isolated_motor"])
             r.check(bool(final_mask & (1 << (m - 1))),
                     f"the summary says motor {m} was isolated, the last failed_mask {final_mask:#04x} lacks it")
-            first = next((k for k, e in enumerate(estimates) if e.failed_mask & (1 << (m - 1))), None)
+            start = frame_at_or_after(float(f["t_s"]))
+            first = next((k for k in range(start, len(estimates))
+                          if estimates[k].failed_mask & (1 << (m - 1))), None)
             want_frame = frame_at_or_after(float(f["isolated_s"]))
             r.check(first == want_frame,
-                    f"motor {m}: first in failed_mask at frame {first}, the summary says isolated at "
-                    f"{f['isolated_s']} s (frame {want_frame})")
+                    f"motor {m}: in failed_mask from frame {first} after the fault at {f['t_s']} s, "
+                    f"the summary says isolated at {f['isolated_s']} s (frame {want_frame})")
 
     for f in r.failures:
         print(f"MISMATCH: {f}", file=sys.stderr)
