@@ -1,5 +1,6 @@
 //! `octo replay`: re-simulates one stage from a flight log and compares its outputs bit for bit.
 
+use std::io::Write as _;
 use std::path::PathBuf;
 
 use octo_flightlog::reader::{BuildCheck, FlightLog};
@@ -78,12 +79,13 @@ pub fn run_replay(args: ReplayArgs) -> Result<(), CliError> {
     };
     let log = FlightLog::open(&args.log, check).or_bad_input("")?;
     let report = replay::replay(&log, args.stage.into(), &overrides).or_bad_input("")?;
-    if args.json {
-        let json = serde_json::to_string_pretty(&report).or_failure("cannot render the report")?;
-        println!("{json}");
+    let text = if args.json {
+        serde_json::to_string_pretty(&report).or_failure("cannot render the report")?
     } else {
-        println!("{}", render(&report, overrides.0.is_some()));
-    }
+        render(&report, overrides.0.is_some())
+    };
+    // A reader that went away (`octo replay … | head`) is no failure of the replay.
+    let _ = writeln!(std::io::stdout().lock(), "{text}");
     if report.differing_frames > 0 && overrides.0.is_none() {
         return Err(CliError::failure(format!(
             "the {} replayed differs from the log in {} of {} frames",

@@ -126,17 +126,6 @@ pub fn send_signal(pid: u32, signal: i32) -> std::io::Result<()> {
     }
 }
 
-/// Restores the default action of SIGPIPE (terminate quietly), which Rust programs start with
-/// ignored: a command-line tool whose reader went away (`octo … | head`) then ends as other
-/// Unix tools do instead of panicking on its next `println!`.
-pub fn restore_default_sigpipe() {
-    // SAFETY: setting the disposition of SIGPIPE to SIG_DFL has no memory-safety
-    // requirements; it is called once at start-up, before any thread is spawned.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
