@@ -267,9 +267,9 @@ proptest! {
         text in any::<[u8; EVENT_TEXT_BYTES]>(),
         at_frame in frame(0),
     ) {
-        let status = Status { stage: codes[0], state: codes[1], pid: codes[2], reserved: codes[3], frame: words[0], stamp_ns: words[1] };
+        let status = Status { stage: codes[0], state: codes[1], pid: codes[2], restart: codes[3], frame: words[0], stamp_ns: words[1] };
         if status.validate().is_ok() {
-            prop_assert!(status.stage().is_ok() && status.state().is_ok());
+            prop_assert!(status.stage().is_ok() && status.state().is_ok() && status.restart().is_ok());
         }
         let telemetry = Telemetry {
             stage: codes[0],
@@ -426,8 +426,8 @@ proptest! {
     ) {
         let mut m = octo::monitor::state::MonitorState::new("r", "s", "hybrid", "realtime");
         m.set_time(words[3]);
-        m.status(&Status { stage: codes[0], state: codes[1], pid: codes[2], reserved: 0, frame: words[0], stamp_ns: words[1] });
-        m.status(&Status { stage: codes[0], state: codes[1], pid: codes[2], reserved: 0, frame: words[2], stamp_ns: words[3] });
+        m.status(&Status { stage: codes[0], state: codes[1], pid: codes[2], restart: 0, frame: words[0], stamp_ns: words[1] });
+        m.status(&Status { stage: codes[0], state: codes[1], pid: codes[2], restart: 0, frame: words[2], stamp_ns: words[3] });
         m.telemetry(&Telemetry {
             stage: codes[3], exec: p[0], period: p[1], latency: p[2], lateness: p[3], wakeup: p[4],
             attributed_misses: words, ..Default::default()

@@ -55,6 +55,16 @@ impl FrameGap {
     /// Most frames one step spans.
     pub const MAX_FRAMES: u64 = 10;
 
+    /// A gap whose previous sample was of frame `last` (a warm restart).
+    pub fn resume(last: Option<u64>) -> Self {
+        Self { last }
+    }
+
+    /// The frame of the previous sample.
+    pub fn last(&self) -> Option<u64> {
+        self.last
+    }
+
     /// The frames since the previous sample for the sample of `frame`: 1 for the first (and
     /// for a repeated or earlier frame), at most [`Self::MAX_FRAMES`].
     pub fn frames(&mut self, frame: u64) -> u64 {

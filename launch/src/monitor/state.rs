@@ -387,7 +387,7 @@ mod tests {
             stage: stage.code(),
             state: state.code(),
             pid,
-            reserved: 0,
+            restart: 0,
             frame,
             stamp_ns,
         }

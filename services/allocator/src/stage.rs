@@ -14,6 +14,7 @@
 use octo_model::ROTOR_COUNT;
 use octo_model::params::VehicleParams;
 use shared_types::messages::FaultEstimate;
+use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateReader, StateWriter};
 use shared_types::scenario::Method;
 
 use crate::constrained::ConstrainedAllocator;
@@ -172,6 +173,21 @@ impl AllocatorStage {
                 v[i].clamp(self.min_sq, self.max_sq).sqrt()
             }
         })
+    }
+}
+
+/// The state: the fallback count. Every allocation is a function of the frame's inputs: the
+/// fixed and offline ones and the constrained allocator keep nothing between frames, and the
+/// cached eq. (28) matrix is recomputed from the next estimate's weights, bit for bit the same
+/// (see `the_cached_weighted_allocation_equals_a_fresh_one`).
+impl Checkpointed for AllocatorStage {
+    fn save(&self, w: &mut StateWriter<'_>) {
+        w.u64(self.fallbacks);
+    }
+
+    fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), CheckpointError> {
+        self.fallbacks = r.u64()?;
+        Ok(())
     }
 }
 

@@ -26,6 +26,7 @@ pub mod sta;
 
 use octo_model::params::VehicleParams;
 use octo_model::trajectory::{Reference, Trajectory, TrajectorySpec};
+use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateReader, StateWriter};
 use shared_types::messages::{Header, StateSample, VirtualInput};
 use shared_types::scenario::Method;
 
@@ -185,6 +186,34 @@ impl FlightController {
             position_ref_m: r.position_m,
             attitude_ref_rad: [roll_ref, pitch_ref, r.yaw_rad],
         }
+    }
+}
+
+/// The state: the position loop's two integrals and the inner loop's four (the gains,
+/// vehicle and reference are the run's and come from its spec).
+impl Checkpointed for FlightController {
+    fn save(&self, w: &mut StateWriter<'_>) {
+        w.f64s(&self.position_integral);
+        match &self.inner {
+            InnerLoop::Sta(axes) => axes.iter().for_each(|a| w.f64(a.integral())),
+            InnerLoop::Pid(axes) => axes.iter().for_each(|a| w.f64(a.integral())),
+        }
+    }
+
+    fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), CheckpointError> {
+        self.position_integral = r.f64s()?;
+        let inner: [f64; 4] = r.f64s()?;
+        match &mut self.inner {
+            InnerLoop::Sta(axes) => axes
+                .iter_mut()
+                .zip(inner)
+                .for_each(|(a, z)| a.set_integral(z)),
+            InnerLoop::Pid(axes) => axes
+                .iter_mut()
+                .zip(inner)
+                .for_each(|(a, z)| a.set_integral(z)),
+        }
+        Ok(())
     }
 }
 

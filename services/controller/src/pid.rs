@@ -58,6 +58,16 @@ impl Pid {
         self.integral += e * dt_s;
         v
     }
+
+    /// The integral state ∫e.
+    pub fn integral(&self) -> f64 {
+        self.integral
+    }
+
+    /// Replaces the integral state (a warm restart).
+    pub fn set_integral(&mut self, integral: f64) {
+        self.integral = integral;
+    }
 }
 
 #[cfg(test)]

@@ -165,6 +165,11 @@ impl SuperTwisting {
     pub fn integral(&self) -> f64 {
         self.integral
     }
+
+    /// Replaces the integral state z (a warm restart).
+    pub fn set_integral(&mut self, integral: f64) {
+        self.integral = integral;
+    }
 }
 
 #[cfg(test)]

@@ -22,6 +22,7 @@ use octo_model::effectiveness::{EffectivenessMatrix, residual_sign_table};
 use octo_model::params::VehicleParams;
 use octo_model::{FrameGap, ROTOR_COUNT};
 use serde::{Deserialize, Serialize};
+use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateReader, StateWriter};
 use shared_types::messages::{FaultEstimate, Header, NOT_DETECTED, StateSample};
 
 pub use observer::{ObserverGains, ThauObserver};
@@ -540,3 +541,106 @@ const NOISE_TIME_CONSTANT_S: f64 = 2.0;
 
 #[cfg(test)]
 mod tests;
+
+/// The state: the observer's estimate and memory, health, masks, the decision's phase and
+/// track, baselines, filters and noise estimates, the frame gap (configuration, vehicle and B
+/// are the run's and come from its spec).
+impl Checkpointed for FaultDetector {
+    fn save(&self, w: &mut StateWriter<'_>) {
+        let (x, last) = self.observer.memory();
+        w.f64s(&x.position_m);
+        w.f64s(&x.attitude_rad);
+        w.f64s(&x.velocity_m_s);
+        w.f64s(&x.body_rate_rad_s);
+        w.bool(last.is_some());
+        let (p, a, u) = last.copied().unwrap_or_default();
+        w.f64s(&p);
+        w.f64s(&a);
+        w.f64s(&u);
+        w.f64s(&self.health);
+        w.u64(u64::from(self.failed_mask));
+        w.u64(u64::from(self.suspect_mask));
+        w.u64(u64::from(self.withheld_mask));
+        w.u64(self.detected_frame);
+        w.f64(self.confidence);
+        w.f64s(&self.baseline);
+        w.f64s(&self.filtered);
+        w.f64s(&self.noise_var);
+        w.bool(self.track.is_some());
+        let t = self.track.unwrap_or(Track {
+            motors: [0; 2],
+            count: 0,
+            prior: [0.0; 2],
+            loss: 0.0,
+            yaw_sum_rad: 0.0,
+            frames: 0,
+        });
+        w.u64(t.motors[0] as u64);
+        w.u64(t.motors[1] as u64);
+        w.u64(t.count as u64);
+        w.f64s(&t.prior);
+        w.f64(t.loss);
+        w.f64(t.yaw_sum_rad);
+        w.u64(u64::from(t.frames));
+        let (tag, value) = match self.phase {
+            Phase::Armed { above } => (0, u64::from(above)),
+            Phase::Resolving => (1, 0),
+            Phase::Settling { since } => (2, since),
+            Phase::Resync { until } => (3, until),
+        };
+        w.u64(tag);
+        w.u64(value);
+        w.bool(self.gap.last().is_some());
+        w.u64(self.gap.last().unwrap_or(0));
+    }
+
+    fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), CheckpointError> {
+        let x = observer::ObserverState {
+            position_m: r.f64s()?,
+            attitude_rad: r.f64s()?,
+            velocity_m_s: r.f64s()?,
+            body_rate_rad_s: r.f64s()?,
+        };
+        let has_last = r.bool()?;
+        let last = (r.f64s()?, r.f64s()?, r.f64s()?);
+        self.observer.resume(x, has_last.then_some(last));
+        self.health = r.f64s()?;
+        let mask = |r: &mut StateReader<'_>| r.index(256, "a motor mask").map(|m| m as u8);
+        self.failed_mask = mask(r)?;
+        self.suspect_mask = mask(r)?;
+        self.withheld_mask = mask(r)?;
+        self.detected_frame = r.u64()?;
+        self.confidence = r.f64()?;
+        self.baseline = r.f64s()?;
+        self.filtered = r.f64s()?;
+        self.noise_var = r.f64s()?;
+        let has_track = r.bool()?;
+        let motor = |r: &mut StateReader<'_>| {
+            r.index(ROTOR_COUNT as u64, "a motor index")
+                .map(|m| m as usize)
+        };
+        let track = Track {
+            motors: [motor(r)?, motor(r)?],
+            count: r.index(3, "a candidate count")? as usize,
+            prior: r.f64s()?,
+            loss: r.f64()?,
+            yaw_sum_rad: r.f64()?,
+            frames: r.index(1 << 32, "a frame count")? as u32,
+        };
+        self.track = has_track.then_some(track);
+        let tag = r.index(4, "a phase")?;
+        let value = r.u64()?;
+        self.phase = match tag {
+            0 => Phase::Armed {
+                above: u32::try_from(value).map_err(|_| CheckpointError::Range("a count"))?,
+            },
+            1 => Phase::Resolving,
+            2 => Phase::Settling { since: value },
+            _ => Phase::Resync { until: value },
+        };
+        let has_gap = r.bool()?;
+        let gap = r.u64()?;
+        self.gap = FrameGap::resume(has_gap.then_some(gap));
+        Ok(())
+    }
+}

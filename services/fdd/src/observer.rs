@@ -199,6 +199,19 @@ impl ThauObserver {
         &self.state
     }
 
+    /// The estimate and the previous sample's position, attitude and modelled input (None
+    /// before the first sample or after a restart): the whole state, for a checkpoint.
+    #[allow(clippy::type_complexity)]
+    pub fn memory(&self) -> (&ObserverState, Option<&([f64; 3], [f64; 3], [f64; 4])>) {
+        (&self.state, self.last.as_ref())
+    }
+
+    /// Replaces the state by one [`Self::memory`] gave (a warm restart).
+    pub fn resume(&mut self, state: ObserverState, last: Option<([f64; 3], [f64; 3], [f64; 4])>) {
+        self.state = state;
+        self.last = last;
+    }
+
     /// Takes the sample of the next frame; returns the attitude residuals r = y − ŷ (rad).
     /// The first sample initialises the estimate on the measurement.
     pub fn step(

@@ -40,14 +40,21 @@ pub struct Rotors {
     pub mode: [u8; ROTOR_COUNT],
 }
 
-/// A multi-process frame's timing (see [`crate::record::FrameTiming`]).
+/// Timing of one frame of a multi-process run, from the samples' stamps (monotonic clock); NaN
+/// when the stage's sample of this frame had not reached the plant.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Encode)]
 pub struct StageTiming {
+    /// The frame (set by [`crate::FrameRecord::of`]).
     pub header: Header,
+    /// Publication of the state → of the controller's virtual input, µs.
     pub controller_us: f64,
+    /// Publication of the state → of the FDD's estimate, µs.
     pub fdd_us: f64,
+    /// The later of the allocator's two inputs → its motor command, µs.
     pub allocator_us: f64,
+    /// Publication of the state → of the motor command (end-to-end latency), µs.
     pub state_to_command_us: f64,
+    /// The plant's own work of the frame (end of frame k and start of k+1), µs.
     pub plant_exec_us: f64,
     /// Stages charged with a deadline miss at this frame: bit 0 plant, 1 controller, 2 FDD,
     /// 3 allocator.

@@ -3,24 +3,9 @@
 use octo_model::ROTOR_COUNT;
 use serde::{Deserialize, Serialize};
 use shared_types::messages::{Event, FaultEstimate, MotorCommand, StateSample, VirtualInput};
-pub use shared_types::run_folder::LogLevel;
 
-/// Timing of one frame in a multi-process run, from the samples' stamps (monotonic clock).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct FrameTiming {
-    /// Publication of the state → of the controller's virtual input, µs.
-    pub controller_us: f64,
-    /// Publication of the state → of the FDD's estimate, µs.
-    pub fdd_us: f64,
-    /// The later of the allocator's two inputs → its motor command, µs.
-    pub allocator_us: f64,
-    /// Publication of the state → of the motor command (end-to-end latency), µs.
-    pub state_to_command_us: f64,
-    /// The plant's own work of the frame (end of frame k and start of k+1), µs.
-    pub plant_exec_us: f64,
-    /// Stages charged with a deadline miss at this frame: bit `Stage as u32`.
-    pub missed_mask: u32,
-}
+use crate::messages::StageTiming;
+pub use shared_types::run_folder::LogLevel;
 
 /// Everything the log keeps of one frame k: the plant's truth and measurement, what each stage
 /// received and sent, the command applied, the actuators' condition.
@@ -49,7 +34,7 @@ pub struct FrameRecord {
     /// Each rotor's mode: 0 driven, 1 propeller lost, 2 stopped.
     pub rotor_mode: [u8; ROTOR_COUNT],
     /// Multi-process runs: the frame's timing.
-    pub timing: Option<FrameTiming>,
+    pub timing: Option<StageTiming>,
     /// When the plant recorded the frame.
     pub clocks: Clocks,
 }
@@ -117,7 +102,7 @@ impl FrameRecord {
         estimate: Option<&FaultEstimate>,
         command: Option<&MotorCommand>,
         applied_rad_s: &[f64; ROTOR_COUNT],
-        timing: Option<FrameTiming>,
+        timing: Option<StageTiming>,
         clocks: Clocks,
     ) -> Self {
         let x = plant.state();
@@ -153,7 +138,10 @@ impl FrameRecord {
                 octo_plant::dynamics::RotorMode::PropLost => 1,
                 octo_plant::dynamics::RotorMode::Stopped => 2,
             }),
-            timing,
+            timing: timing.map(|t| StageTiming {
+                header: truth.header,
+                ..t
+            }),
             clocks,
         }
     }

@@ -13,7 +13,7 @@ use octo_model::params::VehicleParams;
 use octo_model::trajectory::TrajectorySpec;
 use shared_types::messages::{EventKind, Header};
 
-use crate::messages::{self, ChannelSpec, LogEvent, StageTiming};
+use crate::messages::{self, ChannelSpec, LogEvent};
 use crate::record::{Closing, FrameRecord, LogItem, RunInfo};
 use crate::scene;
 
@@ -219,17 +219,8 @@ impl McapLog {
             self.write(messages::MOTOR_COMMAND, c, t, pc)?;
         }
         self.write(messages::ROTORS, &messages::rotors_of(r), t, t)?;
-        if let Some(timing) = r.timing {
-            let msg = StageTiming {
-                header: r.truth.header,
-                controller_us: timing.controller_us,
-                fdd_us: timing.fdd_us,
-                allocator_us: timing.allocator_us,
-                state_to_command_us: timing.state_to_command_us,
-                plant_exec_us: timing.plant_exec_us,
-                missed_mask: timing.missed_mask,
-            };
-            self.write(messages::TIMING, &msg, t, t)?;
+        if let Some(timing) = &r.timing {
+            self.write(messages::TIMING, timing, t, t)?;
         }
         if k.is_multiple_of(messages::TF_EVERY_FRAMES) {
             let tf = scene::transform(t, r.truth.position_m, r.attitude_wxyz);

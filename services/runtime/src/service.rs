@@ -15,7 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::prelude::ipc;
 use shared_types::messages::{
-    Control, ControlCommand, LifecycleState, Stage, Status, Telemetry, topics,
+    Control, ControlCommand, LifecycleState, RestartKind, Stage, Status, Telemetry, topics,
 };
 
 use shared_types::run_folder::RunFolderError;
@@ -111,6 +111,9 @@ impl ServiceError {
 pub struct ServiceContext {
     pub spec: RunSpec,
     pub stage: Stage,
+    /// Which process of the stage this is in the run: 0 the first, n its n-th restart (the
+    /// supervisor's `--incarnation`).
+    pub incarnation: u32,
     pub bus: Bus,
     pub timing: LoopTiming,
     status: Outbox<Status>,
@@ -141,8 +144,10 @@ impl ServiceContext {
         // process behind is as short as it can be (the parent check in `join_spec` closes it).
         let pdeathsig = ask_for_parent_death_signal();
         let run_dir = RunSpec::run_dir_from_args(std::env::args().skip(1))?;
+        let incarnation = RunSpec::incarnation_from_args(std::env::args().skip(1))?;
         let spec = RunSpec::load(&run_dir)?;
-        let ctx = Self::join_spec(stage, spec)?;
+        let mut ctx = Self::join_spec(stage, spec)?;
+        ctx.incarnation = incarnation;
         if let Err(e) = pdeathsig {
             tracing::warn!(
                 service = stage.binary(),
@@ -189,6 +194,7 @@ impl ServiceContext {
         Ok(Self {
             spec,
             stage,
+            incarnation: 0,
             bus,
             timing: LoopTiming::default(),
             status,
@@ -210,10 +216,25 @@ impl ServiceContext {
             stage: self.stage.code(),
             state: state.code(),
             pid: std::process::id(),
-            reserved: 0,
+            restart: 0,
             frame: self.frame,
             stamp_ns: monotonic_ns(),
         });
+    }
+
+    /// Tells the supervisor how this restarted process began: a `kind` report whose frame is
+    /// `frame` (the checkpoint's, for a warm restart), which then becomes the last frame
+    /// handled.
+    pub fn report_restart(&mut self, kind: RestartKind, frame: u64) {
+        let _ = self.status.send(Status {
+            stage: self.stage.code(),
+            state: LifecycleState::Running.code(),
+            pid: std::process::id(),
+            restart: kind.code(),
+            frame,
+            stamp_ns: monotonic_ns(),
+        });
+        self.frame = frame;
     }
 
     /// Notes the frame being handled and, at most every 100 ms, publishes a heartbeat and the

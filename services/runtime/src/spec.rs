@@ -224,6 +224,9 @@ pub enum SpecError {
     /// The spec is not valid.
     #[error("the run spec {path} is malformed: {message}")]
     Malformed { path: String, message: String },
+    /// `--incarnation` is not a number.
+    #[error("--incarnation {0}: not a process count (0, 1, …)")]
+    Incarnation(String),
 }
 
 impl RunSpec {
@@ -267,6 +270,21 @@ impl RunSpec {
             }
         }
         Err(SpecError::NoRun)
+    }
+
+    /// The `--incarnation N` argument (0 when absent): which process of its stage this is.
+    pub fn incarnation_from_args(mut args: impl Iterator<Item = String>) -> Result<u32, SpecError> {
+        while let Some(a) = args.next() {
+            let value = if a == "--incarnation" {
+                args.next()
+            } else {
+                a.strip_prefix("--incarnation=").map(str::to_string)
+            };
+            if let Some(v) = value {
+                return v.parse().map_err(|_| SpecError::Incarnation(v));
+            }
+        }
+        Ok(0)
     }
 
     /// The injected faults of `stage`, in frame order.

@@ -11,12 +11,16 @@
 //! value (re-stamped with the new frame), so it never travels further down the chain. Both honour the run's injected stage faults (stall, NaN,
 //! exit) for the deadline tests.
 
+use std::path::PathBuf;
+
 use iceoryx2::prelude::ZeroCopySend;
 use octo_model::FRAME_PERIOD_S;
+use shared_types::messages::checkpoint::{self, Checkpoint, Checkpointed, run_tag};
 use shared_types::messages::topics::Topic;
-use shared_types::messages::{Framed, Header, LifecycleState, Validate};
+use shared_types::messages::{Framed, Header, LifecycleState, RestartKind, Stage, Validate};
 use shared_types::scenario::{StageFaultKind, StageFaultSpec};
 
+use crate::bus::checkpoints::CheckpointSlots;
 use crate::bus::{BusError, Outbox};
 use crate::clock::{monotonic_ns, yield_now};
 use crate::service::{ServiceContext, ServiceError};
@@ -29,33 +33,65 @@ pub const INJECTED_EXIT_CODE: i32 = 3;
 /// the state of that frame was published, ns; then it uses the last estimate it has.
 pub const JOIN_WAIT_NS: u64 = 500_000;
 
-/// Injected faults of one stage, consumed in frame order.
+/// Injected faults of one stage, consumed in frame order; each fires once per run.
 ///
 /// A fault fires at the first frame this process sees at or after the fault's frame — a
 /// real-time stage that takes the newest state may skip the exact frame — but only if the
 /// process was already running before that frame: a stage restarted after a fault's frame
-/// does not fire it again.
+/// does not fire it again. A fault that fired leaves a marker file (`fired/<stage>-<n>` in
+/// the run folder) before it acts, so that a restarted process that reaches the same frame
+/// again (an `exit` in lockstep) does not fire it a second time.
 #[derive(Debug, Clone, Default)]
 pub struct Injections {
     faults: Vec<StageFaultSpec>,
     next: usize,
     /// The first frame this process applied injections for.
     first_frame: Option<u64>,
+    /// Where fired faults leave their markers (none: not recorded, e.g. unit tests).
+    markers: Option<PathBuf>,
 }
 
 impl Injections {
-    /// The injections of `ctx`'s stage.
+    /// The injections of `ctx`'s stage, recorded in the run folder.
     pub fn of(ctx: &ServiceContext) -> Self {
-        Self::new(ctx.spec.faults_of(ctx.stage))
+        Self {
+            markers: Some(ctx.spec.run_dir.join("fired")),
+            ..Self::new(ctx.spec.faults_of(ctx.stage))
+        }
     }
 
-    /// Injections of `faults` (in frame order).
+    /// Injections of `faults` (in frame order), not recorded.
     pub fn new(faults: Vec<StageFaultSpec>) -> Self {
         Self {
             faults,
             next: 0,
             first_frame: None,
+            markers: None,
         }
+    }
+
+    /// Records that fault `index` fires now; false when an earlier process of the run fired it
+    /// already. A marker that cannot be written is logged and the fault fires (a repeat is
+    /// then possible, a silent skip is not).
+    fn first_firing(&self, index: usize, f: &StageFaultSpec) -> bool {
+        let Some(dir) = &self.markers else {
+            return true;
+        };
+        let marker = dir.join(format!("{}-{index}", f.stage.name()));
+        if marker.exists() {
+            tracing::info!(
+                frame = f.frame,
+                "injected stage fault already fired in an earlier process of the run: skipped"
+            );
+            return false;
+        }
+        if let Err(e) = std::fs::create_dir_all(dir).and_then(|()| std::fs::write(&marker, b"")) {
+            tracing::warn!(
+                marker = %marker.display(),
+                "cannot record the injected stage fault ({e}); a restarted process may fire it again"
+            );
+        }
+        true
     }
 
     /// Applies the faults due at `frame` (stall: sleeps; exit: exits the process); returns
@@ -67,9 +103,10 @@ impl Injections {
             if f.frame > frame {
                 break;
             }
+            let index = self.next;
             self.next += 1;
-            if f.frame < first {
-                // Due before this process started (a restart): it already fired.
+            if f.frame < first || !self.first_firing(index, &f) {
+                // Due before this process started, or fired by an earlier process.
                 continue;
             }
             match f.kind {
@@ -224,9 +261,122 @@ pub fn arrival(due: u64, frame: u64) -> Arrival {
     }
 }
 
+/// A stage's checkpoints: writes its state after every frame and, in a restarted process,
+/// resumes from what the earlier process left.
+#[derive(Debug)]
+pub struct Handover {
+    stage: Stage,
+    slots: Option<CheckpointSlots>,
+    incarnation: u32,
+    run_tag: u64,
+    scratch: Checkpoint,
+    /// Set once the first frame decided between a warm and a cold start.
+    resumed: bool,
+    /// Set once a state did not fit in a checkpoint (logged once).
+    overflowed: bool,
+}
+
+impl Handover {
+    /// Opens `ctx`'s stage's checkpoint store; without one (a stage run outside a supervisor
+    /// that made it), the stage runs without checkpoints and says so.
+    pub fn open(ctx: &ServiceContext) -> Self {
+        let slots = match CheckpointSlots::open(&ctx.bus, ctx.stage, ctx.incarnation) {
+            Ok(s) => Some(s),
+            Err(e) => {
+                tracing::warn!(
+                    service = ctx.stage.binary(),
+                    "no checkpoint store ({}); a restart will be cold",
+                    crate::service::error_chain(&e)
+                );
+                None
+            }
+        };
+        Self {
+            stage: ctx.stage,
+            slots,
+            incarnation: ctx.incarnation,
+            run_tag: run_tag(&ctx.spec.run_id),
+            scratch: Checkpoint::default(),
+            resumed: false,
+            overflowed: false,
+        }
+    }
+
+    /// Before the first frame a process handles (`first`): a restarted process loads the
+    /// newest valid checkpoint its predecessors left into `task` (warm) or keeps `task` as it
+    /// was built (cold), logs which and reports it to the supervisor. Does nothing after the
+    /// first call, or in the run's first process.
+    pub fn resume<T: Checkpointed + Clone>(
+        &mut self,
+        ctx: &mut ServiceContext,
+        task: &mut T,
+        first: u64,
+    ) {
+        if std::mem::replace(&mut self.resumed, true) || self.incarnation == 0 {
+            return;
+        }
+        if !ctx.spec.brief.supervision.warm_restart {
+            tracing::info!(
+                service = ctx.stage.binary(),
+                first_frame = first,
+                "cold restart: [supervision] warm_restart = false"
+            );
+            ctx.report_restart(RestartKind::Cold, first);
+            return;
+        }
+        let inherited = self.slots.as_ref().map_or(&[][..], |s| s.inherited());
+        let outcome = checkpoint::choose(inherited, ctx.stage, self.run_tag, first).and_then(|c| {
+            let cold = task.clone();
+            checkpoint::load(task, c)
+                .map(|()| c.frame)
+                .inspect_err(|_| *task = cold)
+        });
+        match outcome {
+            Ok(frame) => {
+                tracing::info!(
+                    service = ctx.stage.binary(),
+                    checkpoint_frame = frame,
+                    first_frame = first,
+                    "warm restart from the checkpoint"
+                );
+                ctx.report_restart(RestartKind::Warm, frame);
+            }
+            Err(e) => {
+                tracing::warn!(
+                    service = ctx.stage.binary(),
+                    first_frame = first,
+                    "cold restart: checkpoint refused ({e})"
+                );
+                ctx.report_restart(RestartKind::Cold, first);
+            }
+        }
+    }
+
+    /// Writes `task`'s state after `frame` into the store.
+    pub fn save(&mut self, task: &impl Checkpointed, frame: u64) {
+        let Some(slots) = &self.slots else {
+            return;
+        };
+        if checkpoint::save(task, self.stage, self.run_tag, frame, &mut self.scratch).is_some() {
+            slots.write(self.scratch);
+        } else {
+            self.overflow();
+        }
+    }
+
+    #[cold]
+    fn overflow(&mut self) {
+        if !std::mem::replace(&mut self.overflowed, true) {
+            tracing::error!(
+                "the stage's state does not fit in a checkpoint: restarts will be cold"
+            );
+        }
+    }
+}
+
 /// Stamps `out` with the frame of `input`, poisons it when a test asked for it, publishes it,
 /// and records the frame's execution time (since `t0`) and latency (since the state of the
-/// frame was published).
+/// frame was published); returns what it sent.
 fn publish<O>(
     ctx: &mut ServiceContext,
     output: &Outbox<O>,
@@ -234,9 +384,9 @@ fn publish<O>(
     input: &Header,
     poison: bool,
     t0: u64,
-) -> Result<(), BusError>
+) -> Result<O, BusError>
 where
-    O: Framed + std::fmt::Debug + ZeroCopySend + 'static,
+    O: Framed + std::fmt::Debug + ZeroCopySend + Copy + 'static,
 {
     *out.header_mut() = Header {
         publish_stamp_ns: monotonic_ns(),
@@ -252,25 +402,39 @@ where
         .latency
         .record_ns(t1.saturating_sub(input.origin_stamp_ns));
     ctx.tick(input.frame);
-    Ok(())
+    Ok(out)
 }
 
-/// Runs a one-input stage: for every new `I` (newest first when several queued), `step`
-/// computes the `O` of the same frame, which is published.
+/// A one-input stage's algorithm (the controller, the FDD): its step and its state.
+pub trait Transform<I, O>: Checkpointed + Clone {
+    /// The output of the frame of `input`.
+    fn step(&mut self, input: &I) -> O;
+}
+
+/// A two-input stage's algorithm (the allocator): its step and its state.
+pub trait Join<A, B, O>: Checkpointed + Clone {
+    /// The output of the frame of `a`, with the `b` of the same frame (or the last one).
+    fn step(&mut self, a: &A, b: &B) -> O;
+}
+
+/// Runs a one-input stage: for every new `I` (newest first when several queued), `task`
+/// computes the `O` of the same frame, which is published after its state was checkpointed.
 pub fn run_transform<I, O>(
     ctx: &mut ServiceContext,
     input_topic: Topic<I>,
     output_topic: Topic<O>,
-    mut step: impl FnMut(&I) -> O,
+    task: &mut impl Transform<I, O>,
 ) -> Result<(), ServiceError>
 where
     I: Framed + Validate + std::fmt::Debug + ZeroCopySend + 'static,
-    O: Framed + std::fmt::Debug + ZeroCopySend + 'static,
+    O: Framed + std::fmt::Debug + ZeroCopySend + Copy + 'static,
 {
     let input = ctx.bus.inbox(input_topic)?;
     let output = ctx.bus.outbox(output_topic)?;
     let mut injections = Injections::of(ctx);
+    let mut handover = Handover::open(ctx);
     let mut receiver = Receiver::<I>::new(ctx.spec.brief.frames());
+    let mut last_sent: Option<O> = None;
     let mut failure = None;
     if ctx.wait_for_start()?.is_none() {
         ctx.finish(LifecycleState::Finished);
@@ -288,19 +452,37 @@ where
                 return Flow::Stop;
             }
         };
-        let Ok(frame) = receiver.frame(&sample, &mut ctx.timing.rejected_samples) else {
-            return Flow::Idle;
+        let frame = match receiver.frame(&sample, &mut ctx.timing.rejected_samples) {
+            Ok(frame) => frame,
+            Err(Skip::Stale) => {
+                // Lockstep: the plant sends the pending frame again when the chain is stuck
+                // after it — a restarted allocator subscribed after this stage's output of the
+                // frame went out. Send that output again, so the allocator can take it up.
+                if let Some(o) = last_sent.filter(|o| o.header().frame == sample.header().frame)
+                    && let Err(e) = output.send(o)
+                {
+                    failure = Some(e);
+                    return Flow::Stop;
+                }
+                return Flow::Idle;
+            }
+            Err(Skip::Impossible) => return Flow::Idle,
         };
+        handover.resume(ctx, task, frame);
         let t0 = monotonic_ns();
         ctx.timing.start_frame(t0);
         let poison = injections.apply(frame);
         let Some(value) = receiver.admit(sample, &mut ctx.timing.rejected_samples) else {
             return Flow::Worked;
         };
-        let out = step(&value);
+        let out = task.step(&value);
+        handover.save(task, frame);
         // The admitted value's header: the sample's own, or (refused) its frame re-stamped.
         match publish(ctx, &output, out, value.header(), poison, t0) {
-            Ok(()) => Flow::Worked,
+            Ok(sent) => {
+                last_sent = Some(sent);
+                Flow::Worked
+            }
             Err(e) => {
                 failure = Some(e);
                 Flow::Stop
@@ -317,23 +499,24 @@ where
 /// Runs a two-input stage: when an `A` and a `B` of the same frame are there, `step` computes
 /// the `O` of that frame. In real-time mode an `A` whose `B` has not come [`JOIN_WAIT_NS`]
 /// after the frame's state was published is joined with the last `B` (a deadline miss of the
-/// stage producing `B`).
+/// stage producing `B`). Checkpointed like [`run_transform`].
 pub fn run_join<A, B, O>(
     ctx: &mut ServiceContext,
     a_topic: Topic<A>,
     b_topic: Topic<B>,
     output_topic: Topic<O>,
-    mut step: impl FnMut(&A, &B) -> O,
+    task: &mut impl Join<A, B, O>,
 ) -> Result<(), ServiceError>
 where
     A: Framed + Validate + std::fmt::Debug + ZeroCopySend + 'static,
     B: Framed + Validate + Default + std::fmt::Debug + ZeroCopySend + 'static,
-    O: Framed + std::fmt::Debug + ZeroCopySend + 'static,
+    O: Framed + std::fmt::Debug + ZeroCopySend + Copy + 'static,
 {
     let a_in = ctx.bus.inbox(a_topic)?;
     let b_in = ctx.bus.inbox(b_topic)?;
     let output = ctx.bus.outbox(output_topic)?;
     let mut injections = Injections::of(ctx);
+    let mut handover = Handover::open(ctx);
     let frames = ctx.spec.brief.frames();
     let mut a_rx = Receiver::<A>::new(frames);
     let mut b_rx = Receiver::<B>::new(frames);
@@ -382,6 +565,7 @@ where
             ctx.timing.deadline_misses += 1;
         }
         pending_a = None;
+        handover.resume(ctx, task, frame);
         let t0 = monotonic_ns();
         ctx.timing.start_frame(t0);
         let poison = injections.apply(frame);
@@ -394,9 +578,10 @@ where
                 .unwrap_or_default(),
             _ => b_rx.last().copied().unwrap_or_default(),
         };
-        let out = step(&a_value, &b_value);
+        let out = task.step(&a_value, &b_value);
+        handover.save(task, frame);
         match publish(ctx, &output, out, a_value.header(), poison, t0) {
-            Ok(()) => Flow::Worked,
+            Ok(_) => Flow::Worked,
             Err(e) => {
                 failure = Some(e);
                 Flow::Stop

@@ -38,10 +38,18 @@ pub(crate) struct Children {
 }
 
 impl Children {
-    fn spawn(path: &Path, run_dir: &Path, stage: Stage) -> Result<Child, SupervisorError> {
+    /// Spawns process `incarnation` of `stage` (0 the first, n its n-th restart).
+    fn spawn(
+        path: &Path,
+        run_dir: &Path,
+        stage: Stage,
+        incarnation: u32,
+    ) -> Result<Child, SupervisorError> {
         Command::new(path)
             .arg("--run")
             .arg(run_dir)
+            .arg("--incarnation")
+            .arg(incarnation.to_string())
             .stdin(Stdio::null())
             .spawn()
             .map_err(|source| SupervisorError::Spawn {
@@ -60,7 +68,7 @@ impl Children {
             run_dir: run_dir.to_path_buf(),
         };
         for (stage, path) in binaries {
-            let child = Self::spawn(path, run_dir, *stage)?;
+            let child = Self::spawn(path, run_dir, *stage, 0)?;
             children.procs.push(Service {
                 stage: *stage,
                 path: path.clone(),
@@ -106,13 +114,13 @@ impl Children {
         }
     }
 
-    /// Spawns `stage` again; returns the new process id.
-    pub(crate) fn respawn(&mut self, stage: Stage) -> Result<u32, SupervisorError> {
+    /// Spawns `stage` again as its `restarts`-th restart; returns the new process id.
+    pub(crate) fn respawn(&mut self, stage: Stage, restarts: u32) -> Result<u32, SupervisorError> {
         let run_dir = self.run_dir.clone();
         let Some(s) = self.service(stage) else {
             return Ok(0);
         };
-        let child = Self::spawn(&s.path, &run_dir, stage)?;
+        let child = Self::spawn(&s.path, &run_dir, stage, restarts)?;
         let pid = child.id();
         s.child = Some(child);
         Ok(pid)

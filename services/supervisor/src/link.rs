@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 
 use octo_runtime::bus::{Bus, BusError, EventOutbox, Inbox, Outbox};
 use shared_types::messages::{
-    Control, ControlCommand, FaultEstimate, MotorCommand, Stage, StateSample, Status, Telemetry,
-    Validate, VirtualInput, topics,
+    Control, ControlCommand, FaultEstimate, MotorCommand, RestartKind, Stage, StateSample, Status,
+    Telemetry, Validate, VirtualInput, topics,
 };
 
 use crate::policy::Report;
@@ -19,6 +19,8 @@ pub(crate) struct Link {
     outputs: Outputs,
     seq: u64,
     last_status: BTreeMap<u32, Status>,
+    /// Restart reports since [`Link::take_restart_reports`] (by `Stage as usize`).
+    restart_reports: [Option<(RestartKind, u64)>; 4],
     /// Status and telemetry samples refused (unknown stage or state).
     pub(crate) refused: u64,
     pub(crate) last_telemetry: BTreeMap<u32, Telemetry>,
@@ -70,6 +72,7 @@ impl Link {
             },
             seq: 0,
             last_status: BTreeMap::new(),
+            restart_reports: [None; 4],
             refused: 0,
             last_telemetry: BTreeMap::new(),
             lost_telemetry: Vec::new(),
@@ -94,6 +97,11 @@ impl Link {
         while let Some(s) = self.status.next()? {
             match s.validate() {
                 Ok(()) => {
+                    if let Ok(kind @ (RestartKind::Warm | RestartKind::Cold)) = s.restart()
+                        && let Some(slot) = self.restart_reports.get_mut(s.stage as usize)
+                    {
+                        *slot = Some((kind, s.frame));
+                    }
                     self.last_status.insert(s.stage, s);
                 }
                 Err(_) => self.refused += 1,
@@ -108,6 +116,11 @@ impl Link {
             }
         }
         self.outputs.drain()
+    }
+
+    /// The restart reports since the last call.
+    pub(crate) fn take_restart_reports(&mut self) -> [Option<(RestartKind, u64)>; 4] {
+        std::mem::take(&mut self.restart_reports)
     }
 
     /// Keeps the counts of a dead instance of `stage` and forgets its status.

@@ -23,7 +23,7 @@
 use std::process::ExitStatus;
 use std::time::Duration;
 
-use shared_types::messages::{Event, EventKind, LifecycleState, Stage};
+use shared_types::messages::{Event, EventKind, LifecycleState, RestartKind, Stage};
 use shared_types::metrics::Incident;
 use shared_types::metrics::{IncidentAction, IncidentKind};
 use shared_types::scenario::SupervisionConfig;
@@ -80,6 +80,9 @@ pub struct Observation {
     pub output_frames: [Option<u64>; 4],
     /// The first child found exited, if any.
     pub exit: Option<Exit>,
+    /// Restart reports since the last turn (by `Stage as usize`): how a restarted service
+    /// began, and the checkpoint's frame of a warm restart.
+    pub restart_reports: [Option<(RestartKind, u64)>; 4],
 }
 
 /// Where one supervised service is.
@@ -143,6 +146,8 @@ pub struct Service {
     pub restarts: u32,
     /// Open until the restarted service publishes again.
     pub outage: Option<Outage>,
+    /// The incident of its last restart (index into [`Supervision::incidents`]).
+    pub last_restart: Option<usize>,
 }
 
 /// What a death of `stage` calls for after `restarts` restarts: the plant is fail-stop; any
@@ -274,6 +279,7 @@ impl Supervision {
                 state: ServiceState::Starting,
                 restarts: 0,
                 outage: None,
+                last_restart: None,
             }),
             incidents: Vec::new(),
             phase: Phase::Starting {
@@ -436,6 +442,20 @@ impl Supervision {
                 first: false,
             });
         }
+        // A restarted service says how it began: the incident of its restart records it.
+        for service in &self.services {
+            let (Some((kind, frame)), Some(i)) = (
+                seen.restart_reports[service.stage as usize],
+                service.last_restart,
+            ) else {
+                continue;
+            };
+            let incident = &mut self.incidents[i];
+            if incident.restart.is_none() {
+                incident.restart = Some(kind);
+                incident.checkpoint_frame = (kind == RestartKind::Warm).then_some(frame);
+            }
+        }
         // Outages end with the first output after a restart.
         for service in &mut self.services {
             let stage = service.stage as usize;
@@ -491,6 +511,8 @@ impl Supervision {
             detail: exit.status.to_string(),
             action: remedy,
             outage_frames: None,
+            restart: None,
+            checkpoint_frame: None,
         };
         let event = Event {
             kind: EventKind::Incident.code(),
@@ -536,6 +558,7 @@ impl Supervision {
                     incident: self.incidents.len() - 1,
                     last_frame,
                 });
+                service.last_restart = Some(self.incidents.len() - 1);
                 None
             }
         }

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
+use octo_runtime::bus::checkpoints::CheckpointStore;
 use octo_runtime::bus::{Bus, reap_dead_nodes};
 use octo_runtime::clock::monotonic_ns;
 use octo_runtime::spec::RunSpec;
@@ -17,7 +18,7 @@ use crate::children::Children;
 use crate::discovery::LiveRun;
 use crate::error::SupervisorError;
 use crate::link::Link;
-use crate::policy::{Action, Ending, Observation, Supervision, restart_event};
+use crate::policy::{Action, Ending, Observation, RESTARTABLE, Supervision, restart_event};
 use crate::summary;
 
 /// How long services get to exit after the stop command before they are killed.
@@ -34,6 +35,12 @@ pub(crate) fn supervise(
 ) -> Result<(Summary, Vec<Detection>), SupervisorError> {
     let bus = Bus::join(&spec.namespace, "octo-supervisor")?;
     LiveRun::of(spec).announce();
+    // Before the services start: the stores outlive any one process of a stage.
+    let incarnations = spec.brief.supervision.max_restarts + 1;
+    let _stores = RESTARTABLE
+        .into_iter()
+        .map(|stage| CheckpointStore::create(&bus, stage, incarnations))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut io = Io {
         spec,
         link: Link::open(&bus)?,
@@ -49,6 +56,7 @@ pub(crate) fn supervise(
             reports: io.link.reports(),
             output_frames: io.link.output_frames(),
             exit: io.children.exited(),
+            restart_reports: io.link.take_restart_reports(),
         };
         for action in policy.step(&seen) {
             if let Some(ending) = io.carry_out(action)? {
@@ -110,7 +118,7 @@ impl Io<'_> {
                 restarts,
                 frame,
             } => {
-                let pid = self.children.respawn(stage)?;
+                let pid = self.children.respawn(stage, restarts)?;
                 let event = restart_event(stage, frame, pid, restarts);
                 self.link.events.publish(event);
                 tracing::info!(service = stage.binary(), restarts, "restarted");

@@ -99,6 +99,22 @@ wire_code! {
 }
 
 wire_code! {
+    /// `Status::restart`: how a restarted service began (in the one status report it sends
+    /// when it decided, whose `frame` is then the checkpoint's frame for a warm restart);
+    /// `Unset` in every other report. In summaries by name (`warm`, `cold`).
+    #[derive(Serialize, Deserialize)]
+    #[serde(rename_all = "kebab-case")]
+    RestartKind {
+        /// Not a restart report.
+        Unset = 0,
+        /// Started from scratch: no checkpoint, or one refused.
+        Cold = 1,
+        /// Resumed from a checkpoint.
+        Warm = 2,
+    }
+}
+
+wire_code! {
     /// `Injection::kind` (and `Event::code` of injections and scenario faults): which fault.
     #[derive(Serialize, Deserialize)]
     #[serde(rename_all = "kebab-case")]

@@ -29,7 +29,7 @@ pub struct Control {
 #[cfg_attr(
     feature = "zero-copy",
     derive(ZeroCopySend),
-    type_name("octoftc::Status/v1")
+    type_name("octoftc::Status/v2")
 )]
 #[repr(C)]
 pub struct Status {
@@ -39,8 +39,10 @@ pub struct Status {
     pub state: u32,
     /// The service's process id.
     pub pid: u32,
-    pub reserved: u32,
-    /// Last frame the service handled.
+    /// [`RestartKind`](super::RestartKind) as u32: `Unset` except in the one report a
+    /// restarted service sends when it decided between a warm and a cold start.
+    pub restart: u32,
+    /// Last frame the service handled (in a warm restart's report: the checkpoint's frame).
     pub frame: u64,
     /// Monotonic clock at publication, ns.
     pub stamp_ns: u64,
@@ -133,6 +135,11 @@ impl Status {
     /// The lifecycle state, or the unknown code.
     pub fn state(&self) -> Result<LifecycleState, UnknownCode> {
         LifecycleState::try_from(self.state)
+    }
+
+    /// The restart report's kind, or the unknown code.
+    pub fn restart(&self) -> Result<super::RestartKind, UnknownCode> {
+        super::RestartKind::try_from(self.restart)
     }
 }
 

@@ -17,8 +17,10 @@
 //! - [`frame`]: [`Header`], [`StateSample`], [`VirtualInput`], [`MotorCommand`],
 //!   [`FaultEstimate`], [`Framed`].
 //! - [`events`]: [`Injection`], [`Event`].
+//! - [`checkpoint`]: [`Checkpoint`], a stage's state for a warm restart, and its codec.
 //! - [`validate`]: [`Validate`]: what every receiver checks before it uses a sample.
 
+pub mod checkpoint;
 pub mod codes;
 pub mod events;
 pub mod frame;
@@ -26,8 +28,10 @@ pub mod lifecycle;
 pub mod topics;
 pub mod validate;
 
+pub use checkpoint::{Checkpoint, CheckpointError, Checkpointed, StateReader, StateWriter};
 pub use codes::{
-    ControlCommand, EventKind, IncidentAction, InjectionKind, LifecycleState, Stage, UnknownCode,
+    ControlCommand, EventKind, IncidentAction, InjectionKind, LifecycleState, RestartKind, Stage,
+    UnknownCode,
 };
 pub use events::*;
 pub use frame::*;

@@ -173,6 +173,7 @@ impl Validate for Status {
     fn validate(&self) -> Result<(), SampleError> {
         self.stage()?;
         self.state()?;
+        self.restart()?;
         Ok(())
     }
 }

@@ -47,6 +47,13 @@ pub struct Incident {
     /// Frames between the service's last output before the failure and its first output
     /// after the restart (null when it never came back).
     pub outage_frames: Option<u64>,
+    /// How the restarted service began: `warm` (from its checkpoint) or `cold` (from scratch:
+    /// no checkpoint, or one refused); null when it was not restarted or never said.
+    #[serde(default)]
+    pub restart: Option<crate::messages::RestartKind>,
+    /// A warm restart's checkpoint: the last frame whose step the loaded state includes.
+    #[serde(default)]
+    pub checkpoint_frame: Option<u64>,
 }
 
 /// Timing of one stage of a multi-process run.

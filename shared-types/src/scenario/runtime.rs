@@ -72,6 +72,10 @@ pub struct SupervisionConfig {
     /// A service that is behind the plant and has published nothing for this long (ms, i.e.
     /// frames of wall-clock time) is taken as hung, killed and restarted. Default 250.
     pub hang_frames: u64,
+    /// A restarted controller, FDD or allocator resumes from its last checkpoint (warm);
+    /// `false` restarts it from scratch (cold), e.g. to measure what the handover buys.
+    /// Default true.
+    pub warm_restart: bool,
 }
 
 impl Default for SupervisionConfig {
@@ -80,6 +84,7 @@ impl Default for SupervisionConfig {
             max_restarts: 3,
             restart_backoff_ms: 20.0,
             hang_frames: 250,
+            warm_restart: true,
         }
     }
 }

@@ -4,21 +4,42 @@
 
 use octo_allocator::stage::AllocatorStage;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
-use octo_runtime::stage::run_join;
+use octo_runtime::stage::{Join, run_join};
+use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateReader, StateWriter};
 use shared_types::messages::{FaultEstimate, MotorCommand, Stage, VirtualInput, topics};
 
+/// The method's allocation.
+#[derive(Debug, Clone)]
+struct Task(AllocatorStage);
+
+impl Join<VirtualInput, FaultEstimate, MotorCommand> for Task {
+    fn step(&mut self, u: &VirtualInput, e: &FaultEstimate) -> MotorCommand {
+        MotorCommand {
+            header: u.header,
+            rotor_speed_cmd_rad_s: self.0.allocate(u.thrust_n, &u.torque_n_m, e),
+        }
+    }
+}
+
+impl Checkpointed for Task {
+    fn save(&self, w: &mut StateWriter<'_>) {
+        self.0.save(w);
+    }
+
+    fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), CheckpointError> {
+        self.0.load(r)
+    }
+}
+
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
-    let mut allocator = AllocatorStage::for_method(ctx.spec.brief.method, &ctx.spec.brief.vehicle)
+    let allocator = AllocatorStage::for_method(ctx.spec.brief.method, &ctx.spec.brief.vehicle)
         .map_err(|e| ServiceError::build(Stage::Allocator, e))?;
     run_join(
         ctx,
         topics::VIRTUAL_INPUT,
         topics::FAULT_ESTIMATE,
         topics::MOTOR_COMMAND,
-        |u: &VirtualInput, e: &FaultEstimate| MotorCommand {
-            header: u.header,
-            rotor_speed_cmd_rad_s: allocator.allocate(u.thrust_n, &u.torque_n_m, e),
-        },
+        &mut Task(allocator),
     )
 }
 

@@ -4,21 +4,48 @@
 use octo_controller::FlightController;
 use octo_model::FrameGap;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
-use octo_runtime::stage::run_transform;
-use shared_types::messages::{Stage, StateSample, topics};
+use octo_runtime::stage::{Transform, run_transform};
+use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateReader, StateWriter};
+use shared_types::messages::{Stage, StateSample, VirtualInput, topics};
+
+/// The controller and the frame gap its integrators step over. In real time the controller
+/// may skip frames (it takes the newest state); in lockstep every step is one frame.
+#[derive(Debug, Clone)]
+struct Task {
+    controller: FlightController,
+    gap: FrameGap,
+}
+
+impl Transform<StateSample, VirtualInput> for Task {
+    fn step(&mut self, state: &StateSample) -> VirtualInput {
+        let dt_s = self.gap.dt_s(state.header.frame);
+        self.controller.step(state, dt_s)
+    }
+}
+
+impl Checkpointed for Task {
+    fn save(&self, w: &mut StateWriter<'_>) {
+        self.controller.save(w);
+        w.bool(self.gap.last().is_some());
+        w.u64(self.gap.last().unwrap_or(0));
+    }
+
+    fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), CheckpointError> {
+        self.controller.load(r)?;
+        let some = r.bool()?;
+        let last = r.u64()?;
+        self.gap = FrameGap::resume(some.then_some(last));
+        Ok(())
+    }
+}
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let s = &ctx.spec;
-    let mut controller = FlightController::new(s.brief.method, s.brief.vehicle, s.brief.trajectory);
-    // In real time the controller may skip frames (it takes the newest state): its
-    // integrators step over the time actually spanned. In lockstep every step is one frame.
-    let mut gap = FrameGap::default();
-    run_transform(
-        ctx,
-        topics::STATE,
-        topics::VIRTUAL_INPUT,
-        |state: &StateSample| controller.step(state, gap.dt_s(state.header.frame)),
-    )
+    let mut task = Task {
+        controller: FlightController::new(s.brief.method, s.brief.vehicle, s.brief.trajectory),
+        gap: FrameGap::default(),
+    };
+    run_transform(ctx, topics::STATE, topics::VIRTUAL_INPUT, &mut task)
 }
 
 fn main() {

@@ -5,25 +5,47 @@
 use octo_fdd::{DetectorConfig, FaultDetector};
 use octo_model::FRAME_PERIOD_S;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
-use octo_runtime::stage::run_transform;
+use octo_runtime::stage::{Transform, run_transform};
+use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateReader, StateWriter};
 use shared_types::messages::{FaultEstimate, Stage, StateSample, topics};
+
+/// The detector, none for methods without FDD.
+#[derive(Debug, Clone)]
+struct Task(Option<FaultDetector>);
+
+impl Transform<StateSample, FaultEstimate> for Task {
+    fn step(&mut self, state: &StateSample) -> FaultEstimate {
+        match self.0.as_mut() {
+            Some(d) => d.step(state, FRAME_PERIOD_S),
+            None => FaultEstimate::default(),
+        }
+    }
+}
+
+impl Checkpointed for Task {
+    fn save(&self, w: &mut StateWriter<'_>) {
+        if let Some(d) = &self.0 {
+            d.save(w);
+        }
+    }
+
+    fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), CheckpointError> {
+        match &mut self.0 {
+            Some(d) => d.load(r),
+            None => Ok(()),
+        }
+    }
+}
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let s = &ctx.spec;
-    let mut detector = s
-        .brief
-        .method
-        .has_fdd()
-        .then(|| FaultDetector::new(s.brief.vehicle, DetectorConfig::default()));
-    run_transform(
-        ctx,
-        topics::STATE,
-        topics::FAULT_ESTIMATE,
-        |state: &StateSample| match detector.as_mut() {
-            Some(d) => d.step(state, FRAME_PERIOD_S),
-            None => FaultEstimate::default(),
-        },
-    )
+    let mut task = Task(
+        s.brief
+            .method
+            .has_fdd()
+            .then(|| FaultDetector::new(s.brief.vehicle, DetectorConfig::default())),
+    );
+    run_transform(ctx, topics::STATE, topics::FAULT_ESTIMATE, &mut task)
 }
 
 fn main() {

@@ -1,6 +1,7 @@
 //! The plant's process loop over the runtime (see `main.rs`).
 
-use octo_flightlog::record::{Clocks, FrameTiming};
+use octo_flightlog::messages::StageTiming;
+use octo_flightlog::record::Clocks;
 use octo_flightlog::writer::{LogThread, McapLog, QueuePolicy};
 use octo_flightlog::{Closing, FrameRecord, LogItem, RunInfo};
 use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
@@ -374,7 +375,7 @@ impl Flying {
         };
         let u = inputs.raw_u.unwrap_or_default();
         let e = inputs.raw_e.unwrap_or_default();
-        let timing = FrameTiming {
+        let timing = StageTiming {
             controller_us: since(&u.header, state_ns),
             fdd_us: since(&e.header, state_ns),
             allocator_us: cmd.map_or(f64::NAN, |c| {
@@ -386,6 +387,7 @@ impl Flying {
             state_to_command_us: cmd.map_or(f64::NAN, |c| since(&c.header, state_ns)),
             plant_exec_us: mono_ns.saturating_sub(t0) as f64 / 1e3,
             missed_mask: missed,
+            header: shared_types::messages::Header::default(),
         };
         let record = FrameRecord::of(
             &self.plant,

@@ -4,10 +4,13 @@ use iceoryx2::node::{NodeCreationFailure, NodeListFailure};
 use iceoryx2::port::listener::ListenerCreateError;
 use iceoryx2::port::notifier::{NotifierCreateError, NotifierNotifyError};
 use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2::port::reader::{EntryHandleError, ReaderCreateError};
 use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::port::update_connections::ConnectionFailure;
+use iceoryx2::port::writer::{EntryHandleMutError, WriterCreateError};
 use iceoryx2::port::{ReceiveError, SendError};
 use iceoryx2::prelude::SemanticStringError;
+use iceoryx2::service::builder::blackboard::{BlackboardCreateError, BlackboardOpenError};
 use iceoryx2::service::builder::event::EventOpenOrCreateError;
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenOrCreateError;
 use iceoryx2::service::service_name::ServiceNameError;
@@ -134,6 +137,53 @@ pub enum BusError {
         #[source]
         source: ReceiveError,
     },
+    /// The supervisor could not create a stage's checkpoint store.
+    #[error("cannot create the checkpoint store `{topic}`")]
+    CreateStore {
+        topic: String,
+        #[source]
+        source: BlackboardCreateError,
+    },
+    /// A stage could not open its checkpoint store.
+    #[error("cannot open the checkpoint store `{topic}`")]
+    OpenStore {
+        topic: String,
+        #[source]
+        source: BlackboardOpenError,
+    },
+    /// A reader of a checkpoint store could not be created.
+    #[error("cannot read the checkpoint store `{topic}`")]
+    StoreReader {
+        topic: String,
+        #[source]
+        source: ReaderCreateError,
+    },
+    /// The writer of a checkpoint store could not be created.
+    #[error("cannot write the checkpoint store `{topic}`")]
+    StoreWriter {
+        topic: String,
+        #[source]
+        source: WriterCreateError,
+    },
+    /// An entry of a checkpoint store could not be opened.
+    #[error("cannot open entry {key} of the checkpoint store `{topic}`")]
+    StoreEntry {
+        topic: String,
+        key: u64,
+        #[source]
+        source: Box<StoreEntryError>,
+    },
+}
+
+/// Why an entry of a checkpoint store could not be opened (for reading or for writing).
+#[derive(Debug, thiserror::Error)]
+pub enum StoreEntryError {
+    /// For reading.
+    #[error(transparent)]
+    Read(#[from] EntryHandleError),
+    /// For writing.
+    #[error(transparent)]
+    Write(#[from] EntryHandleMutError),
 }
 
 impl BusError {

@@ -16,6 +16,8 @@
 //! - [`topology`]: topic limits, consumers and wake-up events ([`topic_settings`],
 //!   [`consumers`], [`wake_topic`]); [`TopicOf`], what a port may be opened on.
 //! - [`namespace`]: the run's iceoryx2 config, its nodes' states, dead-node cleanup, teardown.
+//! - [`checkpoints`]: a stage's checkpoint store (the supervisor keeps it; stages write it
+//!   every frame and read it on a restart).
 //! - [`events`]: [`EventOutbox`], the run's event topic for monitors.
 //! - here: [`Bus`] (one node per process), [`Outbox`], [`Inbox`].
 
@@ -31,6 +33,7 @@ use shared_types::messages::Stage;
 
 use crate::spec::Namespace;
 
+pub mod checkpoints;
 pub mod error;
 pub mod events;
 pub mod namespace;

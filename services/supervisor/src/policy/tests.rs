@@ -4,6 +4,7 @@ use std::os::unix::process::ExitStatusExt;
 use std::process::ExitStatus;
 
 use super::*;
+use shared_types::messages::RestartKind;
 
 /// An arbitrary, non-zero origin of the fake clock.
 const T0_NS: u64 = 5_000_000_000;
@@ -14,6 +15,7 @@ fn config() -> SupervisionConfig {
         max_restarts: 3,
         restart_backoff_ms: 20.0,
         hang_frames: 250,
+        warm_restart: true,
     }
 }
 
@@ -43,6 +45,7 @@ impl Bench {
                 reports: [None; 4],
                 output_frames: [None; 4],
                 exit: None,
+                restart_reports: [None; 4],
             },
         }
     }
@@ -512,6 +515,8 @@ fn a_killed_stage_is_an_incident_and_is_scheduled_for_restart() {
             detail: "signal: 9 (SIGKILL)".to_string(),
             action: IncidentAction::Restart,
             outage_frames: None,
+            restart: None,
+            checkpoint_frame: None,
         }
     );
     assert_eq!(event.kind, EventKind::Incident.code());
@@ -765,6 +770,55 @@ fn the_outage_closes_with_the_first_output_after_the_restart() {
         b.policy.incidents()[0].outage_frames,
         Some(48),
         "closed once"
+    );
+}
+
+/// Proves a restarted service's report of how it began lands in its restart's incident
+/// (warm with the checkpoint's frame; cold without one), once: a later report changes nothing,
+/// and a report from a service that was never restarted is ignored.
+#[test]
+fn the_restart_report_records_warm_or_cold_in_the_incident() {
+    let mut b = Bench::running(config());
+    b.seen.restart_reports[Stage::Fdd as usize] = Some((RestartKind::Warm, 5));
+    b.step_at_ms(1);
+    b.seen.restart_reports = [None; 4];
+    b.publish(Stage::Controller, 1000);
+    b.die(Stage::Controller, sigkill());
+    b.step_at_ms(2);
+    b.step_at_ms(22);
+    b.report(Stage::Controller, LifecycleState::Ready);
+    b.seen.restart_reports[Stage::Controller as usize] = Some((RestartKind::Warm, 999));
+    b.step_at_ms(23);
+    b.seen.restart_reports = [None; 4];
+    let i = &b.policy.incidents()[0];
+    assert_eq!(
+        (i.restart, i.checkpoint_frame),
+        (Some(RestartKind::Warm), Some(999))
+    );
+    b.seen.restart_reports[Stage::Controller as usize] = Some((RestartKind::Cold, 1001));
+    b.step_at_ms(24);
+    let i = &b.policy.incidents()[0];
+    assert_eq!(
+        (i.restart, i.checkpoint_frame),
+        (Some(RestartKind::Warm), Some(999)),
+        "once"
+    );
+    assert_eq!(
+        b.policy.incidents().len(),
+        1,
+        "the FDD's report made no incident"
+    );
+
+    let mut b = Bench::running(config());
+    b.die(Stage::Allocator, sigkill());
+    b.step_at_ms(2);
+    b.step_at_ms(22);
+    b.seen.restart_reports[Stage::Allocator as usize] = Some((RestartKind::Cold, 1));
+    b.step_at_ms(23);
+    let i = &b.policy.incidents()[0];
+    assert_eq!(
+        (i.restart, i.checkpoint_frame),
+        (Some(RestartKind::Cold), None)
     );
 }
 
