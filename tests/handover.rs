@@ -63,8 +63,9 @@ fn incidents(s: &Value) -> Vec<Value> {
 /// Proves, for each of controller, FDD and allocator and at a frame before, between and after
 /// the faults, that an injected `exit` fires once (one incident, even though the restarted
 /// process reaches the same frame), the restart is warm from the checkpoint of the frame
-/// before, and the trajectory digest equals the run without the exit; and that a cold restart
-/// of the FDD between the faults changes it (so the comparison can fail).
+/// before, and the trajectory digest equals the run without the exit (also when a run folder is
+/// flown again); and that a cold restart of the FDD between the faults changes it (so the
+/// comparison can fail).
 #[test]
 fn an_exit_and_a_warm_restart_leave_a_lockstep_run_bit_for_bit_unchanged() {
     let _serial = one_run_at_a_time();
@@ -88,6 +89,14 @@ fn an_exit_and_a_warm_restart_leave_a_lockstep_run_bit_for_bit_unchanged() {
             assert_eq!(s["trajectory_digest"], digest.as_str(), "{name}");
         }
     }
+    // The same run folder flown again: the first run's fired-fault marker does not hold the
+    // second run's exit back.
+    let again = lockstep(&dir, "fdd-30000", &dir.join("fdd-30000.toml"));
+    assert_eq!(
+        incidents(&again).len(),
+        1,
+        "a reused run folder fires again"
+    );
     let toml = format!(
         "{TWO_FAULTS}\n[supervision]\nwarm_restart = false\n\n[[stage_faults]]\nstage = \"fdd\"\nframe = 30000\nkind = \"exit\"\n"
     );

@@ -33,13 +33,25 @@ pub const INJECTED_EXIT_CODE: i32 = 3;
 /// the state of that frame was published, ns; then it uses the last estimate it has.
 pub const JOIN_WAIT_NS: u64 = 500_000;
 
+/// The run folder's sub-folder of fired-fault markers (see [`Injections`]).
+pub const FIRED_DIR: &str = "fired";
+
+/// Removes the fired-fault markers an earlier run left in `run_dir` (a run folder used again):
+/// the supervisor calls it before it starts the services.
+pub fn clear_fired_markers(run_dir: &std::path::Path) -> std::io::Result<()> {
+    match std::fs::remove_dir_all(run_dir.join(FIRED_DIR)) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    }
+}
+
 /// Injected faults of one stage, consumed in frame order; each fires once per run.
 ///
 /// A fault fires at the first frame this process sees at or after the fault's frame — a
 /// real-time stage that takes the newest state may skip the exact frame — but only if the
 /// process was already running before that frame: a stage restarted after a fault's frame
 /// does not fire it again. A fault that fired leaves a marker file (`fired/<stage>-<n>` in
-/// the run folder) before it acts, so that a restarted process that reaches the same frame
+/// the run folder, [`FIRED_DIR`]) before it acts, so that a restarted process that reaches the same frame
 /// again (an `exit` in lockstep) does not fire it a second time.
 #[derive(Debug, Clone, Default)]
 pub struct Injections {
@@ -55,7 +67,7 @@ impl Injections {
     /// The injections of `ctx`'s stage, recorded in the run folder.
     pub fn of(ctx: &ServiceContext) -> Self {
         Self {
-            markers: Some(ctx.spec.run_dir.join("fired")),
+            markers: Some(ctx.spec.run_dir.join(FIRED_DIR)),
             ..Self::new(ctx.spec.faults_of(ctx.stage))
         }
     }

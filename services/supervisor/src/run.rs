@@ -96,10 +96,12 @@ pub fn run(
         supervisor_pid: std::process::id(),
         log: request.log,
     };
-    spec.store().map_err(|source| SupervisorError::RunDir {
-        path: out_dir.display().to_string(),
-        source,
-    })?;
+    spec.store()
+        .and_then(|()| octo_runtime::stage::clear_fired_markers(&out_dir))
+        .map_err(|source| SupervisorError::RunDir {
+            path: out_dir.display().to_string(),
+            source,
+        })?;
     RunFolder::at(&out_dir)
         .write_flight(&request.flight())
         .map_err(SupervisorError::Record)?;
