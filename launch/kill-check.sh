@@ -25,6 +25,11 @@ tr = s["tracking"]
 print(f"Measured with `OCTO_README=docs/runtime.md launch/kill-check.sh {sys.argv[2]}` (real-time total-loss helix, method sta, controller SIGKILLed at half time):")
 print()
 print(f"- incident: {i['service']} {i['kind']} at t = {i['t_s']:.3f} s ({i['detail']}), {i['action']}, outage {i['outage_frames']} frames ({i['outage_frames']} ms)")
+restart = i.get("restart")
+if restart == "warm":
+    print(f"- restart: warm, from the checkpoint of frame {i['checkpoint_frame']} ({i['frame'] - i['checkpoint_frame']} frames before the frame the supervisor noticed the death at)")
+else:
+    print(f"- restart: {restart}")
 print(f"- largest position error after the {tr['settle_s']:.0f} s take-off: {tr['max_error_m'] * 1000:.1f} mm (rms {tr['rms_error_m'] * 1000:.2f} mm); crashed: {s['crashed']}")
 PY
 if [ -n "${OCTO_README:-}" ]; then
