@@ -21,8 +21,10 @@ import time
 from datetime import datetime, timezone
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-# The processes sampled: the four stages and the supervisor (by their binaries' names).
-PROCESSES = ["plant", "controller", "fdd", "allocator", "supervisor"]
+# The processes sampled: the four stages (by their binaries' names, `octo-<stage>`) and the
+# supervisor (the `octo run` process itself).
+STAGES = ["plant", "controller", "fdd", "allocator"]
+PROCESSES = STAGES + ["supervisor"]
 KILLABLE = ["controller", "fdd", "allocator"]
 # Soak criteria.
 RSS_LIMIT_MB_PER_H = 1.0
@@ -123,7 +125,7 @@ def bin_dir():
     if not d:
         target = os.environ.get("CARGO_TARGET_DIR") or os.path.join(ROOT, "target")
         d = os.path.join(target, "release")
-    for name in ["octo", "octo-supervisor"] + [f"octo-{s}" for s in PROCESSES[:4]]:
+    for name in ["octo"] + [f"octo-{s}" for s in STAGES]:
         if not os.access(os.path.join(d, name), os.X_OK):
             raise SoakError(f"{os.path.join(d, name)} is missing: build with `cargo build --release` "
                             "(or point OCTO_BIN_DIR at the binaries)")
@@ -143,8 +145,8 @@ def cmdline(pid):
 
 
 def run_processes(run_dir):
-    """{process name: pid} of the live processes of the run (their command line names the run
-    folder: `octo-<name> --run <run_dir>`)."""
+    """{stage: pid} of the live stage processes of the run (their command line names the run
+    folder: `octo-<stage> --run <run_dir>`)."""
     found = {}
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
@@ -153,7 +155,7 @@ def run_processes(run_dir):
         if not argv or run_dir not in argv:
             continue
         base = os.path.basename(argv[0])
-        if base.startswith("octo-") and base[5:] in PROCESSES:
+        if base.startswith("octo-") and base[5:] in STAGES:
             # A zombie (killed, not yet reaped) has an empty cmdline and is skipped above.
             found[base[5:]] = int(entry)
     return found
@@ -366,8 +368,8 @@ def soak(a):
         time.sleep(0.05)
     t_start = time.monotonic()
     with open(os.path.join(run_dir, "run.json")) as f:
-        namespace = json.load(f)["namespace"]
-    run_id = os.path.basename(namespace["root_path"])
+        spec = json.load(f)
+    namespace, run_id = spec["namespace"], spec["run_id"]
 
     kills, injections = [], []
     next_kill = a.kill_every if a.kill_every > 0 else float("inf")
@@ -383,7 +385,9 @@ def soak(a):
     quiet_from = a.duration_s - 5.0
     while run.poll() is None:
         t = time.monotonic() - t_start
-        for name, pid in run_processes(run_dir).items():
+        live = run_processes(run_dir)
+        live["supervisor"] = run.pid
+        for name, pid in live.items():
             s = sample(pid)
             if s is None:
                 continue

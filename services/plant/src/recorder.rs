@@ -4,7 +4,9 @@
 //! Per frame k: [`FlightRecorder::begin_frame`] hashes the state into the digest and checks for
 //! a crash; [`FlightRecorder::record`] takes what the stages produced for frame k (virtual input,
 //! fault estimate, motor command). [`FlightRecorder::finish`] builds the [`Summary`]. Nothing
-//! allocates per frame: the time series and the decision list are reserved up front.
+//! allocates per frame: the time series and the decision list are reserved up front. For runs
+//! of any length, [`FlightRecorder::keep_bounded`]: the time series rows are taken as they
+//! come ([`FlightRecorder::take_rows`]) and the per-frame errors spilled to a scratch file.
 
 use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 use shared_types::flight::Flight;
@@ -60,6 +62,23 @@ impl FlightRecorder {
         }
     }
 
+    /// Bounded memory, for runs of any length (the multi-process plant): the time series rows
+    /// are no longer kept (take each frame's with [`FlightRecorder::take_rows`]; the finished
+    /// record's time series is empty) and, given a scratch file, the per-frame tracking errors
+    /// go to it ([`MetricsRecorder::spill_errors_to`]). The summary is the same bit for bit.
+    pub fn keep_bounded(&mut self, spill: Option<std::fs::File>) {
+        self.timeseries = Timeseries::with_capacity(1);
+        if let Some(file) = spill {
+            self.metrics.spill_errors_to(file);
+        }
+    }
+
+    /// The time series rows recorded since the last call (with
+    /// [`FlightRecorder::keep_bounded`], at most one).
+    pub fn take_rows(&mut self) -> std::vec::Drain<'_, TimeseriesRow> {
+        self.timeseries.rows.drain(..)
+    }
+
     /// Hashes the plant's state of its current frame and checks for a crash. Returns `false`
     /// when the vehicle has crashed: the run ends at this frame.
     pub fn begin_frame(&mut self, plant: &Plant) -> bool {
@@ -93,7 +112,7 @@ impl FlightRecorder {
         });
         self.record_decisions(k, estimate);
         if k.is_multiple_of(self.every) {
-            let error = self.metrics.errors_m().last().copied().unwrap_or(0.0);
+            let error = self.metrics.last_error_m().unwrap_or(0.0);
             self.timeseries.push(TimeseriesRow::new(
                 k,
                 &truth,

@@ -1,7 +1,13 @@
 //! The run's time series: one row every `output.timeseries_every_frames` frames, kept in memory
-//! during the run (allocated up front) and written as CSV afterwards.
+//! during the run (allocated up front) and written as CSV afterwards ([`Timeseries`]), or — for
+//! the multi-process plant, whose real-time runs may last hours — written while the run flies
+//! ([`TimeseriesWriter`]), with the same bytes.
 
-use std::io::Write;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{SyncSender, sync_channel};
+use std::thread::JoinHandle;
 
 use crate::{ActuatorCondition, PlantState};
 use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
@@ -169,12 +175,78 @@ impl Timeseries {
 
     /// Writes the CSV (header, then one line per row).
     pub fn write_csv<W: Write>(&self, out: W) -> csv::Result<()> {
-        let mut w = csv::Writer::from_writer(out);
-        w.write_record(header())?;
-        for row in &self.rows {
-            w.serialize(row.0.as_slice())?;
+        write_csv(out, self.rows.iter().copied())
+    }
+}
+
+/// The CSV of `rows`: the header, then one line per row.
+fn write_csv<W: Write>(out: W, rows: impl IntoIterator<Item = TimeseriesRow>) -> csv::Result<()> {
+    let mut w = csv::Writer::from_writer(out);
+    w.write_record(header())?;
+    for row in rows {
+        w.serialize(row.0.as_slice())?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// Rows handed to the [`TimeseriesWriter`]'s thread and not written yet, at most (10 s of
+/// 10 ms rows; the thread writes far faster than rows come).
+const QUEUE_ROWS: usize = 1024;
+
+/// The time series written while the run flies: rows go through a bounded queue to a thread
+/// that writes the CSV [`Timeseries::write_csv`] would (same bytes), so memory stays bounded
+/// however long the run is, and the caller's loop does no formatting or I/O. Dropped without
+/// [`TimeseriesWriter::finish`] (a run that failed), it removes the partial file.
+#[derive(Debug)]
+pub struct TimeseriesWriter {
+    tx: Option<SyncSender<TimeseriesRow>>,
+    thread: Option<JoinHandle<csv::Result<()>>>,
+    path: PathBuf,
+}
+
+impl TimeseriesWriter {
+    /// Creates (truncates) the CSV file at `path` and starts the writing thread.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let file = File::create(path)?;
+        let (tx, rx) = sync_channel::<TimeseriesRow>(QUEUE_ROWS);
+        let thread = std::thread::Builder::new()
+            .name("timeseries".to_string())
+            .spawn(move || write_csv(BufWriter::new(file), rx))?;
+        Ok(Self {
+            tx: Some(tx),
+            thread: Some(thread),
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Hands a row to the thread (waits while the queue is full). After a write error the
+    /// rows are dropped; [`TimeseriesWriter::finish`] reports the error.
+    pub fn push(&mut self, row: TimeseriesRow) {
+        if let Some(tx) = &self.tx
+            && tx.send(row).is_err()
+        {
+            self.tx = None;
         }
-        w.flush()?;
-        Ok(())
+    }
+
+    /// Writes the rows still queued, flushes and closes the file.
+    pub fn finish(mut self) -> csv::Result<()> {
+        self.tx = None;
+        match self.thread.take().map(JoinHandle::join) {
+            Some(Ok(result)) => result,
+            Some(Err(_)) => Err(std::io::Error::other("the time series thread panicked").into()),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for TimeseriesWriter {
+    fn drop(&mut self) {
+        self.tx = None;
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+            let _ = std::fs::remove_file(&self.path);
+        }
     }
 }

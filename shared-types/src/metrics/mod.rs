@@ -25,10 +25,11 @@
 //! # Layout
 //! - [`summary`]: the summary schema ([`Summary`] and its parts).
 //! - [`report`]: the multi-process run report ([`Incident`], [`Timing`]).
-//! - [`recorder`]: [`MetricsRecorder`], fed frame by frame.
+//! - [`recorder`]: [`MetricsRecorder`], fed frame by frame (its per-frame errors: `errors`).
 //! - [`digest`]: the trajectory digest ([`TrajectoryDigest`]).
 
 pub mod digest;
+mod errors;
 pub mod recorder;
 pub mod report;
 pub mod summary;

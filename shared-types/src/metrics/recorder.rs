@@ -3,6 +3,7 @@
 use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 
 use super::distance;
+use super::errors::ErrorSeries;
 use super::summary::{Detection, Effort, FaultReport, Smoothness, Tracking};
 use crate::scenario::{Fault, MetricsConfig, Scenario};
 
@@ -84,12 +85,13 @@ pub fn attribute_detections(reports: &mut [FaultReport], detections: &[Detection
     false_alarms
 }
 
-/// Accumulates the metrics frame by frame. Allocates once, in [`MetricsRecorder::new`].
+/// Accumulates the metrics frame by frame. Allocates once, in [`MetricsRecorder::new`] (or,
+/// with [`MetricsRecorder::spill_errors_to`], keeps the per-frame errors in a scratch file).
 #[derive(Debug, Clone)]
 pub struct MetricsRecorder {
     config: MetricsConfig,
     settle_frame: u64,
-    errors_m: Vec<f64>,
+    errors_m: ErrorSeries,
     sum_sq_error: f64,
     settled_frames: u64,
     max_error_m: f64,
@@ -107,7 +109,7 @@ impl MetricsRecorder {
         Self {
             config,
             settle_frame: octo_model::frame_at_or_after(config.settle_s),
-            errors_m: Vec::with_capacity(scenario.frames() as usize + 1),
+            errors_m: ErrorSeries::with_capacity(scenario.frames() as usize + 1),
             sum_sq_error: 0.0,
             settled_frames: 0,
             max_error_m: 0.0,
@@ -119,9 +121,17 @@ impl MetricsRecorder {
         }
     }
 
+    /// Bounded memory for long runs: from now on the per-frame tracking errors (which the
+    /// fault reports need at the end) go to `file`, a scratch file open for reading and
+    /// writing that nothing else uses (create it and unlink it at once), 64 kB at a time. The
+    /// metrics are the same bit for bit.
+    pub fn spill_errors_to(&mut self, file: std::fs::File) {
+        self.errors_m.spill_to(file);
+    }
+
     /// Records the next frame (frames must come in order, starting at 0).
     pub fn record(&mut self, r: &FrameRecord<'_>) {
-        let frame = self.errors_m.len() as u64;
+        let frame = self.errors_m.len();
         let e = distance(r.position_m, r.position_ref_m);
         self.errors_m.push(e);
         if frame >= self.settle_frame {
@@ -143,16 +153,16 @@ impl MetricsRecorder {
         self.last_speed = Some(*r.rotor_speed_rad_s);
     }
 
-    /// Tracking error of every frame recorded so far, m.
-    pub fn errors_m(&self) -> &[f64] {
-        &self.errors_m
+    /// Tracking error of the last frame recorded, m.
+    pub fn last_error_m(&self) -> Option<f64> {
+        self.errors_m.last()
     }
 
     /// Per-fault reports over the frames recorded so far (FDD fields left empty).
     pub fn fault_reports(&self, faults: &[Fault]) -> Vec<FaultReport> {
         let mut sorted = faults.to_vec();
         sorted.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
-        let recorded = self.errors_m.len() as u64;
+        let recorded = self.errors_m.len();
         let pre_frames = octo_model::frame_at_or_after(self.config.pre_fault_window_s);
         sorted
             .iter()
@@ -165,10 +175,8 @@ impl MetricsRecorder {
                     .min()
                     .unwrap_or(recorded)
                     .min(recorded);
-                let window = &self.errors_m[start as usize..end as usize];
-                let pre = &self.errors_m[start.saturating_sub(pre_frames) as usize..start as usize];
-                let pre_max = pre.iter().copied().fold(0.0, f64::max);
-                let max_deviation_m = window.iter().copied().fold(0.0, f64::max);
+                let pre_max = self.errors_m.max(start.saturating_sub(pre_frames), start);
+                let max_deviation_m = self.errors_m.max(start, end);
                 let band = self
                     .config
                     .recovery_band_m
@@ -178,9 +186,16 @@ impl MetricsRecorder {
                             + self.config.recovery_peak_fraction
                                 * (max_deviation_m - pre_max).max(0.0),
                     );
-                let recovery_s = match window.iter().rposition(|&e| e > band) {
+                // The last frame of the window outside the band.
+                let mut outside = None;
+                self.errors_m.for_each(start, end, |k, e| {
+                    if e > band {
+                        outside = Some(k - start);
+                    }
+                });
+                let recovery_s = match outside {
                     None => Some(0.0),
-                    Some(last) if last + 1 == window.len() => None,
+                    Some(last) if last + 1 == end - start => None,
                     Some(last) => Some((last + 1) as f64 * FRAME_PERIOD_S),
                 };
                 FaultReport {

@@ -6,6 +6,7 @@ use octo_flightlog::{Closing, FrameRecord, LogItem, RunInfo};
 use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 use octo_plant::Plant;
 use octo_plant::recorder::FlightRecorder;
+use octo_plant::timeseries::TimeseriesWriter;
 use octo_runtime::bus::{EventOutbox, Inbox, Outbox};
 use octo_runtime::clock::{monotonic_ns, sleep_until_ns};
 use octo_runtime::deadline::{attribute, delivery};
@@ -23,7 +24,7 @@ use shared_types::messages::{
 };
 use shared_types::metrics::ComputeCost;
 use shared_types::metrics::InjectionRecord;
-use shared_types::run_folder::{PlantRecord, RunFolder};
+use shared_types::run_folder::{PlantRecord, RunFolder, RunFolderError};
 use shared_types::scenario::{FailureMode, Fault};
 
 /// Lockstep: how long the plant waits for a frame's command before publishing its state again.
@@ -125,8 +126,8 @@ struct Flying {
     last_state: StateSample,
     frames: u64,
     done: bool,
-    /// Real time: (frame, stage) of every deadline miss, up to [`LEDGER_CAPACITY`].
-    ledger: Vec<(u64, Stage)>,
+    /// Real time: every deadline miss, up to [`LEDGER_CAPACITY`], to `deadline-misses.csv`.
+    ledger: MissLedger,
     /// Injections applied, up to [`MAX_INJECTIONS`].
     injected: Vec<InjectionRecord>,
     /// Events for monitors: injections applied and the scenario's faults as they begin.
@@ -136,6 +137,9 @@ struct Flying {
     log: Option<LogThread>,
     events_in: Inbox<Event>,
     telemetry_in: Inbox<shared_types::messages::Telemetry>,
+    /// `timeseries.csv`, written as the run flies (`--log summary` and `full`): the recorder
+    /// keeps no rows ([`FlightRecorder::keep_bounded`]).
+    timeseries: Option<TimeseriesWriter>,
 }
 
 /// Most injections one run takes.
@@ -317,9 +321,7 @@ impl Flying {
                     missed |= 1 << stage.code();
                     ctx.timing.attributed_misses[stage as usize] += 1;
                     let total: u64 = ctx.timing.attributed_misses.iter().sum();
-                    if self.ledger.len() < self.ledger.capacity() {
-                        self.ledger.push((k, stage));
-                    }
+                    self.ledger.push(k, stage);
                     if total <= 5 || total.is_power_of_two() {
                         tracing::warn!(
                             frame = k,
@@ -333,6 +335,11 @@ impl Flying {
         }
         self.recorder
             .record(&self.plant, &inputs.last_u, &inputs.last_e, &self.hold);
+        for row in self.recorder.take_rows() {
+            if let Some(w) = self.timeseries.as_mut() {
+                w.push(row);
+            }
+        }
         if self.log.is_some() {
             self.log_frame(ctx, inputs, cmd.as_ref(), t0, missed)?;
         }
@@ -408,20 +415,42 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let drawn = RunFolder::at(&spec.run_dir).read_flight()?;
     let scenario = &drawn.scenario;
     let plant = Plant::for_flight(&drawn).map_err(|e| ServiceError::build(Stage::Plant, e))?;
+    let folder = RunFolder::at(&spec.run_dir);
+    // Bounded memory however long the run: the time series is written as it comes, the
+    // per-frame errors the fault reports need are spilled to an unlinked scratch file.
+    let mut recorder = FlightRecorder::new(scenario);
+    recorder.keep_bounded(scratch_file(&spec.run_dir));
+    let timeseries = if spec.log.writes_timeseries() {
+        let path = folder.file(RunFolder::TIMESERIES);
+        Some(
+            TimeseriesWriter::create(&path).map_err(|source| RunFolderError::Io {
+                action: "create",
+                path,
+                source,
+            })?,
+        )
+    } else {
+        None
+    };
     let mut flight = Flying {
         hold: plant.state().rotor_speed_rad_s,
         plant,
-        recorder: FlightRecorder::new(scenario),
+        recorder,
         state_out: ctx.bus.outbox(topics::STATE)?,
         guard: Guard::default(),
         injections: Injections::of(ctx),
         published_ns: 0,
         last_state: StateSample::default(),
-        ledger: Vec::with_capacity(if spec.mode == Mode::Realtime {
-            LEDGER_CAPACITY
+        ledger: if spec.mode == Mode::Realtime {
+            let path = folder.file(RunFolder::DEADLINE_MISSES);
+            MissLedger::create(&path).map_err(|source| RunFolderError::Io {
+                action: "create",
+                path,
+                source,
+            })?
         } else {
-            0
-        }),
+            MissLedger::default()
+        },
         injected: Vec::with_capacity(MAX_INJECTIONS),
         events: EventOutbox::open(&ctx.bus)?,
         log: open_log(&spec, &drawn),
@@ -429,6 +458,7 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         telemetry_in: ctx.bus.inbox(topics::TELEMETRY)?,
         frames: scenario.frames(),
         done: false,
+        timeseries,
     };
     let mut inputs = Inputs {
         cmd: ctx.bus.inbox(topics::MOTOR_COMMAND)?,
@@ -495,12 +525,21 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
             Err(e) => tracing::error!("the flight log is incomplete: {e}"),
         }
     }
-    let folder = RunFolder::at(&spec.run_dir);
-    if spec.log.writes_timeseries() {
-        folder.write_timeseries(|out| record.timeseries.write_csv(out))?;
+    if let Some(w) = flight.timeseries.take() {
+        w.finish().map_err(|e| RunFolderError::Timeseries {
+            path: folder.file(RunFolder::TIMESERIES),
+            source: Box::new(e),
+        })?;
     }
     if spec.mode == Mode::Realtime {
-        folder.write_deadline_misses(flight.ledger.iter().copied())?;
+        let path = folder.file(RunFolder::DEADLINE_MISSES);
+        std::mem::take(&mut flight.ledger)
+            .finish()
+            .map_err(|source| RunFolderError::Io {
+                action: "write",
+                path,
+                source,
+            })?;
     }
     folder.write_plant_record(&PlantRecord {
         summary: record.summary,
@@ -596,6 +635,88 @@ fn realtime(
         flight.begin(ctx)?;
     }
     Ok(false)
+}
+
+/// Real time: `deadline-misses.csv` (a `frame,stage` row per miss, the first
+/// [`LEDGER_CAPACITY`]) written as the misses come, so that no list grows in memory. Dropped
+/// unfinished (a run that failed), it removes the partial file. The default writes nothing.
+#[derive(Default)]
+struct MissLedger {
+    out: Option<std::io::BufWriter<std::fs::File>>,
+    rows: usize,
+    path: std::path::PathBuf,
+    error: Option<std::io::Error>,
+}
+
+impl MissLedger {
+    /// Creates the file at `path` with its header.
+    fn create(path: &std::path::Path) -> std::io::Result<Self> {
+        use std::io::Write as _;
+        let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
+        out.write_all(b"frame,stage\n")?;
+        Ok(Self {
+            out: Some(out),
+            rows: 0,
+            path: path.to_path_buf(),
+            error: None,
+        })
+    }
+
+    /// Adds a miss of `stage` at frame `k` (up to [`LEDGER_CAPACITY`]).
+    fn push(&mut self, k: u64, stage: Stage) {
+        use std::io::Write as _;
+        if self.rows >= LEDGER_CAPACITY {
+            return;
+        }
+        self.rows += 1;
+        if let Some(out) = self.out.as_mut()
+            && let Err(e) = writeln!(out, "{k},{}", stage.name())
+        {
+            self.error = Some(e);
+            self.out = None;
+        }
+    }
+
+    /// Flushes and closes the file; the first write error if there was one.
+    fn finish(mut self) -> std::io::Result<()> {
+        use std::io::Write as _;
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        match self.out.take() {
+            Some(mut out) => out.flush(),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for MissLedger {
+    fn drop(&mut self) {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
+}
+
+/// A scratch file for the recorder's per-frame errors, in the run folder and unlinked at once
+/// (nothing is left of it, even after a SIGKILL); None (the errors stay in memory) when it
+/// cannot be made.
+fn scratch_file(run_dir: &std::path::Path) -> Option<std::fs::File> {
+    let path = run_dir.join(".plant-errors.scratch");
+    let made = std::fs::File::options()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .open(&path)
+        .and_then(|f| std::fs::remove_file(&path).map(|()| f));
+    match made {
+        Ok(f) => Some(f),
+        Err(e) => {
+            tracing::warn!("no scratch file for the tracking errors ({e}); keeping them in memory");
+            None
+        }
+    }
 }
 
 /// The wall clock (Unix time), ns; 0 before 1970.
