@@ -161,22 +161,37 @@ def run_processes(run_dir):
     return found
 
 
+STATUS_FIELDS = ["VmRSS", "RssAnon", "RssFile", "RssShmem"]
+
+
 def sample(pid):
-    """(VmRSS kB, RssAnon kB, open fds) of a process, or None when it is gone."""
+    """(VmRSS, RssAnon, RssFile, RssShmem in kB, open fds) of a process (VmRSS is the sum of
+    the other three), or None when it is gone."""
     try:
-        rss = anon = None
+        kb = {}
         with open(f"/proc/{pid}/status") as f:
             for line in f:
-                if line.startswith("VmRSS:"):
-                    rss = int(line.split()[1])
-                elif line.startswith("RssAnon:"):
-                    anon = int(line.split()[1])
+                key = line.split(":", 1)[0]
+                if key in STATUS_FIELDS:
+                    kb[key] = int(line.split()[1])
         fds = len(os.listdir(f"/proc/{pid}/fd"))
     except (OSError, ValueError):
         return None
-    if rss is None:
+    if "VmRSS" not in kb:
         return None
-    return rss, anon if anon is not None else 0, fds
+    return (*(kb.get(k, 0) for k in STATUS_FIELDS), fds)
+
+
+def git_commit():
+    """The checkout's commit (with `-dirty` when it has changes), or None outside git."""
+    try:
+        head = subprocess.run(["git", "-C", ROOT, "rev-parse", "HEAD"], capture_output=True,
+                              text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return (head + ("-dirty" if dirty else "")) or None
 
 
 def loadavg():
@@ -257,7 +272,7 @@ def median(xs):
 
 
 def analyse_process(rows):
-    """rows: (t_s, pid, rss_kb, anon_kb, fds) of one process, in time order. Per incarnation
+    """rows: (t_s, pid, rss, anon, file, shmem (kB), fds) of one process, in time order. Per incarnation
     (pid): RSS growth by a linear fit after the warm-up, fd counts; the process's growth is the
     duration-weighted mean over incarnations with at least 30 s of fitted samples."""
     by_pid = {}
@@ -275,12 +290,14 @@ def analyse_process(rows):
             "rss_first_kb": rs[0][2],
             "rss_last_kb": rs[-1][2],
             "rss_max_kb": max(r[2] for r in rs),
-            "fds_first": rs[0][4],
-            "fds_last": rs[-1][4],
-            "fds_max": max(r[4] for r in rs),
+            "fds_first": rs[0][6],
+            "fds_last": rs[-1][6],
+            "fds_max": max(r[6] for r in rs),
             "fitted_s": 0.0,
             "rss_growth_mb_per_h": None,
             "rss_anon_growth_mb_per_h": None,
+            "rss_file_growth_mb_per_h": None,
+            "rss_shmem_growth_mb_per_h": None,
             "fd_growth": None,
         }
         if len(fitted) >= 2:
@@ -289,25 +306,28 @@ def analyse_process(rows):
             # kB/s → MB/h (1 MB = 1000 kB, the unit of the criterion).
             inc["rss_growth_mb_per_h"] = fit_slope(ts, [r[2] for r in fitted]) * 3.6
             inc["rss_anon_growth_mb_per_h"] = fit_slope(ts, [r[3] for r in fitted]) * 3.6
+            inc["rss_file_growth_mb_per_h"] = fit_slope(ts, [r[4] for r in fitted]) * 3.6
+            inc["rss_shmem_growth_mb_per_h"] = fit_slope(ts, [r[5] for r in fitted]) * 3.6
             k = min(10, len(fitted))
-            inc["fd_growth"] = median([r[4] for r in fitted[-k:]]) - median([r[4] for r in fitted[:k]])
+            inc["fd_growth"] = median([r[6] for r in fitted[-k:]]) - median([r[6] for r in fitted[:k]])
         incarnations.append(inc)
     long_ones = [i for i in incarnations if i["fitted_s"] >= 30.0]
     summary = {"incarnations": incarnations, "samples": len(rows)}
+    kinds = ["rss", "rss_anon", "rss_file", "rss_shmem"]
     if long_ones:
         w = sum(i["fitted_s"] for i in long_ones)
-        summary["rss_growth_mb_per_h"] = sum(i["rss_growth_mb_per_h"] * i["fitted_s"] for i in long_ones) / w
-        summary["rss_anon_growth_mb_per_h"] = sum(
-            i["rss_anon_growth_mb_per_h"] * i["fitted_s"] for i in long_ones) / w
+        for k in kinds:
+            key = f"{k}_growth_mb_per_h"
+            summary[key] = sum(i[key] * i["fitted_s"] for i in long_ones) / w
         summary["fd_growth"] = max(i["fd_growth"] for i in long_ones)
         summary["fitted_s"] = round(w, 1)
     else:
-        summary["rss_growth_mb_per_h"] = None
-        summary["rss_anon_growth_mb_per_h"] = None
+        for k in kinds:
+            summary[f"{k}_growth_mb_per_h"] = None
         summary["fd_growth"] = None
         summary["fitted_s"] = 0.0
     summary["rss_max_kb"] = max((r[2] for r in rows), default=None)
-    summary["fds_max"] = max((r[4] for r in rows), default=None)
+    summary["fds_max"] = max((r[6] for r in rows), default=None)
     return summary
 
 
@@ -377,7 +397,8 @@ def soak(a):
     active = None  # (motor, clear at t)
     samples_csv = open(os.path.join(out, "samples.csv"), "w", newline="")
     w = csv.writer(samples_csv)
-    w.writerow(["t_s", "process", "pid", "rss_kb", "rss_anon_kb", "fds"])
+    w.writerow(["t_s", "process", "pid", "rss_kb", "rss_anon_kb", "rss_file_kb", "rss_shmem_kb",
+                "fds"])
     rows = {p: [] for p in PROCESSES}
     rounds = 0
     last_progress = 0.0
@@ -479,6 +500,7 @@ def soak(a):
 
     report = {
         "started_utc": started_utc,
+        "commit": git_commit(),
         "command": ["launch/soak.sh", *sys.argv[1:]],
         "octo_run": cmd,
         "scenario": os.path.abspath(a.scenario),
@@ -526,18 +548,21 @@ def fmt(x, spec):
 def render(r, out):
     lines = [
         f"soak {r['started_utc']}: {r['duration_s']:g} s real time ({r['wall_s']:g} s wall), "
-        f"method {r['method']}, log {r['log']}, seed {r['seed']}",
+        f"method {r['method']}, log {r['log']}, seed {r['seed']}, commit {r['commit']}",
         f"load average {r['load_average_start']} at the start, {r['load_average_end']} at the end",
         f"{r['sample_rounds']} sampling rounds, {r['samples']} samples; fits leave out each "
         f"incarnation's first {r['warmup_s']:g} s",
         "",
-        f"{'process':<11} {'incarn.':>7} {'RSS MB/h':>9} {'anon MB/h':>9} {'RSS max kB':>10} "
-        f"{'fd growth':>9} {'fds max':>7}",
+        "growth per hour (MB/h) of VmRSS = anonymous + file + shared memory:",
+        f"{'process':<11} {'incarn.':>7} {'RSS':>8} {'anon':>8} {'file':>8} {'shmem':>8} "
+        f"{'RSS max kB':>10} {'fd growth':>9} {'fds max':>7}",
     ]
     for p, s in r["processes"].items():
         lines.append(
-            f"{p:<11} {len(s['incarnations']):>7} {fmt(s['rss_growth_mb_per_h'], '.3f'):>9} "
-            f"{fmt(s['rss_anon_growth_mb_per_h'], '.3f'):>9} {fmt(s['rss_max_kb'], 'd'):>10} "
+            f"{p:<11} {len(s['incarnations']):>7} {fmt(s['rss_growth_mb_per_h'], '.3f'):>8} "
+            f"{fmt(s['rss_anon_growth_mb_per_h'], '.3f'):>8} "
+            f"{fmt(s['rss_file_growth_mb_per_h'], '.3f'):>8} "
+            f"{fmt(s['rss_shmem_growth_mb_per_h'], '.3f'):>8} {fmt(s['rss_max_kb'], 'd'):>10} "
             f"{fmt(s['fd_growth'], 'g'):>9} {fmt(s['fds_max'], 'd'):>7}")
     by_stage = {}
     for k in r["kills"]:
