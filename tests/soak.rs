@@ -111,7 +111,7 @@ fn a_short_soak_reports_every_process_and_leaves_nothing_behind() {
 /// anything flies.
 #[test]
 fn bad_arguments_are_refused() {
-    let xdg = runtime_dir("soakargs");
+    let xdg = runtime_dir("sa");
     for (args, says) in [
         (&[][..], "MINUTES is required"),
         (&["abc"][..], "not a number"),

@@ -179,7 +179,13 @@ mod tests {
         assert_eq!(disk.len(), n);
         assert!(disk.tail.len() < BLOCK, "only the last block is in memory");
         assert_eq!(disk.last(), mem.last());
-        for (from, to) in [(0, n), (5, BLOCK as u64 + 3), (BLOCK as u64, 2 * BLOCK as u64), (n - 3, n + 10), (7, 7)] {
+        for (from, to) in [
+            (0, n),
+            (5, BLOCK as u64 + 3),
+            (BLOCK as u64, 2 * BLOCK as u64),
+            (n - 3, n + 10),
+            (7, 7),
+        ] {
             let mut a = Vec::new();
             let mut b = Vec::new();
             mem.for_each(from, to, |k, e| a.push((k, e.to_bits())));
