@@ -96,6 +96,9 @@ def parse_args(argv):
     p.add_argument("--method", default="hybrid", help="control method (default hybrid)")
     p.add_argument("--log", default="full", choices=["none", "summary", "full"],
                    help="what the run folder gets (octo run --log; default full)")
+    p.add_argument("--sched-fifo", type=int, default=None, metavar="PRIO",
+                   help="run the stages with SCHED_FIFO at PRIO (1-99) and locked memory "
+                        "(octo run --sched-fifo; default: normal scheduling)")
     p.add_argument("--seed", type=int, default=None,
                    help="seed of the kills' and injections' draws (default: from the clock)")
     p.add_argument("--out", metavar="DIR", default=None,
@@ -110,6 +113,8 @@ def parse_args(argv):
         p.error("the soak must last at least one second")
     if not os.path.isfile(a.scenario):
         p.error(f"no scenario file {a.scenario}")
+    if a.sched_fifo is not None and not 1 <= a.sched_fifo <= 99:
+        p.error(f"--sched-fifo must be 1..=99, got {a.sched_fifo}")
     if a.seed is None:
         a.seed = int(time.time())
     if a.out is None:
@@ -365,6 +370,8 @@ def soak(a):
     cmd = [os.path.join(bins, "octo"), "run", "-s", os.path.abspath(a.scenario), "-m", a.method,
            "--mode", "realtime", "--duration-s", repr(a.duration_s), "--log", a.log, "--json",
            "--out", run_dir]
+    if a.sched_fifo is not None:
+        cmd += ["--sched-fifo", str(a.sched_fifo)]
     print(f"soak: {a.duration_s:g} s real time, {' '.join(cmd)}", flush=True)
     with open(os.path.join(out, "summary.json"), "w") as so, \
             open(os.path.join(out, "octo-run.stderr.log"), "w") as se:
@@ -506,6 +513,7 @@ def soak(a):
         "scenario": os.path.abspath(a.scenario),
         "method": a.method,
         "log": a.log,
+        "sched_fifo": a.sched_fifo,
         "duration_s": a.duration_s,
         "wall_s": round(wall_s, 1),
         "seed": a.seed,
@@ -548,7 +556,8 @@ def fmt(x, spec):
 def render(r, out):
     lines = [
         f"soak {r['started_utc']}: {r['duration_s']:g} s real time ({r['wall_s']:g} s wall), "
-        f"method {r['method']}, log {r['log']}, seed {r['seed']}, commit {r['commit']}",
+        f"method {r['method']}, log {r['log']}, seed {r['seed']}, commit {r['commit']}, "
+        f"SCHED_FIFO {r['sched_fifo'] or 'no'}",
         f"load average {r['load_average_start']} at the start, {r['load_average_end']} at the end",
         f"{r['sample_rounds']} sampling rounds, {r['samples']} samples; fits leave out each "
         f"incarnation's first {r['warmup_s']:g} s",
