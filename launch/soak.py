@@ -365,6 +365,7 @@ def soak(a):
     run_dir = os.path.join(out, "run")
     rng = random.Random(a.seed)
     started_utc = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    commit = git_commit()
     dead_before = clean_dry_run(bins) or []
     load_start = loadavg()
     cmd = [os.path.join(bins, "octo"), "run", "-s", os.path.abspath(a.scenario), "-m", a.method,
@@ -507,7 +508,7 @@ def soak(a):
 
     report = {
         "started_utc": started_utc,
-        "commit": git_commit(),
+        "commit": commit,
         "command": ["launch/soak.sh", *sys.argv[1:]],
         "octo_run": cmd,
         "scenario": os.path.abspath(a.scenario),
