@@ -18,7 +18,8 @@
 //!   gives up. A restarted service is sent the start command again. The first stage of the
 //!   chain that is behind the plant and has been silent for longer than `hang_frames` ms of
 //!   wall time the supervisor saw ([`HangWatch`]) is killed; its exit is an incident of kind
-//!   `hung`.
+//!   `hung`. Silence for want of input is nobody's hang: while a stage the silent one takes
+//!   input from ([`inputs_of`]) is down, the silent one's clock starts afresh.
 
 use std::process::ExitStatus;
 use std::time::Duration;
@@ -48,6 +49,24 @@ pub const BACKOFF_DOUBLINGS_MAX: u32 = 10;
 
 /// The stages that may hang and be restarted, in chain order (the plant is fail-stop).
 pub const RESTARTABLE: [Stage; 3] = [Stage::Controller, Stage::Fdd, Stage::Allocator];
+
+/// The restartable stages whose output `stage` waits for: the allocator joins the
+/// controller's virtual input and the FDD's estimate; the controller and the FDD take the
+/// plant's state only (the plant is fail-stop: while the run goes on, it runs).
+pub fn inputs_of(stage: Stage) -> &'static [Stage] {
+    match stage {
+        Stage::Allocator => &[Stage::Controller, Stage::Fdd],
+        Stage::Plant | Stage::Controller | Stage::Fdd => &[],
+    }
+}
+
+/// True when every stage `stage` takes input from is running (by `state_of`): only then can
+/// its silence be its own fault.
+pub fn inputs_running(stage: Stage, state_of: impl Fn(Stage) -> ServiceState) -> bool {
+    inputs_of(stage)
+        .iter()
+        .all(|s| state_of(*s) == ServiceState::Running)
+}
 
 /// What a service last reported on the status topic.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -468,8 +487,15 @@ impl Supervision {
             }
         }
         // Hangs: the earliest running stage of the chain that is behind the plant and silent
-        // for too long, one per turn.
+        // for too long, one per turn. A stage whose input comes from a stage that is down
+        // (dead, restarting, being killed) is silent for want of input: its silence starts
+        // afresh until every stage it listens to runs again.
         watch.look(now_ns, &seen.output_frames);
+        for stage in RESTARTABLE {
+            if !inputs_running(stage, |s| self.services[s as usize].state) {
+                watch.restarted(stage, now_ns);
+            }
+        }
         let limit_ns = self.config.hang_frames.saturating_mul(1_000_000);
         let hung = RESTARTABLE.into_iter().find(|s| {
             self.services[*s as usize].state == ServiceState::Running

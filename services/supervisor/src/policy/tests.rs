@@ -825,6 +825,7 @@ fn the_restart_report_records_warm_or_cold_in_the_incident() {
 // --- Hangs ---
 
 const ALL_BUT_FDD: [Stage; 3] = [Stage::Plant, Stage::Controller, Stage::Allocator];
+const ALL_BUT_ALLOCATOR: [Stage; 3] = [Stage::Plant, Stage::Controller, Stage::Fdd];
 
 fn kill_of(actions: &[Action]) -> (Stage, u64) {
     match actions {
@@ -933,9 +934,10 @@ fn a_gap_between_looks_counts_only_up_to_the_grace() {
     );
 }
 
-/// Proves only the earliest hung stage of the chain is killed per turn: with the controller,
-/// FDD and allocator all silent, the controller goes first, then the FDD, then the allocator,
-/// one turn each.
+/// Proves only the earliest hung stage of the chain is killed per turn, and never one that
+/// waits for a stage being killed: with the controller, FDD and allocator all silent, the
+/// controller goes first, then the FDD, one turn each; the allocator, whose inputs are the
+/// two being killed, is left alone.
 #[test]
 fn only_the_earliest_hung_stage_of_the_chain_is_killed_per_turn() {
     let mut b = Bench::running(config());
@@ -945,14 +947,63 @@ fn only_the_earliest_hung_stage_of_the_chain_is_killed_per_turn() {
         kills.push((t_ms, kill_of(&actions).0));
         from_ms = t_ms + 1;
     }
+    assert_eq!(kills, [(252, Stage::Controller), (253, Stage::Fdd)]);
+}
+
+/// Proves a stage silent because its input is down is not taken for hung (the soak's first
+/// crash: an allocator waiting for a restarting controller was killed): the controller dies at
+/// 10 ms and is respawned at 30 ms but reports running only at 600 ms; the allocator, silent
+/// since 1 ms, is not killed through the outage, and its silence is counted from the turn the
+/// controller was last seen down (599 ms) — killed 251 ms later when it still publishes nothing.
+#[test]
+fn a_stage_waiting_for_a_restarting_input_is_not_hung() {
+    let mut b = Bench::running(config());
+    let fdd_and_plant = [Stage::Plant, Stage::Fdd];
+    b.die(Stage::Controller, sigkill());
+    let (t_ms, _) = b.turns(10, 10, &fdd_and_plant).expect("the death");
+    assert_eq!(t_ms, 10);
+    let (t_ms, actions) = b.turns(11, 100, &fdd_and_plant).expect("no respawn");
     assert_eq!(
-        kills,
-        [
-            (252, Stage::Controller),
-            (253, Stage::Fdd),
-            (254, Stage::Allocator)
-        ]
+        (t_ms, respawns(&actions)),
+        (30, vec![(Stage::Controller, 1, 30)])
     );
+    assert!(
+        b.turns(31, 599, &fdd_and_plant).is_none(),
+        "the allocator was killed while the controller was down"
+    );
+    b.report(Stage::Controller, LifecycleState::Running);
+    let (t_ms, actions) = b.turns(600, 2000, &ALL_BUT_ALLOCATOR).expect("never hung");
+    assert_eq!(
+        t_ms,
+        599 + 251,
+        "silent 251 ms after the last turn without the controller"
+    );
+    assert_eq!(kill_of(&actions).0, Stage::Allocator);
+}
+
+/// Proves which stages wait for which: only the allocator has restartable inputs, and it
+/// may be judged only while both run.
+#[test]
+fn the_allocator_is_judged_only_while_its_inputs_run() {
+    assert_eq!(inputs_of(Stage::Allocator), [Stage::Controller, Stage::Fdd]);
+    for stage in [Stage::Plant, Stage::Controller, Stage::Fdd] {
+        assert!(inputs_of(stage).is_empty());
+        assert!(inputs_running(stage, |_| ServiceState::Dead));
+    }
+    let all_running = |_| ServiceState::Running;
+    assert!(inputs_running(Stage::Allocator, all_running));
+    for down in [
+        ServiceState::Starting,
+        ServiceState::Ready,
+        ServiceState::Hung,
+        ServiceState::Restarting { due_ns: 0 },
+    ] {
+        assert!(!inputs_running(Stage::Allocator, |s| if s == Stage::Fdd {
+            down
+        } else {
+            ServiceState::Running
+        }));
+    }
 }
 
 /// Proves a respawn starts the restarted stage's silence afresh: an FDD that died at 10 ms
