@@ -17,25 +17,9 @@ use octo_allocator::stage::AllocatorStage;
 use octo_plant::Plant;
 use octo_tests::{octo, scratch, workspace_root};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, FileFailurePersistence};
 use shared_types::scenario::{Scenario, ScenarioError};
 
-/// The test's case count: `PROPTEST_CASES` when set, else `default`.
-fn cases(default: u32) -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
-fn config(cases: u32) -> Config {
-    Config {
-        cases,
-        // Failures are reported with their minimal input; nothing is written into the tree.
-        failure_persistence: Some(Box::new(FileFailurePersistence::Off)),
-        ..Config::default()
-    }
-}
+use octo_tests::{proptest_cases as cases, proptest_config as config};
 
 /// Every shipped scenario file's text.
 fn seeds() -> &'static [String] {

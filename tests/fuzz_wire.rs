@@ -21,25 +21,11 @@ use octo_model::{FRAME_PERIOD_S, FrameGap, ROTOR_COUNT};
 use octo_plant::Plant;
 use octo_runtime::stage::{Arrival, Guard, Receiver, Skip, arrival};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, FileFailurePersistence};
 use shared_types::messages::validate::limits;
 use shared_types::messages::*;
 use shared_types::scenario::{Method, Scenario};
 
-fn cases(default: u32) -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
-fn config(cases: u32) -> Config {
-    Config {
-        cases,
-        failure_persistence: Some(Box::new(FileFailurePersistence::Off)),
-        ..Config::default()
-    }
-}
+use octo_tests::{proptest_cases as cases, proptest_config as config};
 
 /// Frames of the runs the chain flies (0.2 s): frames beyond them are easy to reach.
 const RUN_FRAMES: u64 = 200;

@@ -211,3 +211,22 @@ pub fn octo_in(xdg: &Path, args: &[&str]) -> Output {
         .output()
         .expect("octo can be started")
 }
+
+/// A property test's case count: `PROPTEST_CASES` when set (`launch/fuzz.sh` sets it for
+/// long runs), else `default`.
+pub fn proptest_cases(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// The property tests' configuration: `cases` cases; a failure is reported with its minimal
+/// input and nothing is written into the tree (no failure-persistence files).
+pub fn proptest_config(cases: u32) -> proptest::test_runner::Config {
+    proptest::test_runner::Config {
+        cases,
+        failure_persistence: Some(Box::new(proptest::test_runner::FileFailurePersistence::Off)),
+        ..proptest::test_runner::Config::default()
+    }
+}
