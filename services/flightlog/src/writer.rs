@@ -102,6 +102,11 @@ impl McapLog {
             // Level 1: the flight's noisy doubles hardly compress better at higher levels
             // (128 against 131 MB for the 400 s total-loss flight) and cost a third more time.
             .compression_level(1)
+            // Compressed on the log's own thread: the writer's default (one zstd worker
+            // thread per core, created anew for every chunk) made a real-time plant start and
+            // end threads all flight long, each inheriting its creator's scheduling and, with
+            // locked memory, holding its stack resident — the one-off RSS steps of the soak.
+            .compression_threads(0)
             .emit_message_indexes(false)
             .chunk_size(Some(CHUNK_BYTES))
             .profile("")

@@ -84,6 +84,40 @@ pub fn set_fifo_priority(priority: i32) -> std::io::Result<()> {
     }
 }
 
+/// Switches thread `tid` of this process (a kernel thread id, as `/proc/self/task` lists
+/// them) to normal scheduling (SCHED_OTHER, priority 0).
+pub fn set_normal_scheduling(tid: u32) -> std::io::Result<()> {
+    let tid = libc::pid_t::try_from(tid).map_err(std::io::Error::other)?;
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: `param` is a valid sched_param for SCHED_OTHER (priority 0); a bad tid is an
+    // error return.
+    let rc = unsafe { libc::sched_setscheduler(tid, libc::SCHED_OTHER, &param) };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+/// The scheduling policy of thread `tid` (`libc::SCHED_OTHER`, `libc::SCHED_FIFO`, …).
+pub fn scheduling_policy(tid: u32) -> std::io::Result<i32> {
+    let tid = libc::pid_t::try_from(tid).map_err(std::io::Error::other)?;
+    // SAFETY: sched_getscheduler takes a plain integer; a bad tid is an error return.
+    let rc = unsafe { libc::sched_getscheduler(tid) };
+    if rc >= 0 {
+        Ok(rc)
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+/// The kernel thread id of the calling thread (`gettid`).
+pub fn current_tid() -> u32 {
+    // SAFETY: gettid takes no arguments and always succeeds.
+    let tid = unsafe { libc::gettid() };
+    u32::try_from(tid).unwrap_or(0)
+}
+
 /// Asks the kernel to send SIGTERM to this process when the thread that spawned it (the
 /// supervisor's main thread) dies (`prctl(PR_SET_PDEATHSIG, SIGTERM)`). Covers only a parent
 /// that dies after this call: compare [`std::os::unix::process::parent_id`] with the expected

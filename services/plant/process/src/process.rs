@@ -462,6 +462,12 @@ pub fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
         done: false,
         timeseries,
     };
+    // The writers' threads run at normal priority: SCHED_FIFO is the loop's alone.
+    if spec.sched_fifo_priority.is_some() {
+        for r in octo_runtime::realtime::demote_other_threads() {
+            tracing::warn!("real-time setup: {r}");
+        }
+    }
     let mut inputs = Inputs {
         cmd: ctx.bus.inbox(topics::MOTOR_COMMAND)?,
         u: ctx.bus.inbox(topics::VIRTUAL_INPUT)?,
