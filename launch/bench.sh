@@ -1,16 +1,35 @@
 #!/usr/bin/env bash
 # Real-time benchmark: a real-time run of the total-loss scenario (method hybrid) with
 # cyclictest (Debian's rt-tests) measuring the same machine at the same time, at the same
-# 1 ms interval and the same (normal) scheduling policy. Prints the plant's tick lateness next
-# to cyclictest's wake-up latency (and their ratio), the end-to-end state→command latency, and
-# the CPU use of each service. OCTO_README=docs/runtime.md also rewrites its block there
-# ("Jitter against cyclictest").
+# 1 ms interval and the same scheduling: SCHED_FIFO 80 with locked memory (octo run's real-time
+# default; cyclictest -p80 -m), or both at normal priority with --sched-other. Prints the
+# plant's wake-up lateness next to cyclictest's (and their ratio), the end-to-end
+# state→command latency, and the CPU use of each service. OCTO_README=docs/runtime.md also
+# rewrites its block there ("Jitter against cyclictest").
 #
-#   launch/bench.sh [SECONDS]      # default 60
+#   launch/bench.sh [SECONDS] [--sched-other]     # default 60 s, SCHED_FIFO 80
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-duration="${1:-60}"
+duration=60
+sched=fifo
+for a in "$@"; do
+  case "$a" in
+    --sched-other) sched=other ;;
+    -h|--help) sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *[!0-9]*|"") echo "launch/bench.sh: SECONDS must be a whole number, got '$a' (see --help)" >&2; exit 2 ;;
+    *) duration="$a" ;;
+  esac
+done
+if [ "$sched" = fifo ]; then
+  ct_sched=(-p80 -m)
+  run_sched=(--sched-fifo 80)
+  sched_text="both at SCHED_FIFO 80 with locked memory (cyclictest -p80 -m; octo run's real-time default, the stages 79, 78, 77)"
+else
+  ct_sched=()
+  run_sched=(--sched-other)
+  sched_text="both at normal scheduling priority"
+fi
 if ! command -v cyclictest >/dev/null; then
   echo "cyclictest not found: installing Debian's rt-tests" >&2
   apt-get install -y -q rt-tests >/dev/null 2>&1 || { apt-get update -q >/dev/null && apt-get install -y -q rt-tests >/dev/null; }
@@ -18,10 +37,10 @@ fi
 cargo build --release --quiet --bins
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
-cyclictest -q -t1 -i1000 -D"${duration}" -h200000 --histfile="$work/cyclictest.hist" > "$work/cyclictest.txt" 2>&1 &
+cyclictest -q -t1 -i1000 "${ct_sched[@]}" -D"${duration}" -h200000 --histfile="$work/cyclictest.hist" > "$work/cyclictest.txt" 2>&1 &
 ct=$!
 "$root/target/release/octo" run -s "$root/launch/scenarios/total-loss.toml" -m hybrid --mode realtime \
-  --duration-s "$duration" --json --out "$work/run" > "$work/summary.json" 2>/dev/null &
+  --duration-s "$duration" "${run_sched[@]}" --json --out "$work/run" > "$work/summary.json" 2>/dev/null &
 run=$!
 # CPU of each service: cumulative utime+stime ticks, sampled until the run ends.
 : > "$work/cpu.txt"
@@ -36,9 +55,10 @@ while kill -0 "$run" 2>/dev/null; do
 done
 wait "$run"
 wait "$ct" || true
-python3 - "$work" "$duration" "$(getconf CLK_TCK)" <<'PY' | tee "$work/block.md"
+python3 - "$work" "$duration" "$(getconf CLK_TCK)" "$sched_text" "$*" <<'PY' | tee "$work/block.md"
 import json, sys
 work, duration, hz = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+sched_text, args = sys.argv[4], sys.argv[5]
 s = json.load(open(f"{work}/summary.json"))
 t = s["timing"]
 # cyclictest histogram: "<latency µs> <count>" lines, comments start with #.
@@ -64,7 +84,12 @@ for line in open(f"{work}/cyclictest.hist"):
         overflow = int(line.split(":")[1].split()[0])
 lat = t["wakeup_lateness_us"]
 rows = [("p50", lat["p50_us"], pct(0.5)), ("p99", lat["p99_us"], pct(0.99)), ("p99.9", lat["p999_us"], pct(0.999)), ("max", lat["max_us"], float(ct_max))]
-print(f"Measured with `OCTO_README=docs/runtime.md launch/bench.sh {duration:.0f}` ({duration:.0f} s real-time total-loss run, method hybrid, cyclictest -t1 -i1000 at the same time, both at normal scheduling priority, this 2-core VM):")
+print(f"Measured with `OCTO_README=docs/runtime.md launch/bench.sh {args}` ({duration:.0f} s real-time total-loss run, method hybrid, cyclictest -t1 -i1000 at the same time, {sched_text}, this 2-core VM):")
+sc = t.get("scheduling")
+if sc:
+    print()
+    got = ", ".join(f"{k} {v['policy']} {v['priority']}" + (" locked" if v["memory_locked"] else "") for k, v in sc["stages"].items())
+    print(f"Scheduling the services got (summary `timing.scheduling`): {got}.")
 print()
 print("| wake-up lateness | plant (µs) | cyclictest (µs) | ratio |")
 print("|---|---|---|---|")

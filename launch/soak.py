@@ -97,8 +97,11 @@ def parse_args(argv):
     p.add_argument("--log", default="full", choices=["none", "summary", "full"],
                    help="what the run folder gets (octo run --log; default full)")
     p.add_argument("--sched-fifo", type=int, default=None, metavar="PRIO",
-                   help="run the stages with SCHED_FIFO at PRIO (1-99) and locked memory "
-                        "(octo run --sched-fifo; default: normal scheduling)")
+                   help="the plant's SCHED_FIFO priority (1-99; the stages one less each), "
+                        "with locked memory (octo run --sched-fifo; default: octo run's "
+                        "real-time default, 80)")
+    p.add_argument("--sched-other", action="store_true",
+                   help="run at normal priority, memory not locked (octo run --sched-other)")
     p.add_argument("--seed", type=int, default=None,
                    help="seed of the kills' and injections' draws (default: from the clock)")
     p.add_argument("--out", metavar="DIR", default=None,
@@ -115,6 +118,8 @@ def parse_args(argv):
         p.error(f"no scenario file {a.scenario}")
     if a.sched_fifo is not None and not 1 <= a.sched_fifo <= 99:
         p.error(f"--sched-fifo must be 1..=99, got {a.sched_fifo}")
+    if a.sched_fifo is not None and a.sched_other:
+        p.error("--sched-fifo and --sched-other exclude each other")
     if a.seed is None:
         a.seed = int(time.time())
     if a.out is None:
@@ -373,6 +378,8 @@ def soak(a):
            "--out", run_dir]
     if a.sched_fifo is not None:
         cmd += ["--sched-fifo", str(a.sched_fifo)]
+    if a.sched_other:
+        cmd += ["--sched-other"]
     print(f"soak: {a.duration_s:g} s real time, {' '.join(cmd)}", flush=True)
     with open(os.path.join(out, "summary.json"), "w") as so, \
             open(os.path.join(out, "octo-run.stderr.log"), "w") as se:
@@ -515,6 +522,8 @@ def soak(a):
         "method": a.method,
         "log": a.log,
         "sched_fifo": a.sched_fifo,
+        "sched_other": a.sched_other,
+        "scheduling": ((summary or {}).get("timing") or {}).get("scheduling"),
         "duration_s": a.duration_s,
         "wall_s": round(wall_s, 1),
         "seed": a.seed,
@@ -554,11 +563,22 @@ def fmt(x, spec):
     return "n/a" if x is None else format(x, spec)
 
 
+def describe_scheduling(r):
+    """What the services got (the summary's timing.scheduling), else what was asked."""
+    sc = r.get("scheduling")
+    if sc:
+        return ", ".join(f"{k} {v['policy']} {v['priority']}" + (" locked" if v["memory_locked"] else "")
+                         for k, v in sc["stages"].items())
+    if r.get("sched_other"):
+        return "normal (asked)"
+    return f"SCHED_FIFO {r['sched_fifo'] or 80} (asked; not reported)"
+
+
 def render(r, out):
     lines = [
         f"soak {r['started_utc']}: {r['duration_s']:g} s real time ({r['wall_s']:g} s wall), "
         f"method {r['method']}, log {r['log']}, seed {r['seed']}, commit {r['commit']}, "
-        f"SCHED_FIFO {r['sched_fifo'] or 'no'}",
+        f"scheduling {describe_scheduling(r)}",
         f"load average {r['load_average_start']} at the start, {r['load_average_end']} at the end",
         f"{r['sample_rounds']} sampling rounds, {r['samples']} samples; fits leave out each "
         f"incarnation's first {r['warmup_s']:g} s",

@@ -390,6 +390,79 @@ fn a_nan_sample_is_refused_counted_and_stopped() {
     );
 }
 
+/// Proves real time asks for SCHED_FIFO by default and the summary's `timing.scheduling`
+/// says what each stage got, as the kernel reports it: where the system allows it (root or
+/// CAP_SYS_NICE, as in CI), the plant at 80 and the controller, FDD and allocator at 79, 78
+/// and 77, all with locked memory; where it refuses, normal scheduling and a warning on
+/// stderr naming the refusal. `--sched-other` asks for nothing and gets normal scheduling;
+/// lockstep asks for nothing by default.
+#[test]
+fn real_time_asks_for_priority_by_default_and_the_summary_says_what_it_got() {
+    let _serial = one_run_at_a_time();
+    let dir = scratch("scheduling");
+    let fault_free = scenario("fault-free");
+    let fault_free = fault_free.to_str().unwrap();
+    let fly = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let mut args = vec![
+            "run",
+            "-s",
+            fault_free,
+            "--duration-s",
+            "1",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let run = octo(&args);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let summary: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+        (
+            summary["timing"]["scheduling"].clone(),
+            String::from_utf8_lossy(&run.stderr).to_string(),
+        )
+    };
+    let stages = ["plant", "controller", "fdd", "allocator"];
+    let (s, stderr) = fly("default", &["--mode", "realtime"]);
+    assert_eq!(s["requested_fifo_priority"], 80, "{s}");
+    if s["stages"]["plant"]["policy"] == "SCHED_FIFO" {
+        for (stage, priority) in stages.iter().zip([80, 79, 78, 77]) {
+            let got = &s["stages"][stage];
+            assert_eq!(got["policy"], "SCHED_FIFO", "{stage}: {s}");
+            assert_eq!(got["priority"], priority, "{stage}: {s}");
+            assert_eq!(got["memory_locked"], true, "{stage}: {s}");
+        }
+    } else {
+        assert!(
+            stderr.contains("SCHED_FIFO and locked memory were asked but not granted"),
+            "{stderr}"
+        );
+    }
+    let (s, _) = fly("other", &["--mode", "realtime", "--sched-other"]);
+    assert_eq!(s["requested_fifo_priority"], serde_json::Value::Null, "{s}");
+    for stage in stages {
+        assert_eq!(s["stages"][stage]["policy"], "SCHED_OTHER", "{stage}: {s}");
+        assert_eq!(s["stages"][stage]["memory_locked"], false, "{stage}: {s}");
+    }
+    let (s, _) = fly("lockstep", &[]);
+    assert_eq!(s["requested_fifo_priority"], serde_json::Value::Null, "{s}");
+    assert_eq!(s["stages"]["plant"]["policy"], "SCHED_OTHER", "{s}");
+    let out = octo(&[
+        "run",
+        "-s",
+        fault_free,
+        "--sched-other",
+        "--sched-fifo",
+        "50",
+    ]);
+    assert_eq!(out.status.code(), Some(2), "the two options conflict");
+}
+
 /// Proves `octo run` refuses bad input before starting anything.
 #[test]
 fn octo_run_refuses_bad_input() {

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use octo_runtime::realtime::DEFAULT_FIFO_PRIORITY;
 use octo_runtime::spec::{Mode, Wait};
 use octo_supervisor::{RunRequest, SupervisorError};
 
@@ -20,13 +21,30 @@ pub struct RunArgs {
     /// How the stages wait for their inputs (default: spin in lockstep, block in real time).
     #[arg(long, value_enum)]
     pub wait: Option<Wait>,
-    /// Ask for SCHED_FIFO at this priority (1-99) and locked memory; refused requests are
-    /// reported and the run goes on with normal scheduling.
+    /// The plant's SCHED_FIFO priority (1-99), with locked memory; the controller, FDD and
+    /// allocator get one less each, in that order. Real time asks for it by default (80);
+    /// lockstep only when given. What the system refuses is reported (stderr, the summary's
+    /// `timing.scheduling`) and the run goes on with normal scheduling.
     #[arg(long, value_name = "PRIO")]
     pub sched_fifo: Option<i32>,
+    /// Normal scheduling (SCHED_OTHER), memory not locked: real time without asking for
+    /// priority (e.g. on a shared machine).
+    #[arg(long, conflicts_with = "sched_fifo")]
+    pub sched_other: bool,
     /// Folder of the service binaries (default: next to this executable).
     #[arg(long, value_name = "DIR")]
     pub bin_dir: Option<PathBuf>,
+}
+
+/// The plant's SCHED_FIFO priority a run asks for: `--sched-fifo` when given; in real time
+/// [`DEFAULT_FIFO_PRIORITY`] unless `--sched-other`; in lockstep none (its stages spin, and
+/// spinning at real-time priority would starve the machine).
+pub fn fifo_priority(mode: Mode, sched_fifo: Option<i32>, sched_other: bool) -> Option<i32> {
+    match (sched_fifo, sched_other, mode) {
+        (Some(p), _, _) => Some(p),
+        (None, true, _) | (None, false, Mode::Lockstep) => None,
+        (None, false, Mode::Realtime) => Some(DEFAULT_FIFO_PRIORITY),
+    }
 }
 
 /// Runs the scenario through [`octo_supervisor::run`] until it ends or SIGINT/SIGTERM stops
@@ -48,7 +66,7 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
         mode,
         bin_dir: args.bin_dir,
         wait: args.wait,
-        sched_fifo_priority: args.sched_fifo,
+        sched_fifo_priority: fifo_priority(mode, args.sched_fifo, args.sched_other),
         log: args.common.log,
     };
     let interrupt = interrupt_flag();
@@ -63,6 +81,17 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
     if !outcome.leftovers.is_empty() {
         tracing::warn!(leftovers = ?outcome.leftovers, "files of the run's namespace were left behind");
     }
+    // What the services ran with, on stderr whatever stdout carries (a refusal was warned
+    // about when the run started).
+    if let Some(sc) = outcome
+        .summary
+        .timing
+        .as_ref()
+        .and_then(|t| t.scheduling.as_ref())
+        .filter(|sc| sc.requested_fifo_priority.is_some())
+    {
+        eprintln!("scheduling: {}", sc.describe());
+    }
     if args.common.json {
         let json = serde_json::to_string_pretty(&outcome.summary)
             .or_failure("cannot render the summary as JSON")?;
@@ -72,4 +101,20 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
         println!("run folder {}", outcome.run_dir.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Proves the defaults: real time asks for SCHED_FIFO 80, lockstep for nothing,
+    /// `--sched-other` opts out, `--sched-fifo` wins in both modes.
+    #[test]
+    fn real_time_asks_for_priority_by_default_and_lockstep_does_not() {
+        assert_eq!(fifo_priority(Mode::Realtime, None, false), Some(80));
+        assert_eq!(fifo_priority(Mode::Realtime, None, true), None);
+        assert_eq!(fifo_priority(Mode::Realtime, Some(50), false), Some(50));
+        assert_eq!(fifo_priority(Mode::Lockstep, None, false), None);
+        assert_eq!(fifo_priority(Mode::Lockstep, Some(30), false), Some(30));
+    }
 }

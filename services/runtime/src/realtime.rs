@@ -1,7 +1,72 @@
 //! Real-time setup, attempted when asked: SCHED_FIFO, mlockall, CPU affinity. Each step that
 //! the system refuses is reported as a warning and skipped; the service runs on.
 
+use shared_types::messages::Stage;
+use shared_types::metrics::StageScheduling;
+
 use crate::sys;
+
+/// The plant's SCHED_FIFO priority in real time when none is asked for (`octo run --mode
+/// realtime`): high, as flight stacks run their rate loops, below the kernel's own
+/// threads at 99 and leaving room above for a user's own (cyclictest is run at the same).
+pub const DEFAULT_FIFO_PRIORITY: i32 = 80;
+
+/// The SCHED_FIFO priority of `stage` when the plant gets `plant_priority`: one step lower
+/// along the chain (plant, controller, FDD, allocator), never below 1. The plant's tick is
+/// the clock every deadline is measured against, so it preempts the stages; each stage
+/// preempts the ones after it, which wait for its output anyway.
+pub fn stage_priority(plant_priority: i32, stage: Stage) -> i32 {
+    let step = match stage {
+        Stage::Plant => 0,
+        Stage::Controller => 1,
+        Stage::Fdd => 2,
+        Stage::Allocator => 3,
+    };
+    (plant_priority.clamp(1, 99) - step).max(1)
+}
+
+/// The name of scheduling policy `policy` (`libc::SCHED_*`).
+pub fn policy_name(policy: i32) -> &'static str {
+    match policy {
+        libc::SCHED_OTHER => "SCHED_OTHER",
+        libc::SCHED_FIFO => "SCHED_FIFO",
+        libc::SCHED_RR => "SCHED_RR",
+        libc::SCHED_BATCH => "SCHED_BATCH",
+        libc::SCHED_IDLE => "SCHED_IDLE",
+        _ => "unknown",
+    }
+}
+
+/// True when `/proc/<pid>/status` text says memory is locked (`VmLck` above 0 kB).
+pub fn memory_locked_in(status: &str) -> bool {
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmLck:"))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|kb| kb.parse::<u64>().ok())
+        .is_some_and(|kb| kb > 0)
+}
+
+/// What process `pid`'s main thread is scheduled with, as the kernel says; `unknown` with
+/// priority 0 when the process is gone (or `pid` is 0: no process).
+pub fn observe(pid: u32) -> StageScheduling {
+    if pid == 0 {
+        return StageScheduling {
+            policy: "unknown".to_string(),
+            priority: 0,
+            memory_locked: false,
+        };
+    }
+    let policy = sys::scheduling_policy(pid)
+        .map(policy_name)
+        .unwrap_or("unknown");
+    StageScheduling {
+        policy: policy.to_string(),
+        priority: sys::scheduling_priority(pid).unwrap_or(0),
+        memory_locked: std::fs::read_to_string(format!("/proc/{pid}/status"))
+            .is_ok_and(|s| memory_locked_in(&s)),
+    }
+}
 
 /// What was asked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -74,6 +139,34 @@ pub fn die_with_parent() -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Proves the chain's priorities: the plant highest, one lower per stage, clamped.
+    #[test]
+    fn priorities_fall_along_the_chain_and_stay_in_range() {
+        let at = |p| Stage::ALL.map(|s| stage_priority(p, s));
+        assert_eq!(at(80), [80, 79, 78, 77]);
+        assert_eq!(at(2), [2, 1, 1, 1]);
+        assert_eq!(at(150), [99, 98, 97, 96]);
+        assert_eq!(at(-5), [1, 1, 1, 1]);
+    }
+
+    /// Proves the memory-lock reading of `/proc/<pid>/status` and of this very process.
+    #[test]
+    fn locked_memory_is_read_from_vmlck() {
+        assert!(memory_locked_in("Name:\tx\nVmLck:\t   81234 kB\n"));
+        assert!(!memory_locked_in("VmLck:\t       0 kB\n"));
+        assert!(!memory_locked_in("Name:\tx\n"));
+        let me = observe(std::process::id());
+        assert_ne!(me.policy, "unknown");
+        assert_eq!(observe(u32::MAX).policy, "unknown");
+        assert_eq!(
+            observe(0).policy,
+            "unknown",
+            "0 is no process, not this one"
+        );
+        assert_eq!(policy_name(libc::SCHED_FIFO), "SCHED_FIFO");
+        assert_eq!(policy_name(12345), "unknown");
+    }
 
     #[test]
     fn an_empty_request_changes_nothing_and_reports_nothing() {

@@ -175,15 +175,15 @@ impl ServiceContext {
             let _ = signal_hook::flag::register(sig, Arc::clone(&signalled));
         }
         let refused = apply(&RealtimeRequest {
-            fifo_priority: spec.sched_fifo_priority,
+            fifo_priority: spec
+                .sched_fifo_priority
+                .map(|p| crate::realtime::stage_priority(p, stage)),
             lock_memory: spec.sched_fifo_priority.is_some(),
             cpu: None,
         });
+        // At info: the supervisor warns once for the run, with what every service got.
         for r in refused {
-            tracing::warn!(
-                service = stage.binary(),
-                "real-time setup: {r}; running with normal scheduling"
-            );
+            tracing::info!(service = stage.binary(), "real-time setup: {r}");
         }
         let bus = Bus::join(&spec.namespace, stage.binary())?;
         let status = bus.outbox(topics::STATUS)?;

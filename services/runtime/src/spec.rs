@@ -196,7 +196,8 @@ pub struct RunSpec {
     pub brief: StageBrief,
     pub mode: Mode,
     pub wait: WaitStrategy,
-    /// SCHED_FIFO priority to request (None: normal scheduling).
+    /// The plant's SCHED_FIFO priority to request, with locked memory; each stage asks
+    /// [`crate::realtime::stage_priority`] of it (None: normal scheduling).
     pub sched_fifo_priority: Option<i32>,
     /// Process id of the supervisor, the services' parent: a service whose parent is not
     /// (or no longer) this process stops (see [`crate::service`]).

@@ -111,6 +111,19 @@ pub fn scheduling_policy(tid: u32) -> std::io::Result<i32> {
     }
 }
 
+/// The real-time priority of thread or process `tid` (0 under normal scheduling).
+pub fn scheduling_priority(tid: u32) -> std::io::Result<i32> {
+    let tid = libc::pid_t::try_from(tid).map_err(std::io::Error::other)?;
+    let mut param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: `param` is a valid, writable sched_param; a bad tid is an error return.
+    let rc = unsafe { libc::sched_getparam(tid, &mut param) };
+    if rc == 0 {
+        Ok(param.sched_priority)
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
 /// The kernel thread id of the calling thread (`gettid`).
 pub fn current_tid() -> u32 {
     // SAFETY: gettid takes no arguments and always succeeds.

@@ -7,7 +7,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use octo_runtime::realtime;
 use shared_types::messages::Stage;
+use shared_types::metrics::Scheduling;
 
 use crate::error::SupervisorError;
 use crate::policy::Exit;
@@ -89,6 +91,18 @@ impl Children {
             .find(|s| s.stage == stage)
             .and_then(|s| s.child.as_ref())
             .map_or(0, Child::id)
+    }
+
+    /// What the current processes are scheduled with, read from the kernel;
+    /// `requested_fifo_priority` is the plant's priority the run asked for.
+    pub(crate) fn scheduling(&self, requested_fifo_priority: Option<i32>) -> Scheduling {
+        Scheduling {
+            requested_fifo_priority,
+            stages: Stage::ALL
+                .into_iter()
+                .map(|s| (s.name().to_string(), realtime::observe(self.pid(s))))
+                .collect(),
+        }
     }
 
     /// The first child that has exited, with its status. The child stays until

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use octo_runtime::spec::{Mode, RunSpec};
 use shared_types::messages::{Stage, Telemetry};
-use shared_types::metrics::{Detection, Incident, StageTiming, Summary, Timing};
+use shared_types::metrics::{Detection, Incident, Scheduling, StageTiming, Summary, Timing};
 use shared_types::run_folder::{FailureReport, RunFolder};
 
 use crate::children::Children;
@@ -31,6 +31,7 @@ pub(crate) fn complete(
     spec: &RunSpec,
     link: &Link,
     children: &Children,
+    scheduling: Option<Scheduling>,
     incidents: Vec<Incident>,
 ) -> Result<(Summary, Vec<Detection>), SupervisorError> {
     let folder = RunFolder::at(&spec.run_dir);
@@ -38,7 +39,9 @@ pub(crate) fn complete(
         .read_plant_record()
         .map_err(SupervisorError::Record)?;
     let mut summary = record.summary;
-    summary.timing = Some(timing(spec, link, children, record.wall_s, summary.steps));
+    let mut timing = timing(spec, link, children, record.wall_s, summary.steps);
+    timing.scheduling = scheduling;
+    summary.timing = Some(timing);
     summary.incidents = incidents;
     let _ = std::fs::remove_file(folder.file(RunFolder::PLANT_RECORD));
     folder
@@ -101,5 +104,6 @@ fn timing(spec: &RunSpec, link: &Link, children: &Children, wall_s: f64, steps: 
         commands_held: plant.deadline_misses,
         rejected_samples: rejected,
         stages,
+        scheduling: None,
     }
 }

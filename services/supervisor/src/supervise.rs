@@ -12,7 +12,7 @@ use octo_runtime::bus::{Bus, reap_dead_nodes};
 use octo_runtime::clock::monotonic_ns;
 use octo_runtime::spec::RunSpec;
 use shared_types::messages::{ControlCommand, Stage};
-use shared_types::metrics::{Detection, Incident, Summary};
+use shared_types::metrics::{Detection, Incident, Scheduling, Summary};
 
 use crate::children::Children;
 use crate::discovery::LiveRun;
@@ -45,6 +45,7 @@ pub(crate) fn supervise(
         spec,
         link: Link::open(&bus)?,
         children: Children::start_all(binaries, &spec.run_dir)?,
+        scheduling: None,
     };
     tracing::info!(run = %spec.run_id, "spawned the four services");
     let mut policy = Supervision::new(spec.brief.supervision, monotonic_ns());
@@ -74,6 +75,8 @@ struct Io<'a> {
     children: Children,
     link: Link,
     spec: &'a RunSpec,
+    /// What the services got, read when the run started.
+    scheduling: Option<Scheduling>,
 }
 
 impl Io<'_> {
@@ -84,6 +87,20 @@ impl Io<'_> {
                 self.link.command(ControlCommand::Start, start_ns)?;
                 if first {
                     tracing::info!(mode = self.spec.mode.name(), "started the run");
+                    // All four are ready: their real-time setup is done.
+                    let scheduling = self.children.scheduling(self.spec.sched_fifo_priority);
+                    if scheduling.got_what_was_asked() {
+                        tracing::info!("scheduling: {}", scheduling.describe());
+                    } else {
+                        tracing::warn!(
+                            "SCHED_FIFO and locked memory were asked but not granted to \
+                             every service (root, or CAP_SYS_NICE and CAP_IPC_LOCK, or rtprio \
+                             and memlock limits are needed; the services' logs say why; \
+                             --sched-other asks for nothing); running with: {}",
+                            scheduling.describe()
+                        );
+                    }
+                    self.scheduling = Some(scheduling);
                 }
             }
             Action::Incident {
@@ -160,6 +177,12 @@ impl Io<'_> {
             summary::write_failure(self.spec, &e, &incidents);
             return Err(e);
         }
-        summary::complete(self.spec, &self.link, &self.children, incidents)
+        summary::complete(
+            self.spec,
+            &self.link,
+            &self.children,
+            self.scheduling,
+            incidents,
+        )
     }
 }

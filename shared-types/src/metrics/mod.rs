@@ -36,7 +36,9 @@ pub mod summary;
 
 pub use digest::TrajectoryDigest;
 pub use recorder::{FrameRecord, MetricsRecorder, attribute_detections};
-pub use report::{Incident, IncidentAction, IncidentKind, StageTiming, Timing};
+pub use report::{
+    Incident, IncidentAction, IncidentKind, Scheduling, StageScheduling, StageTiming, Timing,
+};
 pub use summary::{
     ComputeCost, Detection, Effort, FINAL_STATE_FIELDS, FaultReport, InjectionRecord, Smoothness,
     Summary, Tracking, WorldSummary,

@@ -106,4 +106,58 @@ pub struct Timing {
     pub rejected_samples: u64,
     /// Per stage: `plant`, `controller`, `fdd`, `allocator`.
     pub stages: std::collections::BTreeMap<String, StageTiming>,
+    /// How the services were scheduled: what was asked and what each got (read from the
+    /// kernel when the run started). Absent in runs made before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scheduling: Option<Scheduling>,
+}
+
+/// What scheduling a multi-process run asked for and what its services got.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Scheduling {
+    /// The plant's SCHED_FIFO priority asked for (the other stages get lower ones, in the
+    /// chain's order); None: normal scheduling asked (lockstep, or `--sched-other`).
+    pub requested_fifo_priority: Option<i32>,
+    /// Per stage (`plant`, `controller`, `fdd`, `allocator`): what it runs with.
+    pub stages: std::collections::BTreeMap<String, StageScheduling>,
+}
+
+/// The scheduling one service runs with, as the kernel reports it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StageScheduling {
+    /// `SCHED_FIFO`, `SCHED_RR`, `SCHED_OTHER`, `SCHED_BATCH`, `SCHED_IDLE`, or `unknown`
+    /// (the process was gone or the kernel would not say).
+    pub policy: String,
+    /// Its real-time priority (0 under normal scheduling).
+    pub priority: i32,
+    /// True when its memory is locked (mlockall: no page faults in the loop).
+    pub memory_locked: bool,
+}
+
+impl Scheduling {
+    /// True when normal scheduling was asked, or every stage got SCHED_FIFO and locked memory.
+    pub fn got_what_was_asked(&self) -> bool {
+        self.requested_fifo_priority.is_none()
+            || self
+                .stages
+                .values()
+                .all(|s| s.policy == "SCHED_FIFO" && s.memory_locked)
+    }
+
+    /// One line: `plant SCHED_FIFO 80 locked, controller SCHED_FIFO 79 locked, …`.
+    pub fn describe(&self) -> String {
+        self.stages
+            .iter()
+            .map(|(name, s)| {
+                let prio = if s.policy == "SCHED_FIFO" || s.policy == "SCHED_RR" {
+                    format!(" {}", s.priority)
+                } else {
+                    String::new()
+                };
+                let locked = if s.memory_locked { " locked" } else { "" };
+                format!("{name} {}{prio}{locked}", s.policy)
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
 }
