@@ -112,9 +112,17 @@ for svc in ["octo-plant", "octo-controller", "octo-fdd", "octo-allocator"]:
 PY
 if [ -n "${OCTO_README:-}" ]; then
   readme="$root/$OCTO_README"
-  awk -v blockfile="$work/block.md" '
-    /<!-- bench realtime: begin -->/ { print; while ((getline line < blockfile) > 0) print line; skip = 1; next }
-    /<!-- bench realtime: end -->/ { skip = 0 }
+  # Its own block for each scheduling: "bench realtime" (SCHED_FIFO), "bench realtime
+  # sched-other" (normal priority).
+  marker="bench realtime"
+  [ "$sched" = other ] && marker="bench realtime sched-other"
+  if ! grep -qF "<!-- $marker: begin -->" "$readme"; then
+    echo "launch/bench.sh: $readme has no <!-- $marker: begin --> block; nothing rewritten" >&2
+    exit 1
+  fi
+  awk -v blockfile="$work/block.md" -v begin="<!-- $marker: begin -->" -v end="<!-- $marker: end -->" '
+    $0 == begin { print; while ((getline line < blockfile) > 0) print line; skip = 1; next }
+    $0 == end { skip = 0 }
     !skip { print }
   ' "$readme" > "$work/readme" && cp "$work/readme" "$readme"
   echo "updated $readme" >&2

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use octo_runtime::realtime::DEFAULT_FIFO_PRIORITY;
-use octo_runtime::spec::{Mode, Wait};
+use octo_runtime::spec::{Mode, Wait, WaitStrategy};
 use octo_supervisor::{RunRequest, SupervisorError};
 
 use crate::output;
@@ -22,8 +22,8 @@ pub struct RunArgs {
     #[arg(long, value_enum)]
     pub wait: Option<Wait>,
     /// The plant's SCHED_FIFO priority (1-99), with locked memory; the controller, FDD and
-    /// allocator get one less each, in that order. Real time asks for it by default (80);
-    /// lockstep only when given. What the system refuses is reported (stderr, the summary's
+    /// allocator get one less each, in that order. Real time asks for it by default (80;
+    /// not with `--wait spin`); lockstep only when given. What the system refuses is reported (stderr, the summary's
     /// `timing.scheduling`) and the run goes on with normal scheduling.
     #[arg(long, value_name = "PRIO")]
     pub sched_fifo: Option<i32>,
@@ -37,13 +37,19 @@ pub struct RunArgs {
 }
 
 /// The plant's SCHED_FIFO priority a run asks for: `--sched-fifo` when given; in real time
-/// [`DEFAULT_FIFO_PRIORITY`] unless `--sched-other`; in lockstep none (its stages spin, and
-/// spinning at real-time priority would starve the machine).
-pub fn fifo_priority(mode: Mode, sched_fifo: Option<i32>, sched_other: bool) -> Option<i32> {
-    match (sched_fifo, sched_other, mode) {
-        (Some(p), _, _) => Some(p),
-        (None, true, _) | (None, false, Mode::Lockstep) => None,
-        (None, false, Mode::Realtime) => Some(DEFAULT_FIFO_PRIORITY),
+/// with blocking waits (its default) [`DEFAULT_FIFO_PRIORITY`] unless `--sched-other`;
+/// otherwise none: spinning stages (lockstep's default, or `--wait spin`) at real-time
+/// priority would starve the machine.
+pub fn fifo_priority(
+    mode: Mode,
+    wait: Option<Wait>,
+    sched_fifo: Option<i32>,
+    sched_other: bool,
+) -> Option<i32> {
+    let blocks = matches!(WaitStrategy::resolve(wait, mode), WaitStrategy::Block);
+    match sched_fifo {
+        Some(p) => Some(p),
+        None => (mode == Mode::Realtime && blocks && !sched_other).then_some(DEFAULT_FIFO_PRIORITY),
     }
 }
 
@@ -66,7 +72,7 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
         mode,
         bin_dir: args.bin_dir,
         wait: args.wait,
-        sched_fifo_priority: fifo_priority(mode, args.sched_fifo, args.sched_other),
+        sched_fifo_priority: fifo_priority(mode, args.wait, args.sched_fifo, args.sched_other),
         log: args.common.log,
     };
     let interrupt = interrupt_flag();
@@ -107,14 +113,22 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
 mod tests {
     use super::*;
 
-    /// Proves the defaults: real time asks for SCHED_FIFO 80, lockstep for nothing,
-    /// `--sched-other` opts out, `--sched-fifo` wins in both modes.
+    /// Proves the defaults: real time asks for SCHED_FIFO 80, lockstep and spinning real
+    /// time for nothing, `--sched-other` opts out, `--sched-fifo` wins everywhere.
     #[test]
     fn real_time_asks_for_priority_by_default_and_lockstep_does_not() {
-        assert_eq!(fifo_priority(Mode::Realtime, None, false), Some(80));
-        assert_eq!(fifo_priority(Mode::Realtime, None, true), None);
-        assert_eq!(fifo_priority(Mode::Realtime, Some(50), false), Some(50));
-        assert_eq!(fifo_priority(Mode::Lockstep, None, false), None);
-        assert_eq!(fifo_priority(Mode::Lockstep, Some(30), false), Some(30));
+        let (rt, ls) = (Mode::Realtime, Mode::Lockstep);
+        assert_eq!(fifo_priority(rt, None, None, false), Some(80));
+        assert_eq!(fifo_priority(rt, Some(Wait::Block), None, false), Some(80));
+        assert_eq!(fifo_priority(rt, Some(Wait::Spin), None, false), None);
+        assert_eq!(fifo_priority(rt, None, None, true), None);
+        assert_eq!(fifo_priority(rt, None, Some(50), false), Some(50));
+        assert_eq!(
+            fifo_priority(rt, Some(Wait::Spin), Some(50), false),
+            Some(50)
+        );
+        assert_eq!(fifo_priority(ls, None, None, false), None);
+        assert_eq!(fifo_priority(ls, Some(Wait::Block), None, false), None);
+        assert_eq!(fifo_priority(ls, None, Some(30), false), Some(30));
     }
 }
