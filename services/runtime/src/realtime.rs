@@ -79,9 +79,23 @@ pub struct RealtimeRequest {
     pub cpu: Option<usize>,
 }
 
+/// Allocations from this size up are mapped on their own and returned when freed
+/// ([`sys::fix_mmap_threshold`]): a service's large buffers come and go (the flight log's
+/// zstd context, 1.4 MB, is made anew for every chunk), and with glibc's dynamic threshold
+/// they moved into a heap that never shrinks — the plant's RSS then rose in one-off steps
+/// over a long flight.
+pub const MMAP_THRESHOLD_BYTES: usize = 256 * 1024;
+
 /// Applies `request` to the calling process; returns one message per step that was refused.
+/// Whatever the request, large allocations are mapped on their own
+/// ([`MMAP_THRESHOLD_BYTES`]) so that memory freed goes back to the system.
 pub fn apply(request: &RealtimeRequest) -> Vec<String> {
     let mut refused = Vec::new();
+    if !sys::fix_mmap_threshold(MMAP_THRESHOLD_BYTES) {
+        refused.push(format!(
+            "glibc refused an mmap threshold of {MMAP_THRESHOLD_BYTES} bytes"
+        ));
+    }
     if request.lock_memory
         && let Err(e) = sys::lock_memory()
     {
@@ -166,6 +180,13 @@ mod tests {
         );
         assert_eq!(policy_name(libc::SCHED_FIFO), "SCHED_FIFO");
         assert_eq!(policy_name(12345), "unknown");
+    }
+
+    /// Proves glibc takes the fixed threshold and a size beyond a C int is refused.
+    #[test]
+    fn the_mmap_threshold_is_fixed() {
+        assert!(!sys::fix_mmap_threshold(usize::MAX), "beyond c_int");
+        assert!(sys::fix_mmap_threshold(MMAP_THRESHOLD_BYTES));
     }
 
     #[test]

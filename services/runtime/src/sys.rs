@@ -54,6 +54,20 @@ pub fn lock_memory() -> std::io::Result<()> {
     }
 }
 
+/// Fixes glibc's mmap threshold at `bytes` (`mallopt(M_MMAP_THRESHOLD)`): every allocation
+/// of at least that size is mapped on its own and unmapped when freed. Setting it also turns
+/// off glibc's dynamic threshold, which otherwise rises to the size of each large block freed
+/// so that the next ones come from the heap — a heap that, with locked memory, keeps every
+/// high-water mark resident. False when glibc refused the value.
+pub fn fix_mmap_threshold(bytes: usize) -> bool {
+    let Ok(value) = libc::c_int::try_from(bytes) else {
+        return false;
+    };
+    // SAFETY: mallopt takes two integers; M_MMAP_THRESHOLD with a size up to
+    // HEAP_MAX_SIZE / 2 is a valid request, and anything else is refused (returns 0).
+    unsafe { libc::mallopt(libc::M_MMAP_THRESHOLD, value) == 1 }
+}
+
 /// Pins the calling process to `cpu`.
 pub fn pin_to_cpu(cpu: usize) -> std::io::Result<()> {
     // SAFETY: `set` is a zeroed cpu_set_t, CPU_SET writes within it (it checks the index
