@@ -1,5 +1,6 @@
-//! Real-time setup, attempted when asked: SCHED_FIFO, mlockall, CPU affinity. Each step that
-//! the system refuses is reported as a warning and skipped; the service runs on.
+//! Real-time setup, attempted when asked: SCHED_FIFO, mlockall, CPU affinity (and, always, a
+//! fixed mmap threshold). Each step that the system refuses is reported and skipped; the
+//! service runs on.
 
 use shared_types::messages::Stage;
 use shared_types::metrics::StageScheduling;
