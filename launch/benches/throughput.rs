@@ -47,6 +47,7 @@ fn main() {
         wait: None,
         sched_fifo_priority: None,
         log: shared_types::run_folder::LogLevel::None,
+        services_stderr: None,
     };
     let outcome = octo_supervisor::run(&request, Arc::new(AtomicBool::new(false)))
         .expect("lockstep run (build the binaries first: launch/bench-throughput.sh)");

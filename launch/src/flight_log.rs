@@ -42,6 +42,17 @@ pub fn simulate_logged(
     config: &SimConfig,
     dir: &Path,
 ) -> Result<(SimResult, LogStats), LoggedSimError> {
+    simulate_logged_observing(flight, method, config, dir, |_| {})
+}
+
+/// [`simulate_logged`], handing every frame to `observe` too (`octo sim`'s progress line).
+pub fn simulate_logged_observing(
+    flight: &Flight,
+    method: Method,
+    config: &SimConfig,
+    dir: &Path,
+    mut observe: impl FnMut(&sim::Observation<'_>),
+) -> Result<(SimResult, LogStats), LoggedSimError> {
     let folder = RunFolder::create(dir).map_err(|e| {
         LoggedSimError::Log(WriteError::Create {
             path: dir.to_path_buf(),
@@ -79,6 +90,7 @@ pub fn simulate_logged(
             Clocks::default(),
         );
         log.send(LogItem::Frame(record));
+        observe(o);
     });
     let result = match result {
         Ok(r) => r,

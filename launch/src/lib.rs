@@ -41,6 +41,7 @@ pub mod figures;
 pub mod flight_log;
 pub mod monitor;
 pub mod output;
+pub mod progress;
 pub mod replay;
 pub mod sim;
 

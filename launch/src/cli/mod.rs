@@ -137,6 +137,10 @@ pub struct ScenarioArgs {
     /// timeseries.csv); `none` writes summary.json only.
     #[arg(long, value_enum, default_value = "full")]
     pub log: LogLevel,
+    /// No live progress line on stderr (it is drawn only when stderr is a terminal: time
+    /// flown, frames/s, tracking error, motors declared, misses, restarts).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 impl ScenarioArgs {

@@ -7,6 +7,7 @@ use octo_runtime::spec::{Mode, Wait, WaitStrategy};
 use octo_supervisor::{RunRequest, SupervisorError};
 
 use crate::output;
+use crate::progress;
 
 use super::{CliError, OrCli, ScenarioArgs, interrupt_flag};
 
@@ -66,6 +67,7 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
     }
     let method = scenario.method;
     let mode = args.mode;
+    let show_progress = progress::wanted(args.common.quiet);
     let request = RunRequest {
         out_dir: args.common.run_dir(&scenario),
         scenario,
@@ -74,10 +76,24 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
         wait: args.wait,
         sched_fifo_priority: fifo_priority(mode, args.wait, args.sched_fifo, args.sched_other),
         log: args.common.log,
+        // The services' warnings would break the line: on stderr only errors, the rest in
+        // the run folder's logs.
+        services_stderr: show_progress.then(|| "error".to_string()),
     };
     let interrupt = interrupt_flag();
+    let watch = show_progress.then(|| {
+        watch_run::spawn(
+            request.out_dir.clone(),
+            request.scenario.frames(),
+            request.scenario.duration_s,
+        )
+    });
     tracing::info!(scenario = %request.scenario.name, %method, mode = mode.name(), "running multi-process");
-    let outcome = match octo_supervisor::run(&request, interrupt) {
+    let result = octo_supervisor::run(&request, interrupt);
+    if let Some(w) = watch {
+        w.stop();
+    }
+    let outcome = match result {
         Ok(outcome) => outcome,
         Err(e @ SupervisorError::Interrupted { .. }) => return Err(CliError::interrupted(e)),
         // An unsafe namespace root: refused before anything was started or written.
@@ -107,6 +123,100 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
         println!("run folder {}", outcome.run_dir.display());
     }
     Ok(())
+}
+
+/// The progress line of `octo run`: a thread that attaches to the run as a monitor does
+/// (read-only, dropping what it cannot keep up with) and draws what it sees.
+mod watch_run {
+    use std::path::PathBuf;
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::thread::JoinHandle;
+    use std::time::Duration;
+
+    use crate::monitor::attach::{Source, state_for};
+    use crate::progress::{Figures, Progress, REDRAW_PERIOD};
+
+    /// The running watcher; [`Watch::stop`] ends it and clears the line.
+    pub struct Watch {
+        stop: Arc<AtomicBool>,
+        thread: Option<JoinHandle<()>>,
+    }
+
+    impl Watch {
+        pub fn stop(mut self) {
+            self.stop.store(true, Ordering::Relaxed);
+            if let Some(t) = self.thread.take() {
+                let _ = t.join();
+            }
+        }
+    }
+
+    /// Starts watching the run whose folder is `run_dir` (found among the live runs once
+    /// its supervisor announces it).
+    pub fn spawn(run_dir: PathBuf, frames: u64, duration_s: f64) -> Watch {
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = Arc::clone(&stop);
+        let thread = std::thread::Builder::new()
+            .name("progress".to_string())
+            .spawn(move || watch(&run_dir, frames, duration_s, &flag))
+            .ok();
+        Watch { stop, thread }
+    }
+
+    fn watch(run_dir: &std::path::Path, frames: u64, duration_s: f64, stop: &AtomicBool) {
+        let wanted = run_dir
+            .canonicalize()
+            .unwrap_or_else(|_| run_dir.to_path_buf());
+        let run = loop {
+            if stop.load(Ordering::Relaxed) {
+                return;
+            }
+            if let Some(r) = octo_supervisor::live_runs()
+                .into_iter()
+                .find(|r| r.run_dir.canonicalize().is_ok_and(|d| d == wanted))
+            {
+                break r;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        let Ok(source) = Source::attach(&run) else {
+            return;
+        };
+        let mut state = state_for(&run);
+        let mut progress = Progress::new(frames, true);
+        while !stop.load(Ordering::Relaxed) {
+            if source.poll(&mut state).is_ok() {
+                let snap = state.snapshot();
+                let v = &snap.vehicle;
+                progress.draw(
+                    v.frame,
+                    Figures {
+                        t_s: v.t_s,
+                        duration_s,
+                        error_m: v.error_m,
+                        declared_mask: v
+                            .failed_motors
+                            .iter()
+                            .filter(|m| (1..=8).contains(*m))
+                            .fold(0u8, |mask, m| mask | 1 << (m - 1)),
+                        misses: snap.stages.iter().map(|s| s.deadline_misses).sum(),
+                        restarts: snap.stages.iter().map(|s| s.restarts).sum(),
+                        ..Figures::default()
+                    },
+                );
+            }
+            if state.finished() {
+                break;
+            }
+            std::thread::sleep(REDRAW_PERIOD);
+        }
+        progress.finish();
+        // The supervisor may have removed the namespace already: iceoryx2 would warn about
+        // every file of this node it no longer finds.
+        octo_runtime::bus::quiet_iceoryx2_logs_after_the_run();
+        drop(source);
+    }
 }
 
 #[cfg(test)]

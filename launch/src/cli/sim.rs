@@ -2,7 +2,11 @@
 
 use shared_types::flight::Flight;
 
-use crate::sim::SimConfig;
+use octo_model::FRAME_PERIOD_S;
+use octo_model::trajectory::Trajectory;
+
+use crate::progress::{self, Figures, Progress};
+use crate::sim::{Observation, SimConfig};
 use crate::{flight_log, output, sim};
 
 use super::{CliError, OrCli, ScenarioArgs};
@@ -22,10 +26,39 @@ pub fn run_sim(args: SimArgs) -> Result<(), CliError> {
     tracing::info!(scenario = %scenario.name, %method, frames = scenario.frames(), "simulating in-process");
     let dir = args.run_dir(&scenario);
     let flight = Flight::of(&scenario);
+    let mut progress = Progress::new(scenario.frames(), progress::wanted(args.quiet));
+    let trajectory = Trajectory::new(scenario.trajectory);
+    let duration_s = scenario.duration_s;
+    let mut observe = |o: &Observation<'_>| {
+        let frame = o.plant.frame();
+        // The clock is read once every 1000 frames, and only when the line is drawn.
+        if frame.is_multiple_of(1000) && progress.due() {
+            let t_s = frame as f64 * FRAME_PERIOD_S;
+            let p = o.measured.position_m;
+            let r = trajectory.at(t_s).position_m;
+            let error_m =
+                ((p[0] - r[0]).powi(2) + (p[1] - r[1]).powi(2) + (p[2] - r[2]).powi(2)).sqrt();
+            progress.draw(
+                frame,
+                Figures {
+                    t_s,
+                    duration_s,
+                    error_m,
+                    declared_mask: o.estimate.failed_mask,
+                    ..Figures::default()
+                },
+            );
+        }
+    };
     let result = if args.log.writes_mcap() {
-        let (result, stats) =
-            flight_log::simulate_logged(&flight, method, &SimConfig::default(), &dir)
-                .or_failure("simulation could not run")?;
+        let (result, stats) = flight_log::simulate_logged_observing(
+            &flight,
+            method,
+            &SimConfig::default(),
+            &dir,
+            &mut observe,
+        )
+        .or_failure("simulation could not run")?;
         tracing::info!(
             frames = stats.frames,
             messages = stats.messages,
@@ -34,8 +67,10 @@ pub fn run_sim(args: SimArgs) -> Result<(), CliError> {
         );
         result
     } else {
-        sim::simulate_flight(&flight, method).or_failure("simulation could not start")?
+        sim::simulate_flight_observing(&flight, method, &SimConfig::default(), &mut observe)
+            .or_failure("simulation could not start")?
     };
+    progress.finish();
     output::write_run_folder(&dir, &result.summary, &result.timeseries, args.log).or_failure("")?;
     tracing::info!(run_folder = %dir.display(), "wrote run folder");
     if args.json {

@@ -1,5 +1,9 @@
 //! `tracing` for every process: readable lines on stderr and JSON lines in the run folder
-//! (`logs/<service>.jsonl`), filtered by `RUST_LOG` (default `info`).
+//! (`logs/<service>.jsonl`), filtered by `RUST_LOG` (default `info`); the stderr lines alone by
+//! [`STDERR_FILTER_VAR`] when it is set (`octo run` sets it while it draws a progress line).
+
+/// The environment variable with the stderr lines' own filter (e.g. `error`).
+pub const STDERR_FILTER_VAR: &str = "OCTO_STDERR_LOG";
 
 use std::path::Path;
 use std::sync::Mutex;
@@ -13,10 +17,14 @@ use tracing_subscriber::{EnvFilter, Layer};
 /// `run_dir/logs/<name>.jsonl`. Safe to call once per process.
 pub fn init(name: &str, run_dir: Option<&Path>) {
     let filter = || EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("info"));
+    let stderr_filter = std::env::var(STDERR_FILTER_VAR)
+        .ok()
+        .and_then(|f| EnvFilter::try_new(f).ok())
+        .unwrap_or_else(filter);
     let stderr = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
         .with_target(false)
-        .with_filter(filter());
+        .with_filter(stderr_filter);
     let file = run_dir.and_then(|dir| {
         let path = RunFolder::at(dir).log_file(name);
         std::fs::create_dir_all(path.parent()?).ok()?;

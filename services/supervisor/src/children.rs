@@ -37,6 +37,8 @@ struct Service {
 pub(crate) struct Children {
     procs: Vec<Service>,
     run_dir: PathBuf,
+    /// `OCTO_STDERR_LOG` for every process spawned, when set.
+    stderr_filter: Option<String>,
 }
 
 impl Children {
@@ -46,8 +48,13 @@ impl Children {
         run_dir: &Path,
         stage: Stage,
         incarnation: u32,
+        stderr_filter: Option<&str>,
     ) -> Result<Child, SupervisorError> {
-        Command::new(path)
+        let mut command = Command::new(path);
+        if let Some(f) = stderr_filter {
+            command.env(octo_runtime::logging::STDERR_FILTER_VAR, f);
+        }
+        command
             .arg("--run")
             .arg(run_dir)
             .arg("--incarnation")
@@ -64,13 +71,15 @@ impl Children {
     pub(crate) fn start_all(
         binaries: &[(Stage, PathBuf)],
         run_dir: &Path,
+        stderr_filter: Option<&str>,
     ) -> Result<Self, SupervisorError> {
         let mut children = Children {
             procs: Vec::new(),
             run_dir: run_dir.to_path_buf(),
+            stderr_filter: stderr_filter.map(str::to_string),
         };
         for (stage, path) in binaries {
-            let child = Self::spawn(path, run_dir, *stage, 0)?;
+            let child = Self::spawn(path, run_dir, *stage, 0, stderr_filter)?;
             children.procs.push(Service {
                 stage: *stage,
                 path: path.clone(),
@@ -131,10 +140,11 @@ impl Children {
     /// Spawns `stage` again as its `restarts`-th restart; returns the new process id.
     pub(crate) fn respawn(&mut self, stage: Stage, restarts: u32) -> Result<u32, SupervisorError> {
         let run_dir = self.run_dir.clone();
+        let filter = self.stderr_filter.clone();
         let Some(s) = self.service(stage) else {
             return Ok(0);
         };
-        let child = Self::spawn(&s.path, &run_dir, stage, restarts)?;
+        let child = Self::spawn(&s.path, &run_dir, stage, restarts, filter.as_deref())?;
         let pid = child.id();
         s.child = Some(child);
         Ok(pid)

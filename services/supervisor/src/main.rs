@@ -59,6 +59,7 @@ fn main() {
         wait: args.wait,
         sched_fifo_priority: None,
         log: shared_types::run_folder::LogLevel::Full,
+        services_stderr: None,
     };
     let outcome = run(&request, interrupt).unwrap_or_else(|e| {
         // An unsafe namespace root is bad input: nothing was started.

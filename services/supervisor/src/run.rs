@@ -36,6 +36,10 @@ pub struct RunRequest {
     pub sched_fifo_priority: Option<i32>,
     /// What the run writes of the flight (`flight.mcap` with `full`).
     pub log: shared_types::run_folder::LogLevel,
+    /// The services' stderr log filter (`OCTO_STDERR_LOG`; None: `RUST_LOG`, else `info`).
+    /// `octo run` sets `error` while it draws its progress line, so that the services'
+    /// warnings do not break it; their JSON logs in the run folder keep everything.
+    pub services_stderr: Option<String>,
 }
 
 impl RunRequest {
@@ -105,7 +109,12 @@ pub fn run(
     RunFolder::at(&out_dir)
         .write_flight(&request.flight())
         .map_err(SupervisorError::Record)?;
-    let result = supervise(&spec, &binaries, &interrupt);
+    let result = supervise(
+        &spec,
+        &binaries,
+        &interrupt,
+        request.services_stderr.as_deref(),
+    );
     // The node is gone once `supervise` returns; remove what the run left.
     let _ = remove_namespace(&namespace);
     let leftovers = namespace_leftovers(&namespace);

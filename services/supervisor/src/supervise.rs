@@ -32,6 +32,7 @@ pub(crate) fn supervise(
     spec: &RunSpec,
     binaries: &[(Stage, PathBuf)],
     interrupt: &AtomicBool,
+    services_stderr: Option<&str>,
 ) -> Result<(Summary, Vec<Detection>), SupervisorError> {
     let bus = Bus::join(&spec.namespace, "octo-supervisor")?;
     LiveRun::of(spec).announce();
@@ -44,7 +45,7 @@ pub(crate) fn supervise(
     let mut io = Io {
         spec,
         link: Link::open(&bus)?,
-        children: Children::start_all(binaries, &spec.run_dir)?,
+        children: Children::start_all(binaries, &spec.run_dir, services_stderr)?,
         scheduling: None,
     };
     tracing::info!(run = %spec.run_id, "spawned the four services");
