@@ -176,3 +176,64 @@ fn a_malformed_scenario_names_the_field_and_starts_nothing() {
     ]);
     assert_eq!(bad_method.status.code(), Some(2));
 }
+
+/// Runs `octo args` with stdin, stdout and stderr on a pseudo-terminal (Python's `pty`, from
+/// the standard library); everything the terminal showed.
+fn octo_on_a_terminal(args: &[&str]) -> String {
+    let out = std::process::Command::new("python3")
+        .arg("-c")
+        .arg("import pty, sys; sys.exit(pty.spawn(sys.argv[1:]) >> 8)")
+        .arg(octo_tests::bin("octo"))
+        .args(args)
+        .output()
+        .expect("python3 can be started");
+    assert!(out.status.success(), "octo {args:?} on a terminal failed");
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
+/// Proves the live progress line: drawn on a terminal (time flown against the duration, the
+/// rate, the error, the motors declared), never when stderr is a pipe (scripts, CI, these
+/// tests) and not with `--quiet` — and the summary on stdout is the same either way.
+#[test]
+fn the_progress_line_is_drawn_on_a_terminal_only() {
+    let dir = scratch("progress");
+    let f = scenario("fault-free");
+    let f = f.to_str().unwrap();
+    let out = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let (pipe, tty, quiet) = (out("pipe"), out("tty"), out("quiet"));
+    let common = [
+        "sim",
+        "-s",
+        f,
+        "--duration-s",
+        "20",
+        "--log",
+        "none",
+        "--out",
+    ];
+    let piped = octo(&[&common[..], &[pipe.as_str()]].concat());
+    assert!(piped.status.success());
+    let stderr = String::from_utf8_lossy(&piped.stderr);
+    assert!(
+        !stderr.contains("/ 20.0 s"),
+        "a progress line on a pipe: {stderr}"
+    );
+    let shown = octo_on_a_terminal(&[&common[..], &[tty.as_str()]].concat());
+    assert!(
+        shown.contains("t 0.0 / 20.0 s · ") && shown.contains("declared none"),
+        "no progress line on the terminal: {shown}"
+    );
+    assert!(shown.contains("trajectory digest"), "{shown}");
+    let hushed = octo_on_a_terminal(&[&common[..], &[quiet.as_str(), "--quiet"]].concat());
+    assert!(
+        !hushed.contains("/ 20.0 s"),
+        "--quiet drew a line: {hushed}"
+    );
+    let digest = |dir: &str| {
+        let s = std::fs::read_to_string(format!("{dir}/summary.json")).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&s).unwrap();
+        v["trajectory_digest"].as_str().unwrap().to_string()
+    };
+    assert_eq!(digest(&pipe), digest(&tty), "the line changed the flight");
+    assert_eq!(digest(&pipe), digest(&quiet));
+}
