@@ -4,6 +4,7 @@ use shared_types::flight::Flight;
 
 use octo_model::FRAME_PERIOD_S;
 use octo_model::trajectory::Trajectory;
+use shared_types::metrics::distance;
 
 use crate::progress::{self, Figures, Progress};
 use crate::sim::{Observation, SimConfig};
@@ -34,10 +35,7 @@ pub fn run_sim(args: SimArgs) -> Result<(), CliError> {
         // The clock is read once every 1000 frames, and only when the line is drawn.
         if frame.is_multiple_of(1000) && progress.due() {
             let t_s = frame as f64 * FRAME_PERIOD_S;
-            let p = o.measured.position_m;
-            let r = trajectory.at(t_s).position_m;
-            let error_m =
-                ((p[0] - r[0]).powi(2) + (p[1] - r[1]).powi(2) + (p[2] - r[2]).powi(2)).sqrt();
+            let error_m = distance(&o.measured.position_m, &trajectory.at(t_s).position_m);
             progress.draw(
                 frame,
                 Figures {
