@@ -4,7 +4,8 @@
 # 1 ms interval and the same scheduling: SCHED_FIFO 80 with locked memory (octo run's real-time
 # default; cyclictest -p80 -m), or both at normal priority with --sched-other. Prints the
 # plant's wake-up lateness next to cyclictest's (and their ratio), the end-to-end
-# state→command latency, and the CPU use of each service. OCTO_README=docs/runtime.md also
+# state→command latency against the stages' serial wake-up lateness, and the CPU use of
+# each service. OCTO_README=docs/runtime.md also
 # rewrites its block there ("Jitter against cyclictest").
 #
 #   launch/bench.sh [SECONDS] [--sched-other]     # default 60 s, SCHED_FIFO 80
@@ -16,7 +17,7 @@ sched=fifo
 for a in "$@"; do
   case "$a" in
     --sched-other) sched=other ;;
-    -h|--help) sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *[!0-9]*|"") echo "launch/bench.sh: SECONDS must be a whole number, got '$a' (see --help)" >&2; exit 2 ;;
     *) duration="$a" ;;
   esac
@@ -99,6 +100,19 @@ for name, plant, ct in rows:
 print()
 e = t["end_to_end_us"]
 print(f"Plant wake-ups counted: {lat['count']} (ticks it slept for; {t['overruns']} more ticks ran back to back catching up after stalls, with lateness up to {t['tick_lateness_us']['max_us']:.0f} µs); cyclictest: {total} wake-ups, {overflow} beyond its 200 ms histogram. End-to-end state→motor command: p50 {e['p50_us']:.1f} µs, p99 {e['p99_us']:.1f} µs, p99.9 {e['p999_us']:.1f} µs, max {e['max_us']:.0f} µs. Deadline misses {t['deadline_misses']} (" + ", ".join(f"{k} {v['deadline_misses']}" for k, v in t["stages"].items()) + f"), commands held {t['commands_held']}, overruns {t['overruns']}.")
+print()
+# The chain's serial wake-ups: the state wakes the controller and the FDD (the allocator waits
+# for the later of the two), their outputs wake the allocator; the state→command latency pays
+# those, plus the stages' work.
+st = t["stages"]
+print("| stage | wake-up lateness p50 / p99 (µs) | exec p50 (µs) | latency from the state p50 (µs) |")
+print("|---|---|---|---|")
+for name in ["controller", "fdd", "allocator"]:
+    w, x, l = st[name]["wakeup_us"], st[name]["exec_us"], st[name]["latency_us"]
+    print(f"| {name} | {w['p50_us']:.1f} / {w['p99_us']:.1f} | {x['p50_us']:.1f} | {l['p50_us']:.1f} |")
+serial = max(st["controller"]["wakeup_us"]["p50_us"], st["fdd"]["wakeup_us"]["p50_us"]) + st["allocator"]["wakeup_us"]["p50_us"]
+print()
+print(f"Serial wake-ups along the chain at the median (the later of controller and FDD, then the allocator): {serial:.1f} µs; state→command p50 {e['p50_us']:.1f} µs = {e['p50_us'] / serial:.2f} × that sum (target ≤ 2).")
 print()
 last = {}
 for line in open(f"{work}/cpu.txt"):

@@ -83,12 +83,32 @@ fn lockstep_equals_in_process_bit_for_bit() {
                 stages[stage]["exec_us"]["count"], frames,
                 "{method} {stage}"
             );
+            assert_wakeups_within_latency(&stages[stage], stage);
         }
         assert_eq!(stages["plant"]["exec_us"]["count"], frames, "{method}");
+        // Lockstep: the plant does not sleep for ticks; it has no wake-up lateness.
+        assert_eq!(stages["plant"]["wakeup_us"]["count"], 0, "{method}");
         assert_eq!(run["timing"]["end_to_end_us"]["count"], frames, "{method}");
         assert!(run_dir.join("summary.json").exists() && run_dir.join("timeseries.csv").exists());
         assert!(run_dir.join("logs").join("octo-plant.jsonl").exists());
         assert_namespace_gone(&run_dir);
+    }
+}
+
+/// A stage's wake-up lateness is timed once per frame it handled, and each is part of that
+/// frame's latency (both count from the state's publication; the wake-up ends where the work
+/// begins, the latency after the output went out), so no quantile of it can exceed the
+/// latency's.
+fn assert_wakeups_within_latency(stage: &serde_json::Value, name: &str) {
+    let w = &stage["wakeup_us"];
+    let l = &stage["latency_us"];
+    assert_eq!(w["count"], stage["frames"], "{name}: {stage}");
+    for q in ["p50_us", "p99_us", "max_us"] {
+        let (w, l) = (w[q].as_f64().unwrap(), l[q].as_f64().unwrap());
+        assert!(
+            w > 0.0 && w <= l,
+            "{name} {q}: wake-up {w} µs, latency {l} µs"
+        );
     }
 }
 
@@ -164,6 +184,7 @@ fn a_realtime_run_completes_with_timing() {
             let frames = count(&stages[stage]["frames"]);
             assert!(frames > 0 && frames <= steps, "{stage}: {frames} frames");
             assert_eq!(count(&stages[stage]["exec_us"]["count"]), frames, "{stage}");
+            assert_wakeups_within_latency(&stages[stage], stage);
         }
     }
     assert_eq!(count(&t["deadline_misses"]), total, "{t}");

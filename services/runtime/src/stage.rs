@@ -483,6 +483,9 @@ where
         handover.resume(ctx, task, frame);
         let t0 = monotonic_ns();
         ctx.timing.start_frame(t0);
+        ctx.timing
+            .wakeup
+            .record_ns(t0.saturating_sub(sample.header().publish_stamp_ns));
         let poison = injections.apply(frame);
         let Some(value) = receiver.admit(sample, &mut ctx.timing.rejected_samples) else {
             return Flow::Worked;
@@ -580,6 +583,14 @@ where
         handover.resume(ctx, task, frame);
         let t0 = monotonic_ns();
         ctx.timing.start_frame(t0);
+        // Woken by the later of the two inputs (the only one, when B is late).
+        let later_input_ns = match latest_b {
+            Some(b) if b_ready => a.header().publish_stamp_ns.max(b.header().publish_stamp_ns),
+            _ => a.header().publish_stamp_ns,
+        };
+        ctx.timing
+            .wakeup
+            .record_ns(t0.saturating_sub(later_input_ns));
         let poison = injections.apply(frame);
         let Some(a_value) = a_rx.admit(a, &mut ctx.timing.rejected_samples) else {
             return Flow::Worked;

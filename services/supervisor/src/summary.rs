@@ -83,6 +83,7 @@ fn timing(spec: &RunSpec, link: &Link, children: &Children, wall_s: f64, steps: 
                 exec_us: t.exec,
                 period_us: t.period,
                 latency_us: t.latency,
+                wakeup_us: t.wakeup,
                 deadline_misses: plant.attributed_misses[stage as usize],
                 rejected_samples: t.rejected_samples + lost,
             },

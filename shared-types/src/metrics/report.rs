@@ -69,6 +69,12 @@ pub struct StageTiming {
     pub period_us: crate::messages::Percentiles,
     /// State published → this stage's output published (plant: → motor command received).
     pub latency_us: crate::messages::Percentiles,
+    /// Wake-up lateness: its input published → this stage started on it (the allocator: the
+    /// later of its two inputs). The plant: its ticks' lateness in real time (as
+    /// `wakeup_lateness_us`), nothing in lockstep. Along the chain these are its serial
+    /// wake-ups, which the end-to-end latency pays.
+    #[serde(default)]
+    pub wakeup_us: crate::messages::Percentiles,
     /// Real time: frames whose output this stage did not publish by its deadline (the plant:
     /// frames it started too late itself), as attributed by the plant.
     pub deadline_misses: u64,
