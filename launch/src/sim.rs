@@ -101,6 +101,18 @@ pub fn simulate_flight_inspecting(
     simulate_flight_observing(flight, method, config, |o| inspect(o.estimate))
 }
 
+/// The in-process loop times its stages on one frame in this many (the summary's `compute`
+/// is their mean over those frames).
+pub const COST_SAMPLE_EVERY: u64 = 16;
+
+/// Nanoseconds from `a` to `b`, 0 on an untimed frame.
+fn span_ns(a: Option<Instant>, b: Option<Instant>) -> u128 {
+    match (a, b) {
+        (Some(a), Some(b)) => (b - a).as_nanos(),
+        _ => 0,
+    }
+}
+
 /// One frame of an in-process flight, seen before the plant steps: what each stage received
 /// and sent (stamped with the frame's header, as the runtime stamps them).
 #[derive(Debug, Clone, Copy)]
@@ -132,24 +144,30 @@ pub fn simulate_flight_observing(
     let frames = scenario.frames();
     let mut recorder = FlightRecorder::new(scenario);
     let mut cost_ns = [0u128; 4];
+    let mut timed_frames = 0u64;
     let mut estimate = FaultEstimate::default();
 
-    for _ in 0..frames {
+    for k in 0..frames {
         if !recorder.begin_frame(&plant) {
             break;
         }
-        let t0 = Instant::now();
+        // The stages' compute is timed on every COST_SAMPLE_EVERY-th frame only: a clock read
+        // costs about as much as the controller's step on some machines, and eight of them a
+        // frame were a sixth of the frame.
+        let timed = k.is_multiple_of(COST_SAMPLE_EVERY);
+        timed_frames += u64::from(timed);
+        let now = || timed.then(Instant::now);
+        let t0 = now();
         let measured = plant.measure();
-        let t1 = Instant::now();
+        let t1 = now();
         let mut u = controller.step(&measured, FRAME_PERIOD_S);
-        let t2 = Instant::now();
+        let t2 = now();
         if let Some(fdd) = fdd.as_mut() {
             estimate = fdd.step(&measured, FRAME_PERIOD_S);
-            cost_ns[2] += t2.elapsed().as_nanos();
         }
-        let t3 = Instant::now();
+        let t3 = now();
         let cmd = allocator.allocate(u.thrust_n, &u.torque_n_m, &estimate);
-        let t4 = Instant::now();
+        let t4 = now();
         // Stamped as the runtime stamps what a stage publishes: the header of its input.
         u.header = measured.header;
         estimate.header = measured.header;
@@ -164,15 +182,17 @@ pub fn simulate_flight_observing(
             },
         });
         recorder.record(&plant, &u, &estimate, &cmd);
-        let t5 = Instant::now();
+        let t5 = now();
         plant.step(&cmd);
-        let t6 = Instant::now();
-        cost_ns[0] += (t1 - t0 + (t6 - t5)).as_nanos();
-        cost_ns[1] += (t2 - t1).as_nanos();
-        cost_ns[3] += (t4 - t3).as_nanos();
+        let t6 = now();
+        cost_ns[0] += span_ns(t0, t1) + span_ns(t5, t6);
+        cost_ns[1] += span_ns(t1, t2);
+        if fdd.is_some() {
+            cost_ns[2] += span_ns(t2, t3);
+        }
+        cost_ns[3] += span_ns(t3, t4);
     }
-    let steps = plant.frame().max(1);
-    let per_frame_us = |ns: u128| ns as f64 / steps as f64 / 1000.0;
+    let per_frame_us = |ns: u128| ns as f64 / timed_frames.max(1) as f64 / 1000.0;
     let compute = ComputeCost {
         plant_us: per_frame_us(cost_ns[0]),
         controller_us: per_frame_us(cost_ns[1]),

@@ -119,7 +119,7 @@ pub struct Smoothness {
 }
 
 /// Mean computation time per frame of each stage, µs (in-process runs measure it around each
-/// library call; it does not influence the trajectory).
+/// library call, on one frame in sixteen; it does not influence the trajectory).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ComputeCost {
     pub plant_us: f64,
