@@ -8,15 +8,29 @@
 # each service. OCTO_README=docs/runtime.md also
 # rewrites its block there ("Jitter against cyclictest").
 #
-#   launch/bench.sh [SECONDS] [--sched-other]     # default 60 s, SCHED_FIFO 80
+#   launch/bench.sh [SECONDS] [--sched-other] [--wait block|due]   # default 60 s, SCHED_FIFO 80
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 duration=60
 sched=fifo
-for a in "$@"; do
+wait_arg=()
+wait_name=""
+args=("$@")
+i=0
+while [ $i -lt ${#args[@]} ]; do
+  a="${args[$i]}"
+  i=$((i + 1))
   case "$a" in
     --sched-other) sched=other ;;
+    --wait)
+      wait_name="${args[$i]:-}"
+      i=$((i + 1))
+      case "$wait_name" in
+        block|due) wait_arg=(--wait "$wait_name") ;;
+        *) echo "launch/bench.sh: --wait takes block or due, got '$wait_name' (see --help)" >&2; exit 2 ;;
+      esac
+      ;;
     -h|--help) sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *[!0-9]*|"") echo "launch/bench.sh: SECONDS must be a whole number, got '$a' (see --help)" >&2; exit 2 ;;
     *) duration="$a" ;;
@@ -41,7 +55,7 @@ trap 'rm -rf "$work"' EXIT
 cyclictest -q -t1 -i1000 "${ct_sched[@]}" -D"${duration}" -h200000 --histfile="$work/cyclictest.hist" > "$work/cyclictest.txt" 2>&1 &
 ct=$!
 "$root/target/release/octo" run -s "$root/launch/scenarios/total-loss.toml" -m hybrid --mode realtime \
-  --duration-s "$duration" "${run_sched[@]}" --json --out "$work/run" > "$work/summary.json" 2>/dev/null &
+  --duration-s "$duration" "${run_sched[@]}" ${wait_arg[@]+"${wait_arg[@]}"} --json --out "$work/run" > "$work/summary.json" 2>/dev/null &
 run=$!
 # CPU of each service: cumulative utime+stime ticks, sampled until the run ends.
 : > "$work/cpu.txt"
@@ -126,10 +140,11 @@ for svc in ["octo-plant", "octo-controller", "octo-fdd", "octo-allocator"]:
 PY
 if [ -n "${OCTO_README:-}" ]; then
   readme="$root/$OCTO_README"
-  # Its own block for each scheduling: "bench realtime" (SCHED_FIFO), "bench realtime
-  # sched-other" (normal priority).
+  # Its own block for each choice: "bench realtime" (SCHED_FIFO, octo run's wait), with
+  # " sched-other" (normal priority) and " wait-W" (--wait W) appended.
   marker="bench realtime"
-  [ "$sched" = other ] && marker="bench realtime sched-other"
+  [ "$sched" = other ] && marker="$marker sched-other"
+  [ -n "$wait_name" ] && marker="$marker wait-$wait_name"
   if ! grep -qF "<!-- $marker: begin -->" "$readme"; then
     echo "launch/bench.sh: $readme has no <!-- $marker: begin --> block; nothing rewritten" >&2
     exit 1

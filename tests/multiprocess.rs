@@ -203,6 +203,82 @@ fn a_realtime_run_completes_with_timing() {
     assert_namespace_gone(&out);
 }
 
+/// Proves `--wait due` (sleep until shortly before the next state is due, then poll) keeps
+/// the chain whole: in lockstep nothing is due, so it flies the in-process digest; in real
+/// time every frame ends with a command (its own, a held or a refused one), the stages handle
+/// frames and time their wake-ups, and nothing is left behind. Whether it lowers the latency
+/// is a benchmark's question (`launch/bench.sh --wait due`), not asserted here.
+#[test]
+fn waiting_for_the_due_state_keeps_the_chain_whole() {
+    let _serial = one_run_at_a_time();
+    let dir = scratch("wait-due");
+    let f = scenario("total-loss");
+    let f = f.to_str().unwrap();
+    let sim = octo_json(&[
+        "sim",
+        "-s",
+        f,
+        "-m",
+        "hybrid",
+        "--duration-s",
+        "20",
+        "--json",
+        "--out",
+        dir.join("sim").to_str().unwrap(),
+    ]);
+    let lockstep = octo_json(&[
+        "run",
+        "-s",
+        f,
+        "-m",
+        "hybrid",
+        "--duration-s",
+        "20",
+        "--wait",
+        "due",
+        "--json",
+        "--out",
+        dir.join("lockstep").to_str().unwrap(),
+    ]);
+    assert_eq!(digest_of(&sim), digest_of(&lockstep));
+    let out = dir.join("realtime");
+    let s = octo_json(&[
+        "run",
+        "-s",
+        f,
+        "-m",
+        "hybrid",
+        "--mode",
+        "realtime",
+        "--duration-s",
+        "3",
+        "--wait",
+        "due",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let t = &s["timing"];
+    let count = |v: &serde_json::Value| v.as_u64().unwrap_or_else(|| panic!("{v} in {t}"));
+    assert_eq!(s["steps"], 3000);
+    assert_eq!(
+        count(&t["end_to_end_us"]["count"])
+            + count(&t["commands_held"])
+            + count(&t["stages"]["plant"]["rejected_samples"]),
+        3000,
+        "{t}"
+    );
+    for stage in ["controller", "fdd", "allocator"] {
+        // A stage that slept past its inputs would handle a few frames only; one tenth is far
+        // below what even a stalling machine gives (a late stage takes the newest state).
+        let frames = count(&t["stages"][stage]["frames"]);
+        assert!(frames >= 300, "{stage} handled {frames} frames: {t}");
+        assert_wakeups_within_latency(&t["stages"][stage], stage);
+    }
+    assert_namespace_gone(&out);
+    assert_namespace_gone(&dir.join("lockstep"));
+}
+
 /// Proves two runs at the same time keep to their own namespaces: both give their in-process
 /// digests.
 #[test]

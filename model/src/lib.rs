@@ -25,6 +25,8 @@ pub mod trajectory;
 
 /// Period of one frame, the plant's integration step: 1 kHz.
 pub const FRAME_PERIOD_S: f64 = 0.001;
+/// [`FRAME_PERIOD_S`] in ns, for schedules on the monotonic clock.
+pub const FRAME_PERIOD_NS: u64 = 1_000_000;
 
 /// Number of rotors of the coaxial octorotor.
 pub const ROTOR_COUNT: usize = 8;

@@ -38,16 +38,19 @@ pub struct RunArgs {
 }
 
 /// The plant's SCHED_FIFO priority a run asks for: `--sched-fifo` when given; in real time
-/// with blocking waits (its default) [`DEFAULT_FIFO_PRIORITY`] unless `--sched-other`;
-/// otherwise none: spinning stages (lockstep's default, or `--wait spin`) at real-time
-/// priority would starve the machine.
+/// with blocking waits (its default, or `--wait due`, whose polling is bounded)
+/// [`DEFAULT_FIFO_PRIORITY`] unless `--sched-other`; otherwise none: spinning stages
+/// (lockstep's default, or `--wait spin`) at real-time priority would starve the machine.
 pub fn fifo_priority(
     mode: Mode,
     wait: Option<Wait>,
     sched_fifo: Option<i32>,
     sched_other: bool,
 ) -> Option<i32> {
-    let blocks = matches!(WaitStrategy::resolve(wait, mode), WaitStrategy::Block);
+    let blocks = matches!(
+        WaitStrategy::resolve(wait, mode),
+        WaitStrategy::Block | WaitStrategy::Due { .. }
+    );
     match sched_fifo {
         Some(p) => Some(p),
         None => (mode == Mode::Realtime && blocks && !sched_other).then_some(DEFAULT_FIFO_PRIORITY),
@@ -231,6 +234,7 @@ mod tests {
         assert_eq!(fifo_priority(rt, None, None, false), Some(80));
         assert_eq!(fifo_priority(rt, Some(Wait::Block), None, false), Some(80));
         assert_eq!(fifo_priority(rt, Some(Wait::Spin), None, false), None);
+        assert_eq!(fifo_priority(rt, Some(Wait::Due), None, false), Some(80));
         assert_eq!(fifo_priority(rt, None, None, true), None);
         assert_eq!(fifo_priority(rt, None, Some(50), false), Some(50));
         assert_eq!(

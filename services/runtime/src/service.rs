@@ -299,6 +299,19 @@ impl ServiceContext {
         );
     }
 
+    /// Real time: when the state of the next frame is due — the plant publishes frame k's at
+    /// the start stamp + k ms — counting from the last frame handled (frame 0 before any).
+    /// None in lockstep or before the start.
+    pub fn next_state_due_ns(&self) -> Option<u64> {
+        let next = if self.timing.frames == 0 {
+            0
+        } else {
+            self.frame + 1
+        };
+        (self.spec.mode == crate::spec::Mode::Realtime && self.start_stamp_ns != 0)
+            .then(|| self.start_stamp_ns + next * octo_model::FRAME_PERIOD_NS)
+    }
+
     /// Reports ready and waits for the start command. Returns the start stamp (monotonic ns,
     /// frame 0 of a real-time run), or `None` when stopped before starting.
     pub fn wait_for_start(&mut self) -> Result<Option<u64>, ServiceError> {

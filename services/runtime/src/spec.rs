@@ -42,6 +42,11 @@ pub enum WaitStrategy {
     /// Block on iceoryx2 events (WaitSet): about 0 % CPU at 1 kHz, tens of µs per wake-up on
     /// this machine. The real-time default.
     Block,
+    /// Real time: sleep until `lead_us` before the next state is due, poll and yield until it
+    /// comes (at most [`crate::wait::DUE_SPIN_MAX`] past its due time), otherwise block. The
+    /// controller and the FDD are running when the state arrives; the allocator, whose inputs
+    /// have no schedule, blocks. In lockstep nothing is due: as [`WaitStrategy::Block`].
+    Due { lead_us: u64 },
 }
 
 /// How stages wait, as a user chooses it (`--wait`); [`WaitStrategy::resolve`] turns it into
@@ -53,11 +58,18 @@ pub enum Wait {
     Spin,
     /// Block on iceoryx2 events (about 0 % CPU; the real-time default).
     Block,
+    /// Real time: block, but wake shortly before the next state is due and poll for it (the
+    /// controller and the FDD; about a tenth of a core each at 1 kHz).
+    Due,
 }
 
 impl WaitStrategy {
     /// How long [`WaitStrategy::SpinYield`] polls before it blocks, µs.
     pub const DEFAULT_SPIN_US: u64 = 20_000;
+    /// How long before the next state is due [`WaitStrategy::Due`] starts polling, µs: more
+    /// than this machine's timer wake-up lateness at the median (cyclictest, about 17 µs at
+    /// SCHED_FIFO 80; docs/runtime.md).
+    pub const DEFAULT_LEAD_US: u64 = 50;
 
     /// The strategy for a choice, or the mode's default: spin in lockstep, block in real time.
     pub fn resolve(choice: Option<Wait>, mode: Mode) -> Self {
@@ -70,6 +82,9 @@ impl WaitStrategy {
                 spin_us: Self::DEFAULT_SPIN_US,
             },
             Wait::Block => WaitStrategy::Block,
+            Wait::Due => WaitStrategy::Due {
+                lead_us: Self::DEFAULT_LEAD_US,
+            },
         }
     }
 }

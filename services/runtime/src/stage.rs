@@ -458,7 +458,7 @@ where
         }
         let sample = match input.latest() {
             Ok(Some(s)) => s,
-            Ok(None) => return Flow::Idle,
+            Ok(None) => return ctx.next_state_due_ns().map_or(Flow::Idle, Flow::IdleUntil),
             Err(e) => {
                 failure = Some(e);
                 return Flow::Stop;

@@ -617,7 +617,7 @@ fn realtime(
     inputs: &mut Inputs,
     start_ns: u64,
 ) -> Result<bool, ServiceError> {
-    let period_ns = (FRAME_PERIOD_S * 1e9) as u64;
+    let period_ns = octo_model::FRAME_PERIOD_NS;
     sleep_until_ns(start_ns);
     ctx.timing.start_frame(monotonic_ns());
     flight.begin(ctx)?;
