@@ -152,8 +152,8 @@ pub fn simulate_flight_observing(
             break;
         }
         // The stages' compute is timed on every COST_SAMPLE_EVERY-th frame only: a clock read
-        // costs about as much as the controller's step on some machines, and eight of them a
-        // frame were a sixth of the frame.
+        // cost about 100 ns on the development VM (half the controller's step), and eight of
+        // them a frame were a seventh of the frame (`cargo bench -p octo --bench frame`).
         let timed = k.is_multiple_of(COST_SAMPLE_EVERY);
         timed_frames += u64::from(timed);
         let now = || timed.then(Instant::now);
