@@ -37,8 +37,10 @@ pub struct DrawnRotor {
     pub time_constant_up_s: f64,
     /// Falling motor time constant, s.
     pub time_constant_down_s: f64,
-    /// Maximum speed, rad/s.
+    /// Maximum speed, rad/s (with a full battery).
     pub speed_max_rad_s: f64,
+    /// Most torque its motor gives, N·m (0: no limit).
+    pub torque_max_n_m: f64,
 }
 
 /// One discrete 1−cos gust.
@@ -126,6 +128,7 @@ impl DrawnWorld {
                 d.motor_time_constant_frac,
             ),
             speed_max_rad_s: disperse(rng, vehicle.rotor_speed_max_rad_s, d.rotor_speed_max_frac),
+            torque_max_n_m: model.rotor.motor_torque_max_n_m,
         });
         let com_offset_m = [
             d.com_offset_max_m * (2.0 * rng.unit() - 1.0),
@@ -164,6 +167,15 @@ impl DrawnWorld {
         ];
         let attitude_bias_rad = bias_max.map(|b| b * (2.0 * rng.unit() - 1.0));
         let rate_bias_rad_s = [0; 3].map(|_| s.rate_bias_max_rad_s * (2.0 * rng.unit() - 1.0));
+        // Drawn last, so that the draws above are those of a world without motor limits.
+        let mut rotors = rotors;
+        for r in &mut rotors {
+            r.torque_max_n_m = disperse(
+                rng,
+                model.rotor.motor_torque_max_n_m,
+                d.motor_torque_max_frac,
+            );
+        }
         Self {
             model: *model,
             vehicle: real,

@@ -14,7 +14,7 @@ use shared_types::metrics::Summary;
 use shared_types::scenario::{FailureMode, Fault, Method};
 
 /// Columns of `flights.csv`, in order.
-pub const FLIGHT_COLUMNS: [&str; 19] = [
+pub const FLIGHT_COLUMNS: [&str; 22] = [
     "scenario",
     "method",
     "flight",
@@ -34,6 +34,9 @@ pub const FLIGHT_COLUMNS: [&str; 19] = [
     "crash_t_s",
     "steps",
     "duration_s",
+    "rail_fraction",
+    "max_motor_torque_n_m",
+    "max_yaw_rate_rad_s",
 ];
 
 /// Columns of `faults.csv`, in order.
@@ -97,6 +100,13 @@ pub struct FlightRow {
     pub steps: u64,
     /// The scenario's duration, s.
     pub duration_s: f64,
+    /// Share of frames with some motor command at 0 or its maximum (`actuation` of the
+    /// summary).
+    pub rail_fraction: f64,
+    /// Largest |motor torque| of any rotor, N·m.
+    pub max_motor_torque_n_m: f64,
+    /// Largest |yaw rate| after the settle time, rad/s.
+    pub max_yaw_rate_rad_s: f64,
 }
 
 /// One fault of a flight: a line of `faults.csv`.
@@ -212,6 +222,9 @@ pub fn rows_of(summary: &Summary, method: Method, k: u64) -> (FlightRow, Vec<Fau
         crash_t_s: summary.crash_t_s,
         steps: summary.steps,
         duration_s: summary.duration_s,
+        rail_fraction: summary.actuation.rail_fraction,
+        max_motor_torque_n_m: summary.actuation.max_motor_torque_n_m,
+        max_yaw_rate_rad_s: summary.actuation.max_yaw_rate_rad_s,
     };
     (flight, faults)
 }
@@ -296,6 +309,9 @@ mod tests {
             crash_t_s: None,
             steps: 12_000,
             duration_s: 12.0,
+            rail_fraction: 0.0,
+            max_motor_torque_n_m: 0.0,
+            max_yaw_rate_rad_s: 0.0,
         }
     }
 

@@ -704,6 +704,9 @@ mod tests {
             crash_t_s: None,
             steps: 1_800_000,
             duration_s: 1800.0,
+            rail_fraction: 0.0,
+            max_motor_torque_n_m: 0.0,
+            max_yaw_rate_rad_s: 0.0,
         }
     }
 

@@ -894,6 +894,9 @@ mod tests {
             crash_t_s: crashed.then_some(50.0),
             steps: 100_000,
             duration_s: 100.0,
+            rail_fraction: 0.0,
+            max_motor_torque_n_m: 0.0,
+            max_yaw_rate_rad_s: 0.0,
         }
     }
 

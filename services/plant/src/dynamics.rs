@@ -41,6 +41,9 @@ pub struct ActuatorCondition {
     /// How each rotor is driven (only [`crate::world::PlantWorld`] integrates the modes other
     /// than `Driven`).
     pub mode: [RotorMode; ROTOR_COUNT],
+    /// The battery's share of each rotor's full maximum speed still reachable (1: full; the
+    /// battery sag of `docs/world.md` lowers it over the flight).
+    pub speed_max_scale: f64,
 }
 
 impl ActuatorCondition {
@@ -50,6 +53,7 @@ impl ActuatorCondition {
             effectiveness: [1.0; ROTOR_COUNT],
             speed_noise_rad_s: [0.0; ROTOR_COUNT],
             mode: [RotorMode::Driven; ROTOR_COUNT],
+            speed_max_scale: 1.0,
         }
     }
 

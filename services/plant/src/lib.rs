@@ -112,21 +112,9 @@ impl PlantState {
         [r, p, y]
     }
 
-    /// Euler angle rates from the body rates, rad/s.
+    /// Euler angle rates from the body rates, rad/s ([`euler_rate_of_body_rate`]).
     pub fn euler_rate_rad_s(&self) -> [f64; 3] {
-        let [roll, pitch, _] = self.euler_rad();
-        let (p, q, r) = (
-            self.body_rate_rad_s.x,
-            self.body_rate_rad_s.y,
-            self.body_rate_rad_s.z,
-        );
-        let (s, c) = roll.sin_cos();
-        let cos_pitch = pitch.cos();
-        [
-            p + (q * s + r * c) * pitch.tan(),
-            q * c - r * s,
-            (q * s + r * c) / cos_pitch,
-        ]
+        euler_rate_of_body_rate(self.euler_rad(), self.body_rate_rad_s.into())
     }
 
     /// Angle between body z and world z, rad.
@@ -160,6 +148,20 @@ impl PlantState {
             self.body_rate_rad_s.z,
         ]
     }
+}
+
+/// Euler angle rates (roll, pitch, yaw; Z-Y-X) of the body rates `body_rate_rad_s` (p, q, r)
+/// at the attitude `euler_rad`, rad/s. Singular at pitch ±90°.
+pub fn euler_rate_of_body_rate(euler_rad: [f64; 3], body_rate_rad_s: [f64; 3]) -> [f64; 3] {
+    let [roll, pitch, _] = euler_rad;
+    let [p, q, r] = body_rate_rad_s;
+    let (s, c) = roll.sin_cos();
+    let cos_pitch = pitch.cos();
+    [
+        p + (q * s + r * c) * pitch.tan(),
+        q * c - r * s,
+        (q * s + r * c) / cos_pitch,
+    ]
 }
 
 /// Stream of the seeded generator used for rotor speed noise.
@@ -210,6 +212,10 @@ pub struct Plant {
     air_velocity_m_s: Vector3<f64>,
     motor_rng: ChaCha8Rng,
     turbulence_rng: ChaCha8Rng,
+    /// Each motor's torque at the start of the last step, N·m.
+    motor_torque_n_m: [f64; ROTOR_COUNT],
+    /// Resolution of the rotor-speed telemetry, rad/s (0: exact).
+    speed_quantum_rad_s: f64,
 }
 
 fn stream(seed: u64, stream: u64) -> ChaCha8Rng {
@@ -269,6 +275,8 @@ impl Plant {
             air_velocity_m_s: Vector3::zeros(),
             motor_rng: stream(seed, MOTOR_NOISE_STREAM),
             turbulence_rng: stream(seed, TURBULENCE_STREAM),
+            motor_torque_n_m: [0.0; ROTOR_COUNT],
+            speed_quantum_rad_s: 0.0,
         })
     }
 
@@ -288,7 +296,7 @@ impl Plant {
             stream(flight.seed, SENSOR_NOISE_STREAM),
         );
         let wind = world::wind_of(w);
-        Self::build(
+        let mut plant = Self::build(
             params,
             PlantWorld::drawn(w, &scenario.vehicle),
             sensors,
@@ -296,7 +304,9 @@ impl Plant {
             PlantState::at_rest_in_hover(&params, start),
             &flight.faults,
             flight.seed,
-        )
+        )?;
+        plant.speed_quantum_rad_s = w.model.rotor.speed_telemetry_quantum_rad_s;
+        Ok(plant)
     }
 
     /// The plant of a scenario flown with its own seed ([`Flight::of`]).
@@ -334,9 +344,23 @@ impl Plant {
         self.air_velocity_m_s
     }
 
-    /// The measurement of the current frame, as the flight's sensors give it.
+    /// Each motor's torque at the start of the last step, N·m (signed: positive drives the
+    /// rotor; without rotor inertia, its drag torque).
+    pub fn motor_torque_n_m(&self) -> &[f64; ROTOR_COUNT] {
+        &self.motor_torque_n_m
+    }
+
+    /// The measurement of the current frame, as the flight's sensors give it (the rotor
+    /// speeds rounded to the ESC telemetry's resolution).
     pub fn measure(&mut self) -> StateSample {
-        self.sensors.measure(self.frame, &self.state)
+        let mut sample = self.sensors.measure(self.frame, &self.state);
+        let q = self.speed_quantum_rad_s;
+        if q > 0.0 {
+            for w in &mut sample.rotor_speed_rad_s {
+                *w = (*w / q).round() * q;
+            }
+        }
+        sample
     }
 
     /// Changes motor `motor`'s (1..=8) faults from now on: a new effectiveness loss, a new
@@ -411,12 +435,21 @@ impl Plant {
                 0.0
             };
         }
+        let t_s = self.frame as f64 * FRAME_PERIOD_S;
+        self.condition.speed_max_scale = self.world.speed_max_scale(t_s);
+        let scale = self.condition.speed_max_scale;
         let cmd: [f64; ROTOR_COUNT] = std::array::from_fn(|i| {
             rotor_speed_cmd_rad_s[i].clamp(
                 self.params.rotor_speed_min_rad_s,
-                self.world.speed_max_rad_s(i),
+                self.world.speed_max_rad_s(i) * scale,
             )
         });
+        let mut rotors = [0.0; ROTOR_COUNT];
+        rotors.copy_from_slice(&self.state[13..]);
+        self.motor_torque_n_m = self
+            .world
+            .rotor_loads(&self.params, &rotors, &cmd, &self.condition)
+            .motor_torque_n_m;
         self.state = if self.world.nominal && self.condition.all_driven() {
             dynamics::rk4_step(
                 &self.params,
@@ -426,7 +459,6 @@ impl Plant {
                 FRAME_PERIOD_S,
             )
         } else {
-            let t_s = self.frame as f64 * FRAME_PERIOD_S;
             let velocity = Vector3::new(self.state[3], self.state[4], self.state[5]);
             self.air_velocity_m_s = self.wind.air_velocity_m_s(
                 t_s,

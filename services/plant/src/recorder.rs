@@ -109,6 +109,8 @@ impl FlightRecorder {
             torque_n_m: &u.torque_n_m,
             rotor_cmd_rad_s: cmd,
             rotor_speed_rad_s: &truth.rotor_speed_rad_s,
+            motor_torque_n_m: plant.motor_torque_n_m(),
+            yaw_rate_rad_s: truth.body_rate_rad_s.z,
         });
         self.record_decisions(k, estimate);
         if k.is_multiple_of(self.every) {
@@ -222,6 +224,7 @@ impl FlightRecorder {
             faults,
             effort: self.metrics.effort(),
             smoothness: self.metrics.smoothness(),
+            actuation: self.metrics.actuation(),
             false_alarms,
             compute,
             final_state: plant.state().summary_vector().to_vec(),

@@ -247,7 +247,8 @@ fn the_ideal_flight_is_the_nominal_plant() {
 #[test]
 fn the_lower_rotor_loses_its_wake_share_and_regains_it_when_the_upper_fails() {
     let p = params();
-    let f = flight("[world.coaxial]\nlower_loss_at_hover = 0.15\n");
+    let f =
+        flight("[world.coaxial]\nlower_loss_at_hover = 0.15\nlower_torque_loss_at_hover = 0.05\n");
     let world = PlantWorld::drawn(&f.world, &p);
     let hover = [p.hover_rotor_speed_rad_s(ROTOR_COUNT); ROTOR_COUNT];
     let mut c = ActuatorCondition::healthy();
@@ -263,8 +264,8 @@ fn the_lower_rotor_loses_its_wake_share_and_regains_it_when_the_upper_fails() {
         forces[1].0
     );
     assert!(
-        (forces[1].1 / forces[0].1 - 0.85).abs() < 1e-12,
-        "torque too"
+        (forces[1].1 / forces[0].1 - 0.95).abs() < 1e-12,
+        "its own torque loss"
     );
     c.mode[0] = RotorMode::PropLost;
     c.effectiveness[0] = 0.0;
@@ -425,4 +426,222 @@ fn faults_are_due_exactly_at_their_start_frame_once() {
         p.step(&hover);
     }
     assert_eq!(seen, [(3, 1), (5, 2), (5, 7)]);
+}
+
+/// The drawn world of [`flight`] with `extra`, and its plant-side form.
+fn world_of(extra: &str) -> (Flight, PlantWorld) {
+    let f = flight(extra);
+    let w = PlantWorld::drawn(&f.world, &params());
+    (f, w)
+}
+
+/// A torque-limited motor spins up at (Q_max − Q_aero)/J: J·Ω̇ = Q_max − k_Q·Ω², whose
+/// solution is Ω(t) = a·tanh(a·k_Q·t/J + atanh(Ω₀/a)), a = √(Q_max/k_Q). The body feels
+/// Q_max on that rotor's yaw axis.
+#[test]
+fn a_torque_limited_motor_spins_up_at_its_torque_limit() {
+    let p = params();
+    let (j, q_max) = (5e-5, 0.2);
+    let f = flight(&format!(
+        "[world.rotor]\ninertia_kg_m2 = {j}\nmotor_torque_max_n_m = {q_max}\n"
+    ));
+    let mut plant = Plant::for_flight(&f).unwrap();
+    let hover = plant.state().rotor_speed_rad_s;
+    let w0 = hover[0];
+    let mut cmd = hover;
+    cmd[0] = 1000.0;
+    let steps = 10;
+    for _ in 0..steps {
+        plant.step(&cmd);
+    }
+    let kq = p.drag_coefficient_n_m_s2_rad2;
+    let a = (q_max / kq).sqrt();
+    let t = steps as f64 * FRAME_PERIOD_S;
+    let expected = a * (a * kq * t / j + (w0 / a).atanh()).tanh();
+    let got = plant.state().rotor_speed_rad_s[0];
+    assert!(
+        (got - expected).abs() < 1e-6 * expected,
+        "{got} vs {expected}"
+    );
+    // Unlimited, the lag would have covered 1 − e^(−10/12.5) = 55 % of the step.
+    let lag = w0 + (1000.0 - w0) * (1.0 - (-t / p.motor_time_constant_up_s).exp());
+    assert!(got < w0 + 0.5 * (lag - w0), "{got} against the lag's {lag}");
+    assert_eq!(plant.motor_torque_n_m()[0], q_max);
+    assert!((plant.motor_torque_n_m()[1] - kq * hover[1] * hover[1]).abs() < 1e-12);
+}
+
+/// Commanded down, a braking ESC pulls the rotor back with −Q_max; one without active
+/// braking lets it coast under its drag alone (J·Ω̇ = −Q_aero).
+#[test]
+fn a_braking_esc_slows_the_rotor_faster_than_a_coasting_one() {
+    let p = params();
+    let s = PlantState::at_rest_in_hover(&p, [0.0, 0.0, 10.0]);
+    let mut cmd = s.rotor_speed_rad_s;
+    cmd[2] = 100.0;
+    let c = ActuatorCondition::healthy();
+    let calm = Vector3::zeros();
+    let rotor = "[world.rotor]\ninertia_kg_m2 = 5e-5\nmotor_torque_max_n_m = 0.2\n";
+    let (_, braking) = world_of(rotor);
+    let (_, coasting) = world_of(&format!("{rotor}esc_active_braking = false\n"));
+    let w = s.rotor_speed_rad_s[2];
+    let q_aero = p.drag_coefficient_n_m_s2_rad2 * w * w;
+    let b = braking.rotor_loads(&p, &s.rotor_speed_rad_s, &cmd, &c);
+    assert_eq!(b.motor_torque_n_m[2], -0.2);
+    assert!((b.accel_rad_s2[2] - (-0.2 - q_aero) / 5e-5).abs() < 1e-6);
+    let k = coasting.rotor_loads(&p, &s.rotor_speed_rad_s, &cmd, &c);
+    assert_eq!(k.motor_torque_n_m[2], 0.0);
+    assert!((k.accel_rad_s2[2] + q_aero / 5e-5).abs() < 1e-6);
+    // The body's yaw acceleration is the motor torques over I_zz (rotor 3 spins CW: +1).
+    let d = braking.derivative(&p, &s.to_array(), &cmd, &c, &calm);
+    let expected = octo_model::params::ROTORS
+        .iter()
+        .zip(b.motor_torque_n_m)
+        .map(|(r, q)| r.spin.yaw_torque_sign() * q)
+        .sum::<f64>()
+        / p.inertia_kg_m2[2];
+    assert!((d[12] - expected).abs() < 1e-9, "{} vs {expected}", d[12]);
+}
+
+/// The rotor drag of a hovering vehicle in a steady wind: Σ Hᵢ = −d·m·v (d the
+/// mass-normalised coefficient, all rotors at hover speed), and with hubs above and below
+/// the centre of mass it pitches the body: τ_y = (F/8)·Σ zᵢ.
+#[test]
+fn rotor_drag_is_linear_in_airspeed_and_acts_at_the_hubs() {
+    let p = params();
+    let (_, w) = world_of(
+        "[world.aero]\nrotor_drag_hover_1_s = 0.3\nupper_hub_height_m = 0.06\nlower_hub_height_m = -0.02\n",
+    );
+    let s = PlantState::at_rest_in_hover(&p, [0.0, 0.0, 10.0]);
+    let c = ActuatorCondition::healthy();
+    let zero = Vector3::zeros();
+    for v in [1.0, 4.0] {
+        let air = Vector3::new(v, 0.0, 0.0);
+        // The air moves at +x: relative to the vehicle, it blows at +x too.
+        let (force, torque) = w.rotor_drag(&p, &s.rotor_speed_rad_s, &c, &air, &zero);
+        let expected = -0.3 * p.mass_kg * v;
+        assert!(
+            (force.x - expected).abs() < 1e-9,
+            "{} vs {expected}",
+            force.x
+        );
+        assert_eq!(force.z, 0.0);
+        let pitch = force.x / 8.0 * (4.0 * 0.06 - 4.0 * 0.02);
+        assert!((torque.y - pitch).abs() < 1e-9, "{} vs {pitch}", torque.y);
+        assert!(torque.z.abs() < 1e-12);
+        // In the integrator: the vehicle at rest in air moving at −v is pushed towards −x.
+        let d = w.derivative(&p, &s.to_array(), &s.rotor_speed_rad_s, &c, &(-air));
+        assert!((d[3] - expected / p.mass_kg).abs() < 1e-9, "{}", d[3]);
+    }
+}
+
+/// A yawing vehicle drags each rotor sideways through the air at r·ℓ: the rotor drag
+/// damps the yaw with τ_z = −d·m·ℓ²·r (all rotors at hover speed, ℓ the arm).
+#[test]
+fn rotor_drag_damps_a_yaw_rate() {
+    let p = params();
+    let (_, w) = world_of("[world.aero]\nrotor_drag_hover_1_s = 0.3\n");
+    let s = PlantState::at_rest_in_hover(&p, [0.0, 0.0, 10.0]);
+    let c = ActuatorCondition::healthy();
+    let r = 2.0;
+    let (force, torque) = w.rotor_drag(
+        &p,
+        &s.rotor_speed_rad_s,
+        &c,
+        &Vector3::zeros(),
+        &Vector3::new(0.0, 0.0, r),
+    );
+    let expected = -0.3 * p.mass_kg * p.arm_length_m.powi(2) * r;
+    assert!(
+        (torque.z - expected).abs() < 1e-9,
+        "{} vs {expected}",
+        torque.z
+    );
+    assert!(force.norm() < 1e-9, "the sideways forces cancel: {force}");
+}
+
+/// The lower rotor's losses follow the inflow ratio ρ = √(T_upper/T_lower): at hover ρ = 1
+/// (the losses at hover), with the upper rotor at 1.2× speed ρ = 1.2, the thrust and torque
+/// losses apart; never more than twice the hover loss.
+#[test]
+fn the_wake_loss_follows_the_inflow_ratio() {
+    let p = params();
+    let (_, w) = world_of(
+        "[world.coaxial]\nlower_loss_at_hover = 0.15\nlower_torque_loss_at_hover = 0.05\n",
+    );
+    let c = ActuatorCondition::healthy();
+    let hover = p.hover_rotor_speed_rad_s(ROTOR_COUNT);
+    let t_hover = p.thrust_coefficient_n_s2_rad2 * hover * hover;
+    let q_hover = p.drag_coefficient_n_m_s2_rad2 * hover * hover;
+    for (upper, rho) in [(1.0f64, 1.0f64), (1.2, 1.2), (3.0, 3.0)] {
+        let mut speeds = [hover; ROTOR_COUNT];
+        speeds[0] = upper * hover;
+        let f = w.rotor_forces(&p, &speeds, &c);
+        let (kt, kq) = ((0.15 * rho).min(0.3), (0.05 * rho).min(0.1));
+        assert!(
+            (f[1].0 - (1.0 - kt) * t_hover).abs() < 1e-9,
+            "{upper}: {}",
+            f[1].0
+        );
+        assert!(
+            (f[1].1 - (1.0 - kq) * q_hover).abs() < 1e-12,
+            "{upper}: {}",
+            f[1].1
+        );
+    }
+    assert_eq!(crate::world::wake_inflow_ratio(0.0, 4.0), 0.0);
+    assert_eq!(crate::world::wake_inflow_ratio(4.0, 0.0), 0.0);
+}
+
+/// The Dryden intensity follows the drawn steady wind, floored at the calm-air value, or is
+/// the fixed setting when it does not follow the wind.
+#[test]
+fn turbulence_intensity_follows_the_drawn_wind() {
+    let (f, _) = world_of(
+        "[world.wind]\nspeed_min_m_s = 3.0\nspeed_max_m_s = 3.0\nturbulence_from_wind = true\nturbulence_w20_min_m_s = 1.0\n",
+    );
+    assert!((crate::world::turbulence_w20_m_s(&f.world) - 3.0).abs() < 1e-12);
+    let (f, _) = world_of(
+        "[world.wind]\nspeed_min_m_s = 0.2\nspeed_max_m_s = 0.2\nturbulence_from_wind = true\nturbulence_w20_min_m_s = 1.0\n",
+    );
+    assert_eq!(crate::world::turbulence_w20_m_s(&f.world), 1.0);
+    let (f, _) = world_of(
+        "[world.wind]\nspeed_min_m_s = 3.0\nspeed_max_m_s = 3.0\nturbulence_from_wind = false\nturbulence_w20_m_s = 7.7\n",
+    );
+    assert_eq!(crate::world::turbulence_w20_m_s(&f.world), 7.7);
+}
+
+/// The battery sags linearly over its pack: a full command reaches (1 − sag·t/pack) of the
+/// maximum speed, then holds.
+#[test]
+fn the_battery_sag_lowers_the_reachable_speed() {
+    let f = flight("[world.rotor]\nbattery_sag_frac = 0.1\nbattery_pack_s = 4.0\n");
+    let mut plant = Plant::for_flight(&f).unwrap();
+    let max = params().rotor_speed_max_rad_s;
+    for _ in 0..2000 {
+        plant.step(&[2000.0; ROTOR_COUNT]);
+    }
+    // After 2 s the limit is 0.95·max.
+    let got = plant.state().rotor_speed_rad_s[3];
+    // It trails the falling limit by its rate times τ: 0.025·max/s · 12.5 ms ≈ 3·10⁻⁴·max.
+    assert!((got - 0.95 * max).abs() < 1e-3 * max, "{got}");
+    for _ in 0..4000 {
+        plant.step(&[2000.0; ROTOR_COUNT]);
+    }
+    let got = plant.state().rotor_speed_rad_s[3];
+    assert!((got - 0.9 * max).abs() < 1e-6 * max, "held at 0.9: {got}");
+}
+
+/// The measured rotor speeds come in steps of the telemetry's resolution.
+#[test]
+fn rotor_speed_telemetry_is_quantised() {
+    let f = flight("[world.rotor]\nspeed_telemetry_quantum_rad_s = 1.5\n");
+    let mut plant = Plant::for_flight(&f).unwrap();
+    plant.step(&[633.3; ROTOR_COUNT]);
+    let truth = plant.state().rotor_speed_rad_s;
+    let m = plant.measure();
+    for (y, w) in m.rotor_speed_rad_s.iter().zip(truth) {
+        assert_eq!((y / 1.5).round() * 1.5, *y);
+        assert!((y - w).abs() <= 0.75 + 1e-12, "{y} vs {w}");
+    }
+    assert_ne!(m.rotor_speed_rad_s[0], truth[0]);
 }

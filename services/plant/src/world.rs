@@ -1,20 +1,27 @@
 //! The plant's side of the uncertain world (`docs/world.md`): the equations of motion of
-//! [`crate::dynamics`] extended by per-rotor coefficients and motor constants, a centre-of-mass
-//! offset, the coaxial wake, rotor inertia (gyroscopic torque and the yaw reaction of rotor
-//! acceleration), the failure modes and body drag in moving air:
+//! [`crate::dynamics`] extended by per-rotor coefficients and motors, a centre-of-mass offset,
+//! the coaxial wake, rotor inertia (gyroscopic torque and the motors' reaction), the failure
+//! modes, rotor drag and body drag in moving air:
 //!
 //! ```text
-//! v̇ = R(q)·(0, 0, T)/m − (0, 0, g) + F_drag/m          F_drag = −½ρ·CdA·|v_rel|·v_rel (body axes)
-//! ω̇ = I⁻¹ (τ − ω × (Iω + Σ hᵢ) + Σ sᵢ·J·Ω̇ᵢ·ẑ)          hᵢ = −sᵢ·J·Ωᵢ·ẑ, sᵢ = yaw torque sign
-//! lower rotor ηᵢ ×= 1 − min(k·T_upper/T_hover, 2k)      k = lower_loss_at_hover
-//! torque of rotor i about the centre of mass: (yᵢ − y_cg, −(xᵢ − x_cg), 0)·Tᵢ + drag torque
-//! Ω̇ᵢ = (Ωᵢ,cmd − Ωᵢ)/τᵢ (driven)   (Ω_max,i − Ωᵢ)/τ_up,i (propeller lost)
-//!      −Kt,i·Ωᵢ²/J (motor stopped; −Ωᵢ/τ_down,i without rotor inertia)
+//! v̇ = R(q)·(0, 0, T)/m − (0, 0, g) + (F_drag + R(q)·Σ Hᵢ)/m
+//! ω̇ = I⁻¹ (τ − ω × (Iω + Σ hᵢ))                        hᵢ = −sᵢ·J·Ωᵢ·ẑ, sᵢ = yaw torque sign
+//! τ  = Σ rᵢ × (0, 0, Tᵢ) + Σ rᵢ × Hᵢ + Σ sᵢ·Q_m,i·ẑ      rᵢ: hub i from the centre of mass
+//! Hᵢ = −k·ηᵢ·Ωᵢ·(v_rel,i)ₓᵧ                             v_rel,i = Rᵀ(v − v_air) + ω × rᵢ
+//! lower rotor: T ×= 1 − min(k_T·ρ, 2k_T), Q ×= 1 − min(k_Q·ρ, 2k_Q),  ρ = √(T_upper/T_lower)
+//! J·Ω̇ᵢ = Q_m,i − Q_aero,i     Q_m,i = sat(Q_aero,i + (J/τᵢ)(Ωᵢ,cmd − Ωᵢ))  (driven)
+//!        Q_m,i = 0 (motor stopped)
+//! Ω̇ᵢ = (Ω_max,i − Ωᵢ)/τ_up,i (propeller lost; the bare motor's inertia is neglected)
 //! ```
 //!
+//! The ESC's speed loop has the gain J/τᵢ and feeds its load forward (as its integral would
+//! settle to), so unsaturated it is exactly the first-order lag of [`crate::dynamics`] with the
+//! rotor's time constants; saturated, the rotor accelerates at (Q_max − Q_aero)/J. The body
+//! feels the motor torque Q_m (the drag torque plus the reaction J·Ω̇). Without rotor inertia
+//! the rotor follows the lag and the motor torque is its drag torque.
+//!
 //! Coaxial pairs are (1, 2), (3, 4), (5, 6), (7, 8): the odd motor is the upper rotor, the even
-//! one works in its wake. A lost propeller also takes its inertia away (the motor's own rotor
-//! is neglected).
+//! one works in its wake.
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use octo_model::ROTOR_COUNT;
@@ -23,6 +30,16 @@ use shared_types::flight::{DrawnRotor, DrawnWorld};
 
 use crate::dynamics::{ActuatorCondition, RotorMode, STATE_LEN};
 use crate::wind::{Gust, Wind, body_drag_n};
+
+/// What the rotors do at one state: each rotor's thrust (N), aerodynamic torque magnitude
+/// (N·m), acceleration (rad/s²) and motor torque (N·m, signed: positive drives the rotor).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotorLoads {
+    pub thrust_n: [f64; ROTOR_COUNT],
+    pub aero_torque_n_m: [f64; ROTOR_COUNT],
+    pub accel_rad_s2: [f64; ROTOR_COUNT],
+    pub motor_torque_n_m: [f64; ROTOR_COUNT],
+}
 
 /// The drawn world as the integrator uses it.
 #[derive(Debug, Clone)]
@@ -33,8 +50,14 @@ pub struct PlantWorld {
     rotors: [DrawnRotor; ROTOR_COUNT],
     com_offset_m: [f64; 2],
     lower_loss_at_hover: f64,
-    hover_thrust_per_rotor_n: f64,
+    lower_torque_loss_at_hover: f64,
     rotor_inertia_kg_m2: f64,
+    active_braking: bool,
+    /// k of the rotor drag Hᵢ = −k·ηᵢ·Ωᵢ·v: N per (m/s of airspeed · rad/s of rotor speed).
+    rotor_drag_n_s2_m_rad: f64,
+    hub_height_m: [f64; 2],
+    battery_sag_frac: f64,
+    battery_pack_s: f64,
     cda_m2: [f64; 3],
     air_density_kg_m3: f64,
 }
@@ -50,11 +73,17 @@ impl PlantWorld {
                 time_constant_up_s: params.motor_time_constant_up_s,
                 time_constant_down_s: params.motor_time_constant_down_s,
                 speed_max_rad_s: params.rotor_speed_max_rad_s,
+                torque_max_n_m: 0.0,
             }; ROTOR_COUNT],
             com_offset_m: [0.0; 2],
             lower_loss_at_hover: 0.0,
-            hover_thrust_per_rotor_n: params.mass_kg * params.gravity_m_s2 / ROTOR_COUNT as f64,
+            lower_torque_loss_at_hover: 0.0,
             rotor_inertia_kg_m2: 0.0,
+            active_braking: true,
+            rotor_drag_n_s2_m_rad: 0.0,
+            hub_height_m: [0.0; 2],
+            battery_sag_frac: 0.0,
+            battery_pack_s: 1.0,
             cda_m2: [0.0; 3],
             air_density_kg_m3: 1.225,
         }
@@ -68,8 +97,14 @@ impl PlantWorld {
             rotors: world.rotors,
             com_offset_m: world.com_offset_m,
             lower_loss_at_hover: m.coaxial.lower_loss_at_hover,
-            hover_thrust_per_rotor_n: nominal.mass_kg * nominal.gravity_m_s2 / ROTOR_COUNT as f64,
+            lower_torque_loss_at_hover: m.coaxial.lower_torque_loss_at_hover,
             rotor_inertia_kg_m2: m.rotor.inertia_kg_m2,
+            active_braking: m.rotor.esc_active_braking,
+            rotor_drag_n_s2_m_rad: m.aero.rotor_drag_hover_1_s * nominal.mass_kg
+                / (ROTOR_COUNT as f64 * nominal.hover_rotor_speed_rad_s(ROTOR_COUNT)),
+            hub_height_m: [m.aero.upper_hub_height_m, m.aero.lower_hub_height_m],
+            battery_sag_frac: m.rotor.battery_sag_frac,
+            battery_pack_s: m.rotor.battery_pack_s,
             cda_m2: [
                 m.drag.cda_horizontal_m2,
                 m.drag.cda_horizontal_m2,
@@ -79,9 +114,20 @@ impl PlantWorld {
         }
     }
 
-    /// Highest speed rotor `i` reaches, rad/s.
+    /// Highest speed rotor `i` reaches with a full battery, rad/s.
     pub fn speed_max_rad_s(&self, i: usize) -> f64 {
         self.rotors[i].speed_max_rad_s
+    }
+
+    /// The share of each rotor's full maximum speed its battery still gives at `t_s`: the
+    /// pack's sag, linear over its flight time, then held (1 with no sag).
+    pub fn speed_max_scale(&self, t_s: f64) -> f64 {
+        1.0 - self.battery_sag_frac * (t_s / self.battery_pack_s).clamp(0.0, 1.0)
+    }
+
+    /// True when the rotors have inertia (the reaction and gyroscopic torques act).
+    pub fn has_rotor_inertia(&self) -> bool {
+        self.rotor_inertia_kg_m2 > 0.0
     }
 
     /// Thrust (N) and drag torque magnitude (N·m) of each rotor at its speed, after
@@ -106,19 +152,81 @@ impl PlantWorld {
                 r.drag_scale * params.drag_coefficient_n_m_s2_rad2 * sq,
             );
         }
-        if self.lower_loss_at_hover > 0.0 {
+        if self.lower_loss_at_hover > 0.0 || self.lower_torque_loss_at_hover > 0.0 {
             for lower in (1..ROTOR_COUNT).step_by(2) {
-                let upper_thrust = out[lower - 1].0;
-                let k = self.lower_loss_at_hover;
-                let loss = (k * upper_thrust / self.hover_thrust_per_rotor_n).min(2.0 * k);
-                out[lower].0 *= 1.0 - loss;
-                out[lower].1 *= 1.0 - loss;
+                let ratio = wake_inflow_ratio(out[lower - 1].0, out[lower].0);
+                let (kt, kq) = (self.lower_loss_at_hover, self.lower_torque_loss_at_hover);
+                out[lower].0 *= 1.0 - (kt * ratio).min(2.0 * kt);
+                out[lower].1 *= 1.0 - (kq * ratio).min(2.0 * kq);
             }
         }
         out
     }
 
-    /// Total thrust along body z (N) and body torque about the centre of mass (N·m).
+    /// The rotors' thrust, aerodynamic torque, acceleration and motor torque at rotor speeds
+    /// `rotors` under commands `cmd` (see the module doc).
+    pub fn rotor_loads(
+        &self,
+        params: &VehicleParams,
+        rotors: &[f64; ROTOR_COUNT],
+        cmd: &[f64; ROTOR_COUNT],
+        condition: &ActuatorCondition,
+    ) -> RotorLoads {
+        let forces = self.rotor_forces(params, rotors, condition);
+        let j = self.rotor_inertia_kg_m2;
+        let mut loads = RotorLoads {
+            thrust_n: forces.map(|f| f.0),
+            aero_torque_n_m: forces.map(|f| f.1),
+            accel_rad_s2: [0.0; ROTOR_COUNT],
+            motor_torque_n_m: [0.0; ROTOR_COUNT],
+        };
+        for i in 0..ROTOR_COUNT {
+            let r = &self.rotors[i];
+            let speed = rotors[i];
+            // The aerodynamic torque opposes the rotor's spin.
+            let q_aero = forces[i].1 * speed.signum();
+            let (accel, q_motor) = match condition.mode[i] {
+                RotorMode::Driven => {
+                    let tau = if cmd[i] > speed {
+                        r.time_constant_up_s
+                    } else {
+                        r.time_constant_down_s
+                    };
+                    if j > 0.0 {
+                        let mut q = q_aero + j * (cmd[i] - speed) / tau;
+                        if r.torque_max_n_m > 0.0 {
+                            let low = if self.active_braking {
+                                -r.torque_max_n_m
+                            } else {
+                                0.0
+                            };
+                            q = q.clamp(low, r.torque_max_n_m);
+                        }
+                        ((q - q_aero) / j, q)
+                    } else {
+                        ((cmd[i] - speed) / tau, q_aero)
+                    }
+                }
+                RotorMode::PropLost => (
+                    (r.speed_max_rad_s * condition.speed_max_scale - speed) / r.time_constant_up_s,
+                    0.0,
+                ),
+                RotorMode::Stopped => {
+                    if j > 0.0 {
+                        (-q_aero / j, 0.0)
+                    } else {
+                        (-speed / r.time_constant_down_s, 0.0)
+                    }
+                }
+            };
+            loads.accel_rad_s2[i] = accel;
+            loads.motor_torque_n_m[i] = q_motor;
+        }
+        loads
+    }
+
+    /// Total thrust along body z (N) and body torque about the centre of mass (N·m) of the
+    /// rotors' thrusts and aerodynamic torques.
     pub fn wrench(
         &self,
         params: &VehicleParams,
@@ -126,18 +234,68 @@ impl PlantWorld {
         condition: &ActuatorCondition,
     ) -> (f64, Vector3<f64>) {
         let forces = self.rotor_forces(params, rotor_speed_rad_s, condition);
+        self.thrust_wrench(params, &forces.map(|f| f.0), &forces.map(|f| f.1))
+    }
+
+    /// [`PlantWorld::wrench`] of given thrusts and yaw torques (N·m, along each rotor's
+    /// reaction on the body).
+    fn thrust_wrench(
+        &self,
+        params: &VehicleParams,
+        thrust_n: &[f64; ROTOR_COUNT],
+        yaw_torque_n_m: &[f64; ROTOR_COUNT],
+    ) -> (f64, Vector3<f64>) {
         let [dx, dy] = self.com_offset_m;
         let mut thrust = 0.0;
         let mut torque = Vector3::zeros();
-        for (i, &(f, drag_n_m)) in forces.iter().enumerate() {
+        for i in 0..ROTOR_COUNT {
             // rotor_wrench's lever arms (y·f, −x·f), taken about the shifted centre of mass.
             let [x, y] = params.rotor_position_m(i);
+            let f = thrust_n[i];
             thrust += f;
             torque.x += (y - dy) * f;
             torque.y += -(x - dx) * f;
-            torque.z += ROTORS[i].spin.yaw_torque_sign() * drag_n_m;
+            torque.z += ROTORS[i].spin.yaw_torque_sign() * yaw_torque_n_m[i];
         }
         (thrust, torque)
+    }
+
+    /// Hub of rotor `i` relative to the centre of mass, body frame, m.
+    fn hub_m(&self, params: &VehicleParams, i: usize) -> Vector3<f64> {
+        let [x, y] = params.rotor_position_m(i);
+        let [dx, dy] = self.com_offset_m;
+        Vector3::new(x - dx, y - dy, self.hub_height_m[i % 2])
+    }
+
+    /// The rotors' drag (H-force): body-frame force (N) and its torque about the centre of
+    /// mass (N·m), for the air's velocity relative to the vehicle's centre of mass
+    /// `v_rel_body_m_s` (body frame) and body rates `omega`.
+    pub fn rotor_drag(
+        &self,
+        params: &VehicleParams,
+        rotors: &[f64; ROTOR_COUNT],
+        condition: &ActuatorCondition,
+        v_rel_body_m_s: &Vector3<f64>,
+        omega: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let mut force = Vector3::zeros();
+        let mut torque = Vector3::zeros();
+        if self.rotor_drag_n_s2_m_rad == 0.0 {
+            return (force, torque);
+        }
+        for (i, &speed) in rotors.iter().enumerate() {
+            let eta = match condition.mode[i] {
+                RotorMode::PropLost => continue,
+                RotorMode::Driven | RotorMode::Stopped => condition.effectiveness[i],
+            };
+            let hub = self.hub_m(params, i);
+            let v = v_rel_body_m_s + omega.cross(&hub);
+            let k = self.rotor_drag_n_s2_m_rad * eta * speed.max(0.0);
+            let h = Vector3::new(-k * v.x, -k * v.y, 0.0);
+            force += h;
+            torque += hub.cross(&h);
+        }
+        (force, torque)
     }
 
     /// Time derivative of the packed state under rotor commands `cmd` (already clamped to
@@ -157,51 +315,37 @@ impl PlantWorld {
         let mut rotors = [0.0; ROTOR_COUNT];
         rotors.copy_from_slice(&x[13..]);
 
-        // Motors first: the reaction torque needs each rotor's acceleration.
-        let mut rotor_accel = [0.0; ROTOR_COUNT];
-        for (i, a) in rotor_accel.iter_mut().enumerate() {
-            let r = &self.rotors[i];
-            let speed = rotors[i];
-            *a = match condition.mode[i] {
-                RotorMode::Driven => {
-                    let tau = if cmd[i] > speed {
-                        r.time_constant_up_s
-                    } else {
-                        r.time_constant_down_s
-                    };
-                    (cmd[i] - speed) / tau
-                }
-                RotorMode::PropLost => (r.speed_max_rad_s - speed) / r.time_constant_up_s,
-                RotorMode::Stopped => {
-                    if self.rotor_inertia_kg_m2 > 0.0 {
-                        let kt = r.drag_scale * params.drag_coefficient_n_m_s2_rad2;
-                        -kt * speed * speed.abs() / self.rotor_inertia_kg_m2
-                    } else {
-                        -speed / r.time_constant_down_s
-                    }
-                }
-            };
-        }
-
-        let (thrust, mut torque) = self.wrench(params, &rotors, condition);
-        if self.rotor_inertia_kg_m2 > 0.0 {
+        let loads = self.rotor_loads(params, &rotors, cmd, condition);
+        let (thrust, mut torque) = if self.rotor_inertia_kg_m2 > 0.0 {
+            // The body feels each motor's torque (its drag torque plus the reaction of its
+            // acceleration) and the rotors' gyroscopic torque; a lost propeller takes its
+            // inertia away (its bare motor gives no torque).
+            let (thrust, torque) =
+                self.thrust_wrench(params, &loads.thrust_n, &loads.motor_torque_n_m);
             let mut h_z = 0.0;
             for i in 0..ROTOR_COUNT {
                 if condition.mode[i] == RotorMode::PropLost {
                     continue;
                 }
-                let s = ROTORS[i].spin.yaw_torque_sign();
-                h_z += -s * self.rotor_inertia_kg_m2 * rotors[i];
-                torque.z += s * self.rotor_inertia_kg_m2 * rotor_accel[i];
+                h_z += -ROTORS[i].spin.yaw_torque_sign() * self.rotor_inertia_kg_m2 * rotors[i];
             }
-            torque -= omega.cross(&Vector3::new(0.0, 0.0, h_z));
-        }
+            (thrust, torque - omega.cross(&Vector3::new(0.0, 0.0, h_z)))
+        } else {
+            self.thrust_wrench(params, &loads.thrust_n, &loads.aero_torque_n_m)
+        };
+        let rotor_accel = loads.accel_rad_s2;
 
         let mut accel = q * Vector3::new(0.0, 0.0, thrust / params.mass_kg)
             - Vector3::new(0.0, 0.0, params.gravity_m_s2);
+        let v_rel = velocity - air_velocity_m_s;
         if self.cda_m2.iter().any(|&c| c > 0.0) {
-            let v_rel = velocity - air_velocity_m_s;
             accel += body_drag_n(v_rel, &q, self.cda_m2, self.air_density_kg_m3) / params.mass_kg;
+        }
+        if self.rotor_drag_n_s2_m_rad > 0.0 {
+            let v_body = q.inverse_transform_vector(&v_rel);
+            let (force, moment) = self.rotor_drag(params, &rotors, condition, &v_body, &omega);
+            accel += q.transform_vector(&force) / params.mass_kg;
+            torque += moment;
         }
         let inertia = Vector3::from(params.inertia_kg_m2);
         let omega_dot =
@@ -231,13 +375,37 @@ impl PlantWorld {
     }
 }
 
+/// The lower rotor's wake inflow ratio ρ = √(T_upper/T_lower): the upper wake's induced
+/// velocity over the lower rotor's own (momentum theory, v ∝ √T), Ω_upper/Ω_lower for two
+/// equal rotors; 0 when the upper rotor gives no thrust, and 0 when the lower gives none (no
+/// thrust to lose).
+pub fn wake_inflow_ratio(upper_thrust_n: f64, lower_thrust_n: f64) -> f64 {
+    if upper_thrust_n <= 0.0 || lower_thrust_n <= 0.0 {
+        0.0
+    } else {
+        (upper_thrust_n / lower_thrust_n).sqrt()
+    }
+}
+
+/// The Dryden intensity W20 of a drawn world, m/s: its steady wind (floored at the calm-air
+/// value) when the turbulence follows the wind, the fixed setting otherwise.
+pub fn turbulence_w20_m_s(world: &DrawnWorld) -> f64 {
+    let w = &world.model.wind;
+    if w.turbulence_from_wind {
+        let [x, y, _] = world.steady_wind_m_s;
+        x.hypot(y).max(w.turbulence_w20_min_m_s)
+    } else {
+        w.turbulence_w20_m_s
+    }
+}
+
 /// The air of a drawn world: its steady wind, turbulence and gusts.
 pub fn wind_of(world: &DrawnWorld) -> Wind {
     let [x, y, _] = world.steady_wind_m_s;
     let speed_m_s = x.hypot(y);
     // `blowing_from` moves the air towards −(sin, cos) of the bearing it comes from.
     let from_rad = if speed_m_s > 0.0 { (-x).atan2(-y) } else { 0.0 };
-    let mut wind = Wind::new(speed_m_s, from_rad, world.model.wind.turbulence_w20_m_s);
+    let mut wind = Wind::new(speed_m_s, from_rad, turbulence_w20_m_s(world));
     for g in &world.gusts {
         // The draw holds at most as many gusts as the wind does (both MAX_GUSTS).
         let _ = wind.add_gust(Gust::new(

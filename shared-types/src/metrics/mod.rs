@@ -18,6 +18,13 @@
 //!   the whole run (rectangle rule, one frame each).
 //! - **Smoothness**: total variation Σₖ Σᵢ |ωᵢ(k+1) − ωᵢ(k)| of the rotor speed commands and of
 //!   the actual rotor speeds over the run, rad/s. Chattering shows up as a large command value.
+//! - **Actuation**: `rail_fraction` is the share of frames in which at least one motor
+//!   command is at the nominal speed range's lower or upper end (a motor commanded 0 because
+//!   it is declared failed counts too: read it on fault-free flights or before the first
+//!   fault); `max_motor_torque_n_m` the largest |Q_m| any motor gave over the run (the
+//!   plant's truth; without rotor inertia the drag torque); `rms_speed_tracking_rad_s` the
+//!   RMS over rotors and frames of the command sent minus the true rotor speed;
+//!   `max_yaw_rate_rad_s` the largest |r| of the true body rate in frames with t ≥ `settle_s`.
 //! - **Crash**: tilt (angle between body z and world z) above 60°, or altitude below
 //!   −[`GROUND_TOLERANCE_M`] (the ground is z = 0). A crashed run stops at the crash frame.
 
@@ -40,8 +47,8 @@ pub use report::{
     Incident, IncidentAction, IncidentKind, Scheduling, StageScheduling, StageTiming, Timing,
 };
 pub use summary::{
-    ComputeCost, Detection, Effort, FINAL_STATE_FIELDS, FaultReport, InjectionRecord, Smoothness,
-    Summary, Tracking, WorldSummary,
+    Actuation, ComputeCost, Detection, Effort, FINAL_STATE_FIELDS, FaultReport, InjectionRecord,
+    Smoothness, Summary, Tracking, WorldSummary,
 };
 
 /// Tilt beyond which the vehicle counts as crashed, rad (60°).
@@ -92,6 +99,8 @@ mod tests {
                 torque_n_m: &[1.0, -1.0, 0.5],
                 rotor_cmd_rad_s: &zero,
                 rotor_speed_rad_s: &zero,
+                motor_torque_n_m: &zero,
+                yaw_rate_rad_s: 0.0,
             });
         }
         m

@@ -4,7 +4,7 @@ use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 
 use super::distance;
 use super::errors::ErrorSeries;
-use super::summary::{Detection, Effort, FaultReport, Smoothness, Tracking};
+use super::summary::{Actuation, Detection, Effort, FaultReport, Smoothness, Tracking};
 use crate::scenario::{Fault, MetricsConfig, Scenario};
 
 /// What the metrics need of one frame.
@@ -21,6 +21,10 @@ pub struct FrameRecord<'a> {
     pub rotor_cmd_rad_s: &'a [f64; ROTOR_COUNT],
     /// Actual rotor speeds, rad/s.
     pub rotor_speed_rad_s: &'a [f64; ROTOR_COUNT],
+    /// Each motor's torque, N·m (the plant's truth).
+    pub motor_torque_n_m: &'a [f64; ROTOR_COUNT],
+    /// True body yaw rate, rad/s.
+    pub yaw_rate_rad_s: f64,
 }
 
 /// The coaxial partner of motor `m` (1..=8): (1, 2), (3, 4), (5, 6), (7, 8).
@@ -100,6 +104,13 @@ pub struct MetricsRecorder {
     last_speed: Option<[f64; ROTOR_COUNT]>,
     cmd_tv: f64,
     speed_tv: f64,
+    /// The nominal command range: a command at either end is on a rail.
+    cmd_range_rad_s: [f64; 2],
+    frames: u64,
+    rail_frames: u64,
+    max_motor_torque_n_m: f64,
+    sum_sq_tracking: f64,
+    max_yaw_rate_rad_s: f64,
 }
 
 impl MetricsRecorder {
@@ -118,6 +129,15 @@ impl MetricsRecorder {
             last_speed: None,
             cmd_tv: 0.0,
             speed_tv: 0.0,
+            cmd_range_rad_s: [
+                scenario.vehicle.rotor_speed_min_rad_s,
+                scenario.vehicle.rotor_speed_max_rad_s,
+            ],
+            frames: 0,
+            rail_frames: 0,
+            max_motor_torque_n_m: 0.0,
+            sum_sq_tracking: 0.0,
+            max_yaw_rate_rad_s: 0.0,
         }
     }
 
@@ -151,6 +171,30 @@ impl MetricsRecorder {
         }
         self.last_cmd = Some(*r.rotor_cmd_rad_s);
         self.last_speed = Some(*r.rotor_speed_rad_s);
+        let [low, high] = self.cmd_range_rad_s;
+        self.frames += 1;
+        if r.rotor_cmd_rad_s.iter().any(|&c| c <= low || c >= high) {
+            self.rail_frames += 1;
+        }
+        for i in 0..ROTOR_COUNT {
+            let miss = r.rotor_cmd_rad_s[i] - r.rotor_speed_rad_s[i];
+            self.sum_sq_tracking += miss * miss;
+            self.max_motor_torque_n_m = self.max_motor_torque_n_m.max(r.motor_torque_n_m[i].abs());
+        }
+        if frame >= self.settle_frame {
+            self.max_yaw_rate_rad_s = self.max_yaw_rate_rad_s.max(r.yaw_rate_rad_s.abs());
+        }
+    }
+
+    /// Actuation figures so far.
+    pub fn actuation(&self) -> Actuation {
+        let frames = self.frames.max(1) as f64;
+        Actuation {
+            rail_fraction: self.rail_frames as f64 / frames,
+            max_motor_torque_n_m: self.max_motor_torque_n_m,
+            rms_speed_tracking_rad_s: (self.sum_sq_tracking / (frames * ROTOR_COUNT as f64)).sqrt(),
+            max_yaw_rate_rad_s: self.max_yaw_rate_rad_s,
+        }
     }
 
     /// Tracking error of the last frame recorded, m.

@@ -118,6 +118,22 @@ pub struct Smoothness {
     pub rotor_speed_total_variation_rad_s: f64,
 }
 
+/// How hard the actuators were driven: the check that a result was not flown with the motors
+/// on their rails (the module doc of [`crate::metrics`] defines each figure).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Actuation {
+    /// Share of the frames in which some motor's command sits at the speed range's lower or
+    /// upper end.
+    pub rail_fraction: f64,
+    /// Largest |motor torque| of any rotor over the run, N·m.
+    pub max_motor_torque_n_m: f64,
+    /// RMS over rotors and frames of command − actual rotor speed, rad/s.
+    pub rms_speed_tracking_rad_s: f64,
+    /// Largest |body yaw rate| after the settle time, rad/s.
+    pub max_yaw_rate_rad_s: f64,
+}
+
 /// Mean computation time per frame of each stage, µs (in-process runs measure it around each
 /// library call, on one frame in sixteen; it does not influence the trajectory).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -167,6 +183,9 @@ pub struct Summary {
     pub faults: Vec<FaultReport>,
     pub effort: Effort,
     pub smoothness: Smoothness,
+    /// Rails, motor torques, speed tracking and yaw rate.
+    #[serde(default)]
+    pub actuation: Actuation,
     /// Detections the FDD made with no fault active (0 for methods without FDD).
     pub false_alarms: u32,
     pub compute: ComputeCost,

@@ -43,6 +43,18 @@ pub mod world {
     pub const LOWER_LOSS_AT_HOVER: Bound = Bound::closed(0.0, 0.5, "");
     /// Rotor moment of inertia.
     pub const ROTOR_INERTIA_KG_M2: Bound = Bound::closed(0.0, 0.01, "kg·m²");
+    /// A motor's torque limit (0: none); a 22xx motor gives about 0.2 N·m.
+    pub const MOTOR_TORQUE_MAX_N_M: Bound = Bound::closed(0.0, 10.0, "N·m");
+    /// Share of the maximum speed lost over a pack.
+    pub const BATTERY_SAG_FRAC: Bound = Bound::closed(0.0, 0.5, "");
+    /// Flight time of one pack.
+    pub const BATTERY_PACK_S: Bound = Bound::closed(1.0, 86_400.0, "s");
+    /// Resolution of the rotor-speed telemetry.
+    pub const SPEED_TELEMETRY_QUANTUM_RAD_S: Bound = Bound::closed(0.0, 100.0, "rad/s");
+    /// Mass-normalised rotor drag at hover.
+    pub const ROTOR_DRAG_HOVER_1_S: Bound = Bound::closed(0.0, 5.0, "1/s");
+    /// Height of a rotor hub above the centre of mass.
+    pub const HUB_HEIGHT_M: Bound = Bound::closed(-0.5, 0.5, "m");
     /// Steady wind speed (beyond what an 8 kg-thrust-class vehicle can hold against).
     pub const WIND_SPEED_M_S: Bound = Bound::closed(0.0, 30.0, "m/s");
     /// Wind direction; negative (-1): drawn per flight.
@@ -65,6 +77,8 @@ pub mod world {
     pub const VELOCITY_SIGMA_M_S: Bound = Bound::closed(0.0, 10.0, "m/s");
     /// Attitude noise σ.
     pub const ATTITUDE_SIGMA_RAD: Bound = Bound::closed(0.0, 0.5, "rad");
+    /// Correlation time of a Gauss–Markov sensor error (0: white), up to an hour.
+    pub const CORRELATION_S: Bound = Bound::closed(0.0, 3600.0, "s");
     /// Roll and pitch bias bound.
     pub const ATTITUDE_BIAS_ROLL_PITCH_RAD: Bound = Bound::closed(0.0, 0.2, "rad");
     /// Yaw bias bound.
@@ -184,12 +198,35 @@ pub const LISTED: &[(&str, Result<Bound, &str>)] = &[
         "world.coaxial.lower_loss_at_hover",
         Ok(world::LOWER_LOSS_AT_HOVER),
     ),
+    (
+        "world.coaxial.lower_torque_loss_at_hover",
+        Ok(world::LOWER_LOSS_AT_HOVER),
+    ),
     ("world.rotor.inertia_kg_m2", Ok(world::ROTOR_INERTIA_KG_M2)),
+    (
+        "world.rotor.motor_torque_max_n_m",
+        Ok(world::MOTOR_TORQUE_MAX_N_M),
+    ),
+    ("world.rotor.battery_sag_frac", Ok(world::BATTERY_SAG_FRAC)),
+    ("world.rotor.battery_pack_s", Ok(world::BATTERY_PACK_S)),
+    (
+        "world.rotor.speed_telemetry_quantum_rad_s",
+        Ok(world::SPEED_TELEMETRY_QUANTUM_RAD_S),
+    ),
+    (
+        "world.aero.rotor_drag_hover_1_s",
+        Ok(world::ROTOR_DRAG_HOVER_1_S),
+    ),
+    ("world.aero.*_hub_height_m", Ok(world::HUB_HEIGHT_M)),
     ("world.wind.speed_min_m_s", Ok(world::WIND_SPEED_M_S)),
     ("world.wind.speed_max_m_s", Ok(world::WIND_SPEED_M_S)),
     ("world.wind.from_deg", Ok(world::WIND_FROM_DEG)),
     (
         "world.wind.turbulence_w20_m_s",
+        Ok(world::TURBULENCE_W20_M_S),
+    ),
+    (
+        "world.wind.turbulence_w20_min_m_s",
         Ok(world::TURBULENCE_W20_M_S),
     ),
     ("world.wind.gust_count", Ok(world::GUST_COUNT)),
@@ -211,6 +248,19 @@ pub const LISTED: &[(&str, Result<Bound, &str>)] = &[
         "world.sensors.attitude_sigma_rad",
         Ok(world::ATTITUDE_SIGMA_RAD),
     ),
+    (
+        "world.sensors.position_white_sigma_m",
+        Ok(world::POSITION_SIGMA_M),
+    ),
+    (
+        "world.sensors.velocity_white_sigma_m_s",
+        Ok(world::VELOCITY_SIGMA_M_S),
+    ),
+    (
+        "world.sensors.attitude_white_sigma_rad",
+        Ok(world::ATTITUDE_SIGMA_RAD),
+    ),
+    ("world.sensors.*_correlation_s", Ok(world::CORRELATION_S)),
     (
         "world.sensors.attitude_bias_max_roll_pitch_rad",
         Ok(world::ATTITUDE_BIAS_ROLL_PITCH_RAD),

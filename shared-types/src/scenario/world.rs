@@ -76,26 +76,47 @@ section! {
         rotor_speed_max_frac: f64,
         /// Centre-of-mass offset from the geometric centre, each of x and y uniform in ± this, m.
         com_offset_max_m: f64,
+        /// Each motor's torque limit (`[world.rotor] motor_torque_max_n_m`), ± fraction.
+        motor_torque_max_frac: f64,
     }
 }
 
 section! {
     /// The coaxial wake: the lower rotor of each pair (even motors 2, 4, 6, 8) works in the
-    /// upper rotor's slipstream and loses a fraction of its thrust and torque.
+    /// upper rotor's slipstream and loses a fraction of its thrust and of its torque.
     Coaxial / CoaxialFile {
-        /// Fraction of the lower rotor's thrust and drag torque lost when the upper rotor gives
-        /// its nominal hover thrust; the loss scales with the upper rotor's thrust (so it is
-        /// regained when the upper one fails), capped at twice this.
+        /// Fraction of the lower rotor's thrust lost when both rotors of the pair spin at the
+        /// same speed; the loss scales with the pair's speed ratio Ω_upper/Ω_lower (the upper
+        /// wake's inflow against the lower rotor's own), capped at twice this, and vanishes when
+        /// the upper rotor stops or loses its propeller.
         lower_loss_at_hover: f64,
+        /// Fraction of the lower rotor's drag torque lost at equal speeds (same law): smaller
+        /// than the thrust loss, since the faster inflow raises the induced torque per thrust.
+        lower_torque_loss_at_hover: f64,
     }
 }
 
 section! {
-    /// The rotors as spinning bodies.
+    /// The rotors as spinning bodies, their motors, ESCs and battery.
     RotorInertia / RotorInertiaFile {
         /// Moment of inertia of each rotor (propeller and motor bell) about its axis, kg·m²:
         /// gyroscopic torque −ω × Σ J·Ωᵢ and the yaw reaction of each rotor's acceleration.
         inertia_kg_m2: f64,
+        /// Most torque a motor gives (its k_t times the ESC's current limit), N·m; 0: no limit,
+        /// the rotor follows its command as a first-order lag. With a limit (and rotor inertia)
+        /// J·Ω̇ = Q_m − Q_aero, Q_m the ESC speed loop's torque, saturated.
+        motor_torque_max_n_m: f64,
+        /// True: the ESC brakes actively (Q_m down to −`motor_torque_max_n_m`, damped light);
+        /// false: it only drives (Q_m ≥ 0) and a rotor slows under its own drag.
+        esc_active_braking: bool,
+        /// Fraction of each rotor's maximum speed lost over one battery pack (the pack's voltage
+        /// sag), falling linearly over `battery_pack_s`.
+        battery_sag_frac: f64,
+        /// Flight time of one pack, s: the sag is complete then and stays.
+        battery_pack_s: f64,
+        /// Resolution of the ESC's rotor-speed telemetry, rad/s (the measured speed is rounded
+        /// to a multiple of it); 0: exact.
+        speed_telemetry_quantum_rad_s: f64,
     }
 }
 
@@ -111,8 +132,14 @@ section! {
         /// meteorological convention; negative: drawn uniformly per flight.
         from_deg: f64,
         /// Dryden low-altitude turbulence intensity: the wind speed at 20 ft, m/s (light
-        /// 7.72 = 15 kt, moderate 15.4, severe 23.2; 0 = off).
+        /// 7.72 = 15 kt, moderate 15.4, severe 23.2; 0 = off). Used when
+        /// `turbulence_from_wind` is false.
         turbulence_w20_m_s: f64,
+        /// True: the turbulence intensity W20 is the flight's drawn steady wind (MIL-F-8785C's
+        /// W20 is the wind at 20 ft), floored at `turbulence_w20_min_m_s`.
+        turbulence_from_wind: bool,
+        /// Calm-air floor of W20 when `turbulence_from_wind`, m/s.
+        turbulence_w20_min_m_s: f64,
         /// Number of discrete 1−cos gusts per flight (at most 8), at uniform random times.
         gust_count: u32,
         /// Peak speed of each gust, drawn uniformly in [0, max], horizontal, random direction, m/s.
@@ -121,6 +148,21 @@ section! {
         gust_duration_min_s: f64,
         /// See `gust_duration_min_s`.
         gust_duration_max_s: f64,
+    }
+}
+
+section! {
+    /// Rotor aerodynamics in moving air: the rotor drag (H-force) of each rotor, linear in the
+    /// air's velocity across its disk and in its speed, applied at its hub.
+    Aero / AeroFile {
+        /// Mass-normalised rotor drag of the whole vehicle at hover, 1/s: with every rotor at
+        /// the nominal hover speed, the rotors' drag is −m·d·v_rel (in the rotor plane). Each
+        /// rotor gives −k·Ωᵢ·v_rel,i, k = m·d/(8·Ω_hover); 0: off.
+        rotor_drag_hover_1_s: f64,
+        /// Height of the upper rotors' hubs above the centre of mass, m.
+        upper_hub_height_m: f64,
+        /// Height of the lower rotors' hubs above the centre of mass, m (negative: below).
+        lower_hub_height_m: f64,
     }
 }
 
@@ -138,21 +180,38 @@ section! {
 
 section! {
     /// What the state estimator hands the stages: the true state, late by a latency per
-    /// channel, with white noise, a per-flight bias and a bias random walk (attitude, rates).
+    /// channel, with a coloured (first-order Gauss–Markov) and a white error on position,
+    /// velocity and attitude, one gyro error (white noise, a per-flight bias and its random
+    /// walk) on the body rates, an attitude bias, and white noise on the rotor speeds.
     Sensors / SensorsFile {
-        /// Position noise σ, m.
+        /// Position error σ, m: the stationary σ of the Gauss–Markov error when
+        /// `position_correlation_s` > 0, white noise when it is 0.
         position_sigma_m: f64,
-        /// Velocity noise σ, m/s.
+        /// Correlation time of the position error, s (0: white).
+        position_correlation_s: f64,
+        /// White noise added to the position on top of the Gauss–Markov error, σ, m.
+        position_white_sigma_m: f64,
+        /// Velocity error σ, m/s (Gauss–Markov when `velocity_correlation_s` > 0, else white).
         velocity_sigma_m_s: f64,
-        /// Attitude (Euler angle) noise σ, rad.
+        /// Correlation time of the velocity error, s (0: white).
+        velocity_correlation_s: f64,
+        /// White noise added to the velocity, σ, m/s.
+        velocity_white_sigma_m_s: f64,
+        /// Attitude (Euler angle) error σ, rad (Gauss–Markov when `attitude_correlation_s` > 0,
+        /// else white).
         attitude_sigma_rad: f64,
+        /// Correlation time of the attitude error, s (0: white).
+        attitude_correlation_s: f64,
+        /// White noise added to the attitude, σ, rad.
+        attitude_white_sigma_rad: f64,
         /// Attitude bias, drawn uniformly in ± this per flight, for roll and pitch, rad.
         attitude_bias_max_roll_pitch_rad: f64,
         /// Attitude bias bound for yaw, rad.
         attitude_bias_max_yaw_rad: f64,
         /// Attitude bias random walk: σ of its change over one second, rad/√s.
         attitude_bias_walk_rad_sqrt_s: f64,
-        /// Angular-rate noise σ (body and Euler rates), rad/s.
+        /// Gyro white noise σ on the body rates, rad/s (the Euler rates are derived from the
+        /// measured body rates through the measured attitude).
         rate_sigma_rad_s: f64,
         /// Rate bias, drawn uniformly in ± this per flight per axis, rad/s.
         rate_bias_max_rad_s: f64,
@@ -162,7 +221,7 @@ section! {
         rotor_speed_sigma_rad_s: f64,
         /// Latency of the attitude channel, frames (1 ms each).
         attitude_latency_frames: u32,
-        /// Latency of the body and Euler rates, frames.
+        /// Latency of the body rates (and so of the Euler rates derived from them), frames.
         rate_latency_frames: u32,
         /// Latency of position, frames.
         position_latency_frames: u32,
@@ -181,6 +240,8 @@ pub const MAX_GUSTS: u32 = super::bounds::world::GUST_COUNT.hi as u32;
 pub const M_S_PER_KNOT: f64 = 1852.0 / 3600.0;
 /// Wind speed at 20 ft for light turbulence (15 kt), m/s (MIL-F-8785C, MathWorks Dryden block).
 pub const W20_LIGHT_M_S: f64 = 15.0 * M_S_PER_KNOT;
+/// Flight time of one battery pack when a scenario does not say, s (15 minutes).
+pub const DEFAULT_BATTERY_PACK_S: f64 = 900.0;
 /// Sea-level air density of the ICAO standard atmosphere, kg/m³.
 pub const AIR_DENSITY_SEA_LEVEL_KG_M3: f64 = 1.225;
 
@@ -198,6 +259,8 @@ pub struct WorldSpec {
     pub rotor: RotorInertiaFile,
     #[serde(skip_serializing_if = "is_default")]
     pub wind: WindFile,
+    #[serde(skip_serializing_if = "is_default")]
+    pub aero: AeroFile,
     #[serde(skip_serializing_if = "is_default")]
     pub drag: DragFile,
     #[serde(skip_serializing_if = "is_default")]
@@ -217,6 +280,7 @@ pub struct WorldModel {
     pub coaxial: Coaxial,
     pub rotor: RotorInertia,
     pub wind: Wind,
+    pub aero: Aero,
     pub drag: Drag,
     pub sensors: Sensors,
 }
@@ -233,20 +297,36 @@ impl WorldModel {
             motor_time_constant_frac: 0.0,
             rotor_speed_max_frac: 0.0,
             com_offset_max_m: 0.0,
+            motor_torque_max_frac: 0.0,
         },
         coaxial: Coaxial {
             lower_loss_at_hover: 0.0,
+            lower_torque_loss_at_hover: 0.0,
         },
-        rotor: RotorInertia { inertia_kg_m2: 0.0 },
+        rotor: RotorInertia {
+            inertia_kg_m2: 0.0,
+            motor_torque_max_n_m: 0.0,
+            esc_active_braking: true,
+            battery_sag_frac: 0.0,
+            battery_pack_s: DEFAULT_BATTERY_PACK_S,
+            speed_telemetry_quantum_rad_s: 0.0,
+        },
         wind: Wind {
             speed_min_m_s: 0.0,
             speed_max_m_s: 0.0,
             from_deg: 0.0,
             turbulence_w20_m_s: 0.0,
+            turbulence_from_wind: false,
+            turbulence_w20_min_m_s: 0.0,
             gust_count: 0,
             gust_peak_max_m_s: 0.0,
             gust_duration_min_s: 1.0,
             gust_duration_max_s: 1.0,
+        },
+        aero: Aero {
+            rotor_drag_hover_1_s: 0.0,
+            upper_hub_height_m: 0.0,
+            lower_hub_height_m: 0.0,
         },
         drag: Drag {
             cda_horizontal_m2: 0.0,
@@ -255,8 +335,14 @@ impl WorldModel {
         },
         sensors: Sensors {
             position_sigma_m: 0.0,
+            position_correlation_s: 0.0,
+            position_white_sigma_m: 0.0,
             velocity_sigma_m_s: 0.0,
+            velocity_correlation_s: 0.0,
+            velocity_white_sigma_m_s: 0.0,
             attitude_sigma_rad: 0.0,
+            attitude_correlation_s: 0.0,
+            attitude_white_sigma_rad: 0.0,
             attitude_bias_max_roll_pitch_rad: 0.0,
             attitude_bias_max_yaw_rad: 0.0,
             attitude_bias_walk_rad_sqrt_s: 0.0,
@@ -283,22 +369,36 @@ impl WorldModel {
             motor_time_constant_frac: 0.20,
             rotor_speed_max_frac: 0.03,
             com_offset_max_m: 0.005,
+            motor_torque_max_frac: 0.10,
         },
         coaxial: Coaxial {
             lower_loss_at_hover: 0.15,
+            lower_torque_loss_at_hover: 0.05,
         },
         rotor: RotorInertia {
             inertia_kg_m2: 5e-5,
+            motor_torque_max_n_m: 0.2,
+            esc_active_braking: true,
+            battery_sag_frac: 0.10,
+            battery_pack_s: DEFAULT_BATTERY_PACK_S,
+            speed_telemetry_quantum_rad_s: 1.5,
         },
         wind: Wind {
             speed_min_m_s: 0.0,
             speed_max_m_s: 5.0,
             from_deg: -1.0,
             turbulence_w20_m_s: W20_LIGHT_M_S,
+            turbulence_from_wind: true,
+            turbulence_w20_min_m_s: 1.0,
             gust_count: 2,
             gust_peak_max_m_s: 3.0,
             gust_duration_min_s: 1.0,
             gust_duration_max_s: 4.0,
+        },
+        aero: Aero {
+            rotor_drag_hover_1_s: 0.3,
+            upper_hub_height_m: 0.06,
+            lower_hub_height_m: -0.02,
         },
         drag: Drag {
             cda_horizontal_m2: 0.05,
@@ -307,8 +407,14 @@ impl WorldModel {
         },
         sensors: Sensors {
             position_sigma_m: 0.02,
-            velocity_sigma_m_s: 0.05,
+            position_correlation_s: 3.0,
+            position_white_sigma_m: 3e-3,
+            velocity_sigma_m_s: 0.04,
+            velocity_correlation_s: 1.0,
+            velocity_white_sigma_m_s: 0.01,
             attitude_sigma_rad: 2e-3,
+            attitude_correlation_s: 2.0,
+            attitude_white_sigma_rad: 2e-4,
             attitude_bias_max_roll_pitch_rad: 0.3 * std::f64::consts::PI / 180.0,
             attitude_bias_max_yaw_rad: std::f64::consts::PI / 180.0,
             attitude_bias_walk_rad_sqrt_s: 0.0,
@@ -341,6 +447,8 @@ impl WorldModel {
             && self.rotor == ideal.rotor
             && self.wind.speed_max_m_s == 0.0
             && self.wind.turbulence_w20_m_s == 0.0
+            && !(self.wind.turbulence_from_wind && self.wind.turbulence_w20_min_m_s > 0.0)
+            && self.aero.rotor_drag_hover_1_s == 0.0
             && (self.wind.gust_count == 0 || self.wind.gust_peak_max_m_s == 0.0)
             && self.drag.cda_horizontal_m2 == 0.0
             && self.drag.cda_vertical_m2 == 0.0
@@ -377,24 +485,56 @@ impl WorldModel {
                     b::DISPERSION_FRAC,
                 ),
                 ("com_offset_max_m", d.com_offset_max_m, b::COM_OFFSET_MAX_M),
+                (
+                    "motor_torque_max_frac",
+                    d.motor_torque_max_frac,
+                    b::DISPERSION_FRAC,
+                ),
             ],
         )?;
         within(
             "coaxial",
-            &[(
-                "lower_loss_at_hover",
-                self.coaxial.lower_loss_at_hover,
-                b::LOWER_LOSS_AT_HOVER,
-            )],
+            &[
+                (
+                    "lower_loss_at_hover",
+                    self.coaxial.lower_loss_at_hover,
+                    b::LOWER_LOSS_AT_HOVER,
+                ),
+                (
+                    "lower_torque_loss_at_hover",
+                    self.coaxial.lower_torque_loss_at_hover,
+                    b::LOWER_LOSS_AT_HOVER,
+                ),
+            ],
         )?;
+        let r = &self.rotor;
         within(
             "rotor",
-            &[(
-                "inertia_kg_m2",
-                self.rotor.inertia_kg_m2,
-                b::ROTOR_INERTIA_KG_M2,
-            )],
+            &[
+                ("inertia_kg_m2", r.inertia_kg_m2, b::ROTOR_INERTIA_KG_M2),
+                (
+                    "motor_torque_max_n_m",
+                    r.motor_torque_max_n_m,
+                    b::MOTOR_TORQUE_MAX_N_M,
+                ),
+                ("battery_sag_frac", r.battery_sag_frac, b::BATTERY_SAG_FRAC),
+                ("battery_pack_s", r.battery_pack_s, b::BATTERY_PACK_S),
+                (
+                    "speed_telemetry_quantum_rad_s",
+                    r.speed_telemetry_quantum_rad_s,
+                    b::SPEED_TELEMETRY_QUANTUM_RAD_S,
+                ),
+            ],
         )?;
+        if r.motor_torque_max_n_m > 0.0 && r.inertia_kg_m2 == 0.0 {
+            return Err(FieldError::new(
+                "rotor.motor_torque_max_n_m",
+                format!(
+                    "a motor torque limit needs rotor inertia (inertia_kg_m2 > 0), got {} N·m with none",
+                    r.motor_torque_max_n_m
+                ),
+            ));
+        }
         let w = &self.wind;
         within(
             "wind",
@@ -405,6 +545,11 @@ impl WorldModel {
                 (
                     "turbulence_w20_m_s",
                     w.turbulence_w20_m_s,
+                    b::TURBULENCE_W20_M_S,
+                ),
+                (
+                    "turbulence_w20_min_m_s",
+                    w.turbulence_w20_min_m_s,
                     b::TURBULENCE_W20_M_S,
                 ),
                 (
@@ -443,6 +588,19 @@ impl WorldModel {
             ));
         }
         check_int("wind.gust_count", w.gust_count.into(), b::GUST_COUNT)?;
+        let a = &self.aero;
+        within(
+            "aero",
+            &[
+                (
+                    "rotor_drag_hover_1_s",
+                    a.rotor_drag_hover_1_s,
+                    b::ROTOR_DRAG_HOVER_1_S,
+                ),
+                ("upper_hub_height_m", a.upper_hub_height_m, b::HUB_HEIGHT_M),
+                ("lower_hub_height_m", a.lower_hub_height_m, b::HUB_HEIGHT_M),
+            ],
+        )?;
         let g = &self.drag;
         within(
             "drag",
@@ -462,13 +620,43 @@ impl WorldModel {
             &[
                 ("position_sigma_m", s.position_sigma_m, b::POSITION_SIGMA_M),
                 (
+                    "position_correlation_s",
+                    s.position_correlation_s,
+                    b::CORRELATION_S,
+                ),
+                (
+                    "position_white_sigma_m",
+                    s.position_white_sigma_m,
+                    b::POSITION_SIGMA_M,
+                ),
+                (
                     "velocity_sigma_m_s",
                     s.velocity_sigma_m_s,
                     b::VELOCITY_SIGMA_M_S,
                 ),
                 (
+                    "velocity_correlation_s",
+                    s.velocity_correlation_s,
+                    b::CORRELATION_S,
+                ),
+                (
+                    "velocity_white_sigma_m_s",
+                    s.velocity_white_sigma_m_s,
+                    b::VELOCITY_SIGMA_M_S,
+                ),
+                (
                     "attitude_sigma_rad",
                     s.attitude_sigma_rad,
+                    b::ATTITUDE_SIGMA_RAD,
+                ),
+                (
+                    "attitude_correlation_s",
+                    s.attitude_correlation_s,
+                    b::CORRELATION_S,
+                ),
+                (
+                    "attitude_white_sigma_rad",
+                    s.attitude_white_sigma_rad,
                     b::ATTITUDE_SIGMA_RAD,
                 ),
                 (
@@ -535,6 +723,7 @@ impl WorldSpec {
             coaxial: self.coaxial.apply(base.coaxial),
             rotor: self.rotor.apply(base.rotor),
             wind: self.wind.apply(base.wind),
+            aero: self.aero.apply(base.aero),
             drag: self.drag.apply(base.drag),
             sensors: self.sensors.apply(base.sensors),
         }
@@ -594,6 +783,30 @@ mod tests {
                 "sensors.position_sigma_m",
             ),
             (
+                "[sensors]\nposition_correlation_s = -1.0",
+                "sensors.position_correlation_s",
+            ),
+            (
+                "[sensors]\nposition_white_sigma_m = 11.0",
+                "sensors.position_white_sigma_m",
+            ),
+            (
+                "[sensors]\nvelocity_correlation_s = nan",
+                "sensors.velocity_correlation_s",
+            ),
+            (
+                "[sensors]\nvelocity_white_sigma_m_s = -0.1",
+                "sensors.velocity_white_sigma_m_s",
+            ),
+            (
+                "[sensors]\nattitude_correlation_s = 1e9",
+                "sensors.attitude_correlation_s",
+            ),
+            (
+                "[sensors]\nattitude_white_sigma_rad = inf",
+                "sensors.attitude_white_sigma_rad",
+            ),
+            (
                 "[sensors]\nrate_latency_frames = 101",
                 "sensors.rate_latency_frames",
             ),
@@ -607,6 +820,40 @@ mod tests {
             (
                 "[coaxial]\nlower_loss_at_hover = nan",
                 "coaxial.lower_loss_at_hover",
+            ),
+            (
+                "[coaxial]\nlower_torque_loss_at_hover = 0.9",
+                "coaxial.lower_torque_loss_at_hover",
+            ),
+            (
+                "[rotor]\nmotor_torque_max_n_m = -0.1",
+                "rotor.motor_torque_max_n_m",
+            ),
+            (
+                "[rotor]\ninertia_kg_m2 = 0.0\nmotor_torque_max_n_m = 0.2",
+                "rotor.motor_torque_max_n_m",
+            ),
+            ("[rotor]\nbattery_sag_frac = 0.8", "rotor.battery_sag_frac"),
+            ("[rotor]\nbattery_pack_s = 0.0", "rotor.battery_pack_s"),
+            (
+                "[rotor]\nspeed_telemetry_quantum_rad_s = inf",
+                "rotor.speed_telemetry_quantum_rad_s",
+            ),
+            (
+                "[dispersion]\nmotor_torque_max_frac = 0.7",
+                "dispersion.motor_torque_max_frac",
+            ),
+            (
+                "[wind]\nturbulence_w20_min_m_s = 99.0",
+                "wind.turbulence_w20_min_m_s",
+            ),
+            (
+                "[aero]\nrotor_drag_hover_1_s = -1.0",
+                "aero.rotor_drag_hover_1_s",
+            ),
+            (
+                "[aero]\nupper_hub_height_m = 2.0",
+                "aero.upper_hub_height_m",
             ),
         ];
         for (text, field) in cases {
