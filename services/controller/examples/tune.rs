@@ -18,13 +18,15 @@
 //!   (`flight_seed(7, "tune-realistic-total-loss-2648", k)`).
 //! - **Objective** (smaller is better): 10 per crash + the mean over the realistic flights
 //!   (both kinds) of their maximum tracking error (m, capped at 10; a crashed flight counts
-//!   10) + 10 × the ideal total-loss flight's maximum tracking error (m). The 10 × weights the
-//!   ideal-world deviation (a few cm) like the realistic errors (a few tenths of a metre).
+//!   10) + 10 × the ideal total-loss flight's maximum tracking error (m) + 10 × the mean rail
+//!   fraction of the realistic fault-free flights (the share of frames with a motor command
+//!   at 0 or at full speed: a loop that chatters rail to rail pays for it even when it
+//!   tracks). The 10 × weights the ideal-world deviation (a few cm) and a 5 % rail fraction
+//!   like the realistic errors (a few tenths of a metre).
 //!
 //! `sta` is tuned as `sta` (and `hybrid` inherits its gains), `pid` as `pid`, the PD as
 //! `aftc-online`. Prints every setting's score and the chosen poles, and whether any chosen
-//! value sits on a grid edge. Flies one flight at a time (about a minute per method on one
-//! core).
+//! value sits on a grid edge. Flies the settings on two threads (a few minutes per method).
 
 use octo::sim::{SimConfig, simulate_flight_with};
 use octo_controller::gains::Gains;
@@ -67,21 +69,26 @@ fn gains_for(method: Method, poles: [f64; 2]) -> Gains {
     }
 }
 
-/// (objective, crashes, mean realistic max error, total-loss max error).
+/// (objective, crashes, mean realistic max error, total-loss max error, mean fault-free rail
+/// fraction).
 fn score(
     method: Method,
     gains: Gains,
     realistic: &[Flight],
     total_loss: &Flight,
-) -> anyhow::Result<(f64, u32, f64, f64)> {
+) -> anyhow::Result<(f64, u32, f64, f64, f64)> {
     let config = SimConfig {
         gains,
         ..SimConfig::default()
     };
     let mut crashes = 0;
     let mut sum = 0.0;
+    let mut rail = 0.0;
     for f in realistic {
         let s = simulate_flight_with(f, method, &config)?.summary;
+        if f.faults.is_empty() {
+            rail += s.actuation.rail_fraction / REALISTIC_FLIGHTS as f64;
+        }
         if s.crashed {
             crashes += 1;
             sum += 10.0;
@@ -98,10 +105,11 @@ fn score(
         t.tracking.max_error_m.min(10.0)
     };
     Ok((
-        10.0 * f64::from(crashes) + mean + 10.0 * loss_err,
+        10.0 * f64::from(crashes) + mean + 10.0 * loss_err + 10.0 * rail,
         crashes,
         mean,
         loss_err,
+        rail,
     ))
 }
 
@@ -135,17 +143,47 @@ fn main() -> anyhow::Result<()> {
     let total_loss = Flight::of(&Scenario::from_toml_str(TOTAL_LOSS)?);
     for method in methods {
         println!(
-            "== {method}: objective  crashes  realistic mean max error (m)  2-6-4-8 max error (m)  ω_z  ω_att"
+            "== {method}: objective  crashes  realistic mean max error (m)  2-6-4-8 max error (m)  rail fraction  ω_z  ω_att"
         );
-        let mut best: Option<(f64, [f64; 2])> = None;
-        for wz in OMEGA_Z {
-            for wa in OMEGA_ATTITUDE {
-                let (j, crashes, mean, loss) =
-                    score(method, gains_for(method, [wz, wa]), &realistic, &total_loss)?;
-                println!("{j:10.4}  {crashes:7}  {mean:28.4}  {loss:21.4}  {wz:4}  {wa:4}");
-                if best.is_none_or(|(b, _)| j < b) {
-                    best = Some((j, [wz, wa]));
+        let settings: Vec<[f64; 2]> = OMEGA_Z
+            .iter()
+            .flat_map(|&wz| OMEGA_ATTITUDE.iter().map(move |&wa| [wz, wa]))
+            .collect();
+        let (realistic, total_loss) = (&realistic, &total_loss);
+        let scored = std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..2usize)
+                .map(|w| {
+                    let settings = &settings;
+                    scope.spawn(move || {
+                        settings
+                            .iter()
+                            .enumerate()
+                            .filter(|(i, _)| i % 2 == w)
+                            .map(|(i, &poles)| {
+                                score(method, gains_for(method, poles), realistic, total_loss)
+                                    .map(|r| (i, poles, r))
+                            })
+                            .collect::<anyhow::Result<Vec<_>>>()
+                    })
+                })
+                .collect();
+            let mut all = Vec::new();
+            for w in workers {
+                match w.join() {
+                    Ok(r) => all.extend(r?),
+                    Err(_) => anyhow::bail!("a tuning worker panicked"),
                 }
+            }
+            all.sort_by_key(|(i, _, _)| *i);
+            Ok(all)
+        })?;
+        let mut best: Option<(f64, [f64; 2])> = None;
+        for (_, [wz, wa], (j, crashes, mean, loss, rail)) in scored {
+            println!(
+                "{j:10.4}  {crashes:7}  {mean:28.4}  {loss:21.4}  {rail:13.4}  {wz:4}  {wa:4}"
+            );
+            if best.is_none_or(|(b, _)| j < b) {
+                best = Some((j, [wz, wa]));
             }
         }
         if let Some((j, [wz, wa])) = best {

@@ -314,6 +314,18 @@ impl Plant {
         Self::for_flight(&Flight::of(scenario))
     }
 
+    /// True when the vehicle has crashed: the crash rule of `shared_types::metrics` (tilt,
+    /// depth below the ground, a non-finite state) or, where the ground holds it up, a
+    /// touchdown faster than the gear survives.
+    pub fn crashed(&self) -> bool {
+        let s = self.state();
+        shared_types::metrics::is_crashed(s.position_m.z, s.tilt_rad())
+            || self
+                .world
+                .ground()
+                .hard_touchdown(&s.position_m, &s.velocity_m_s, &s.attitude)
+    }
+
     /// The frame the plant is at.
     pub fn frame(&self) -> u64 {
         self.frame

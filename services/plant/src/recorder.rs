@@ -13,7 +13,7 @@ use shared_types::flight::Flight;
 use shared_types::messages::{FaultEstimate, VirtualInput};
 use shared_types::metrics::{
     ComputeCost, Detection, FrameRecord, MetricsRecorder, Summary, TrajectoryDigest,
-    attribute_detections, is_crashed,
+    attribute_detections,
 };
 use shared_types::scenario::{Fault, Method, Scenario};
 
@@ -83,8 +83,7 @@ impl FlightRecorder {
     /// when the vehicle has crashed: the run ends at this frame.
     pub fn begin_frame(&mut self, plant: &Plant) -> bool {
         self.digest.update(plant.state_array());
-        let truth = plant.state();
-        if is_crashed(truth.position_m.z, truth.tilt_rad()) {
+        if plant.crashed() {
             self.crash_t_s = Some(plant.frame() as f64 * FRAME_PERIOD_S);
             return false;
         }
@@ -202,8 +201,7 @@ impl FlightRecorder {
         let steps = plant.frame();
         if self.crash_t_s.is_none() {
             self.digest.update(plant.state_array());
-            let truth = plant.state();
-            if is_crashed(truth.position_m.z, truth.tilt_rad()) {
+            if plant.crashed() {
                 self.crash_t_s = Some(steps as f64 * FRAME_PERIOD_S);
             }
         }

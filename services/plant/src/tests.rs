@@ -645,3 +645,78 @@ fn rotor_speed_telemetry_is_quantised() {
     }
     assert_ne!(m.rotor_speed_rad_s[0], truth[0]);
 }
+
+/// Integrates the ground world `w` from `s` with the rotors stopped for `seconds`, calling
+/// `each` on every state.
+fn on_the_ground(
+    w: &PlantWorld,
+    s: PlantState,
+    seconds: f64,
+    mut each: impl FnMut(&PlantState),
+) -> PlantState {
+    let p = params();
+    let c = ActuatorCondition::healthy();
+    let calm = Vector3::zeros();
+    let mut x = s.to_array();
+    for _ in 0..(seconds / FRAME_PERIOD_S).round() as usize {
+        x = w.rk4_step(&p, &x, &[0.0; ROTOR_COUNT], &c, &calm, FRAME_PERIOD_S);
+        each(&PlantState::from_array(&x));
+    }
+    PlantState::from_array(&x)
+}
+
+fn resting(z_m: f64) -> PlantState {
+    let mut s = PlantState::at_rest_in_hover(&params(), [0.0, 0.0, z_m]);
+    s.rotor_speed_rad_s = [0.0; ROTOR_COUNT];
+    s
+}
+
+/// At rest on the gear with no thrust, the vehicle settles where its weight compresses the
+/// four feet by the static deflection: 4k·δ = m·g, z = −δ, level.
+#[test]
+fn the_gear_carries_the_weight_at_its_static_deflection() {
+    let (_, w) = world_of("[world.ground]\ncontact = true\nstatic_deflection_m = 0.01\n");
+    assert!(!w.nominal);
+    let s = on_the_ground(&w, resting(0.0), 3.0, |_| {});
+    assert!((s.position_m.z + 0.01).abs() < 1e-6, "{}", s.position_m.z);
+    assert!(s.velocity_m_s.norm() < 1e-6 && s.tilt_rad() < 1e-9);
+}
+
+/// Dropped from h, the vehicle touches down at √(2gh): the gear survives 0.15 m (1.72 m/s)
+/// and breaks from 0.25 m (2.21 m/s) against its 2 m/s limit.
+#[test]
+fn a_touchdown_faster_than_the_gear_survives_is_a_crash() {
+    let (_, w) = world_of("[world.ground]\ncontact = true\ntouchdown_speed_max_m_s = 2.0\n");
+    for (h, crash) in [(0.15, false), (0.25, true)] {
+        let mut hard = false;
+        on_the_ground(&w, resting(h), 1.0, |s| {
+            hard |= w
+                .ground()
+                .hard_touchdown(&s.position_m, &s.velocity_m_s, &s.attitude);
+        });
+        assert_eq!(hard, crash, "dropped from {h} m");
+    }
+    // Without contact the plane holds nothing: the vehicle falls through it.
+    let (_, open) = world_of("[world.ground]\ncontact = false\n");
+    let s = on_the_ground(&open, resting(0.0), 0.5, |_| {});
+    assert!(s.position_m.z < -1.0, "{}", s.position_m.z);
+}
+
+/// A vehicle sliding on its gear slows at μ·g (Coulomb friction): from 1 m/s it stops after
+/// v²/(2μg) = 0.102 m with μ = 0.5.
+#[test]
+fn a_sliding_vehicle_stops_within_the_coulomb_distance() {
+    let (_, w) = world_of("[world.ground]\ncontact = true\nfriction_coefficient = 0.5\n");
+    let settled = on_the_ground(&w, resting(0.0), 1.0, |_| {});
+    let mut s = settled;
+    s.velocity_m_s = Vector3::new(1.0, 0.0, 0.0);
+    let end = on_the_ground(&w, s, 2.0, |_| {});
+    let slid = end.position_m.x;
+    let expected = 1.0 / (2.0 * 0.5 * params().gravity_m_s2);
+    // The regularised friction below 5 cm/s adds a few millimetres at the end.
+    assert!(
+        slid > expected && slid < expected + 0.01,
+        "{slid} m against {expected} m"
+    );
+    assert!(end.velocity_m_s.norm() < 1e-3 && end.tilt_rad() < 0.01);
+}

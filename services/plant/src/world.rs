@@ -8,6 +8,7 @@
 //! ω̇ = I⁻¹ (τ − ω × (Iω + Σ hᵢ))                        hᵢ = −sᵢ·J·Ωᵢ·ẑ, sᵢ = yaw torque sign
 //! τ  = Σ rᵢ × (0, 0, Tᵢ) + Σ rᵢ × Hᵢ + Σ sᵢ·Q_m,i·ẑ      rᵢ: hub i from the centre of mass
 //! Hᵢ = −k·ηᵢ·Ωᵢ·(v_rel,i)ₓᵧ                             v_rel,i = Rᵀ(v − v_air) + ω × rᵢ
+//! F_ground = Σ_feet (−μN·v̂_xy, N),  N = max(0, −k·z_f − c·ż_f)  (feet below z = 0)
 //! lower rotor: T ×= 1 − min(k_T·ρ, 2k_T), Q ×= 1 − min(k_Q·ρ, 2k_Q),  ρ = √(T_upper/T_lower)
 //! J·Ω̇ᵢ = Q_m,i − Q_aero,i     Q_m,i = sat(Q_aero,i + (J/τᵢ)(Ωᵢ,cmd − Ωᵢ))  (driven)
 //!        Q_m,i = 0 (motor stopped)
@@ -27,6 +28,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use octo_model::ROTOR_COUNT;
 use octo_model::params::{ROTORS, VehicleParams};
 use shared_types::flight::{DrawnRotor, DrawnWorld};
+use shared_types::scenario::world::Ground;
 
 use crate::dynamics::{ActuatorCondition, RotorMode, STATE_LEN};
 use crate::wind::{Gust, Wind, body_drag_n};
@@ -60,6 +62,114 @@ pub struct PlantWorld {
     battery_pack_s: f64,
     cda_m2: [f64; 3],
     air_density_kg_m3: f64,
+    ground: GroundContact,
+}
+
+/// Below this foot speed across the ground, N, Coulomb friction is regularised to a viscous
+/// one (a foot at rest does not chatter between the friction's two signs), m/s.
+pub const FRICTION_SLIP_M_S: f64 = 0.05;
+
+/// The ground as the integrator uses it: four feet, each a spring and damper pushing up and
+/// Coulomb friction across the plane z = 0 (the feet are taken at the centre of mass's
+/// height, so the vehicle rests at z = 0, where the references start).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundContact {
+    /// False: nothing holds the vehicle up.
+    pub contact: bool,
+    /// Each foot's stiffness, N/m.
+    pub stiffness_n_m: f64,
+    /// Each foot's damping, N·s/m.
+    pub damping_n_s_m: f64,
+    pub friction_coefficient: f64,
+    /// The feet, body frame, m.
+    pub feet_m: [Vector3<f64>; 4],
+    pub touchdown_speed_max_m_s: f64,
+}
+
+impl GroundContact {
+    /// No contact.
+    pub fn none() -> Self {
+        Self {
+            contact: false,
+            stiffness_n_m: 0.0,
+            damping_n_s_m: 0.0,
+            friction_coefficient: 0.0,
+            feet_m: [Vector3::zeros(); 4],
+            touchdown_speed_max_m_s: f64::INFINITY,
+        }
+    }
+
+    /// The gear of `ground` under a vehicle of `mass_kg`: each of the four feet carries a
+    /// quarter of the weight at the static deflection, and the vertical mode has the damping
+    /// ratio asked for.
+    pub fn of(ground: &Ground, mass_kg: f64, gravity_m_s2: f64) -> Self {
+        if !ground.contact {
+            return Self::none();
+        }
+        let quarter_kg = mass_kg / 4.0;
+        let stiffness_n_m = quarter_kg * gravity_m_s2 / ground.static_deflection_m;
+        let damping_n_s_m = 2.0 * ground.damping_ratio * (stiffness_n_m * quarter_kg).sqrt();
+        let r = ground.foot_radius_m;
+        let feet_m = std::array::from_fn(|k| {
+            let a = std::f64::consts::FRAC_PI_4 + k as f64 * std::f64::consts::FRAC_PI_2;
+            Vector3::new(r * a.cos(), r * a.sin(), 0.0)
+        });
+        Self {
+            contact: true,
+            stiffness_n_m,
+            damping_n_s_m,
+            friction_coefficient: ground.friction_coefficient,
+            feet_m,
+            touchdown_speed_max_m_s: ground.touchdown_speed_max_m_s,
+        }
+    }
+
+    /// The ground's force (world frame, N) and its torque about the centre of mass (body
+    /// frame, N·m) on a vehicle at `position_m` moving at `velocity_m_s` (world), with
+    /// attitude `q` and body rates `omega`.
+    pub fn wrench(
+        &self,
+        position_m: &Vector3<f64>,
+        velocity_m_s: &Vector3<f64>,
+        q: &UnitQuaternion<f64>,
+        omega: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let mut force = Vector3::zeros();
+        let mut torque = Vector3::zeros();
+        if !self.contact {
+            return (force, torque);
+        }
+        for foot in &self.feet_m {
+            let height = position_m.z + q.transform_vector(foot).z;
+            if height >= 0.0 {
+                continue;
+            }
+            let v = velocity_m_s + q.transform_vector(&omega.cross(foot));
+            let normal = (-self.stiffness_n_m * height - self.damping_n_s_m * v.z).max(0.0);
+            let slip = v.x.hypot(v.y);
+            let friction = self.friction_coefficient * normal / slip.max(FRICTION_SLIP_M_S);
+            let f = Vector3::new(-friction * v.x, -friction * v.y, normal);
+            force += f;
+            torque += foot.cross(&q.inverse_transform_vector(&f));
+        }
+        (force, torque)
+    }
+
+    /// True when a foot touches the ground while the vehicle sinks faster than the gear
+    /// survives.
+    pub fn hard_touchdown(
+        &self,
+        position_m: &Vector3<f64>,
+        velocity_m_s: &Vector3<f64>,
+        q: &UnitQuaternion<f64>,
+    ) -> bool {
+        self.contact
+            && -velocity_m_s.z > self.touchdown_speed_max_m_s
+            && self
+                .feet_m
+                .iter()
+                .any(|f| position_m.z + q.transform_vector(f).z < 0.0)
+    }
 }
 
 impl PlantWorld {
@@ -86,6 +196,7 @@ impl PlantWorld {
             battery_pack_s: 1.0,
             cda_m2: [0.0; 3],
             air_density_kg_m3: 1.225,
+            ground: GroundContact::none(),
         }
     }
 
@@ -111,7 +222,17 @@ impl PlantWorld {
                 m.drag.cda_vertical_m2,
             ],
             air_density_kg_m3: m.drag.air_density_kg_m3,
+            ground: GroundContact::of(
+                &m.ground,
+                world.vehicle.mass_kg,
+                world.vehicle.gravity_m_s2,
+            ),
         }
+    }
+
+    /// The ground the vehicle stands on.
+    pub fn ground(&self) -> &GroundContact {
+        &self.ground
     }
 
     /// Highest speed rotor `i` reaches with a full battery, rad/s.
@@ -345,6 +466,12 @@ impl PlantWorld {
             let v_body = q.inverse_transform_vector(&v_rel);
             let (force, moment) = self.rotor_drag(params, &rotors, condition, &v_body, &omega);
             accel += q.transform_vector(&force) / params.mass_kg;
+            torque += moment;
+        }
+        if self.ground.contact {
+            let position = Vector3::new(x[0], x[1], x[2]);
+            let (force, moment) = self.ground.wrench(&position, &velocity, &q, &omega);
+            accel += force / params.mass_kg;
             torque += moment;
         }
         let inertia = Vector3::from(params.inertia_kg_m2);

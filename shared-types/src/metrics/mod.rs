@@ -26,7 +26,10 @@
 //!   RMS over rotors and frames of the command sent minus the true rotor speed;
 //!   `max_yaw_rate_rad_s` the largest |r| of the true body rate in frames with t ≥ `settle_s`.
 //! - **Crash**: tilt (angle between body z and world z) above 60°, or altitude below
-//!   −[`GROUND_TOLERANCE_M`] (the ground is z = 0). A crashed run stops at the crash frame.
+//!   −[`GROUND_TOLERANCE_M`] (the ground is z = 0), or, in a world whose ground holds the
+//!   vehicle up (`[world.ground] contact`), a foot touching it while the vehicle sinks faster
+//!   than `touchdown_speed_max_m_s` (the plant applies that part). A crashed run stops at the
+//!   crash frame.
 
 //!
 //! # Layout

@@ -71,6 +71,17 @@ pub mod world {
     pub const CDA_M2: Bound = Bound::closed(0.0, 2.0, "m²");
     /// Air density: sea level 1.225, about 0.5 at 7 km.
     pub const AIR_DENSITY_KG_M3: Bound = Bound::closed(0.5, 1.5, "kg/m³");
+    /// The gear's compression under the vehicle's weight (a soft gear stays stable at the
+    /// 1 ms step down to about 1 mm).
+    pub const STATIC_DEFLECTION_M: Bound = Bound::closed(0.001, 0.2, "m");
+    /// Damping ratio of the gear.
+    pub const DAMPING_RATIO: Bound = Bound::closed(0.0, 2.0, "");
+    /// Foot–ground friction coefficient.
+    pub const FRICTION_COEFFICIENT: Bound = Bound::closed(0.0, 2.0, "");
+    /// Distance of a foot from the centre.
+    pub const FOOT_RADIUS_M: Bound = Bound::closed(0.01, 2.0, "m");
+    /// Fastest survivable touchdown.
+    pub const TOUCHDOWN_SPEED_MAX_M_S: Bound = Bound::closed(0.0, 20.0, "m/s");
     /// Position noise σ.
     pub const POSITION_SIGMA_M: Bound = Bound::closed(0.0, 10.0, "m");
     /// Velocity noise σ.
@@ -236,6 +247,20 @@ pub const LISTED: &[(&str, Result<Bound, &str>)] = &[
     ("world.drag.cda_horizontal_m2", Ok(world::CDA_M2)),
     ("world.drag.cda_vertical_m2", Ok(world::CDA_M2)),
     ("world.drag.air_density_kg_m3", Ok(world::AIR_DENSITY_KG_M3)),
+    (
+        "world.ground.static_deflection_m",
+        Ok(world::STATIC_DEFLECTION_M),
+    ),
+    ("world.ground.damping_ratio", Ok(world::DAMPING_RATIO)),
+    (
+        "world.ground.friction_coefficient",
+        Ok(world::FRICTION_COEFFICIENT),
+    ),
+    ("world.ground.foot_radius_m", Ok(world::FOOT_RADIUS_M)),
+    (
+        "world.ground.touchdown_speed_max_m_s",
+        Ok(world::TOUCHDOWN_SPEED_MAX_M_S),
+    ),
     (
         "world.sensors.position_sigma_m",
         Ok(world::POSITION_SIGMA_M),

@@ -167,6 +167,28 @@ section! {
 }
 
 section! {
+    /// The ground z = 0: four landing-gear feet, each a spring and damper against the plane
+    /// with Coulomb friction, and the touchdown speed the gear survives.
+    Ground / GroundFile {
+        /// True: the feet stand on the plane (flights start resting on it); false: the plane
+        /// holds nothing up (the paper's world) and only the crash rule's depth sees it.
+        contact: bool,
+        /// How far the gear compresses under the vehicle's weight, m: each foot's stiffness is
+        /// m·g / (4 · this).
+        static_deflection_m: f64,
+        /// Damping ratio of the gear's vertical mode.
+        damping_ratio: f64,
+        /// Coulomb friction coefficient between a foot and the ground.
+        friction_coefficient: f64,
+        /// Distance of each foot from the centre, m (four feet, between the arms).
+        foot_radius_m: f64,
+        /// Fastest sink at which the gear may touch the ground, m/s: a faster touchdown is a
+        /// crash.
+        touchdown_speed_max_m_s: f64,
+    }
+}
+
+section! {
     /// Body drag F = −½ρ·CdA·|v_rel|·v_rel, per body axis.
     Drag / DragFile {
         /// Drag area of the body x and y axes, m².
@@ -264,6 +286,8 @@ pub struct WorldSpec {
     #[serde(skip_serializing_if = "is_default")]
     pub drag: DragFile,
     #[serde(skip_serializing_if = "is_default")]
+    pub ground: GroundFile,
+    #[serde(skip_serializing_if = "is_default")]
     pub sensors: SensorsFile,
 }
 
@@ -282,6 +306,7 @@ pub struct WorldModel {
     pub wind: Wind,
     pub aero: Aero,
     pub drag: Drag,
+    pub ground: Ground,
     pub sensors: Sensors,
 }
 
@@ -332,6 +357,14 @@ impl WorldModel {
             cda_horizontal_m2: 0.0,
             cda_vertical_m2: 0.0,
             air_density_kg_m3: AIR_DENSITY_SEA_LEVEL_KG_M3,
+        },
+        ground: Ground {
+            contact: false,
+            static_deflection_m: 0.01,
+            damping_ratio: 0.7,
+            friction_coefficient: 0.5,
+            foot_radius_m: 0.2,
+            touchdown_speed_max_m_s: 2.0,
         },
         sensors: Sensors {
             position_sigma_m: 0.0,
@@ -405,6 +438,14 @@ impl WorldModel {
             cda_vertical_m2: 0.10,
             air_density_kg_m3: AIR_DENSITY_SEA_LEVEL_KG_M3,
         },
+        ground: Ground {
+            contact: true,
+            static_deflection_m: 0.01,
+            damping_ratio: 0.7,
+            friction_coefficient: 0.5,
+            foot_radius_m: 0.2,
+            touchdown_speed_max_m_s: 2.0,
+        },
         sensors: Sensors {
             position_sigma_m: 0.02,
             position_correlation_s: 3.0,
@@ -452,6 +493,7 @@ impl WorldModel {
             && (self.wind.gust_count == 0 || self.wind.gust_peak_max_m_s == 0.0)
             && self.drag.cda_horizontal_m2 == 0.0
             && self.drag.cda_vertical_m2 == 0.0
+            && !self.ground.contact
     }
 
     /// Every value in range ([`super::bounds::world`]); the error names the field within
@@ -614,6 +656,29 @@ impl WorldModel {
                 ),
             ],
         )?;
+        let gr = &self.ground;
+        within(
+            "ground",
+            &[
+                (
+                    "static_deflection_m",
+                    gr.static_deflection_m,
+                    b::STATIC_DEFLECTION_M,
+                ),
+                ("damping_ratio", gr.damping_ratio, b::DAMPING_RATIO),
+                (
+                    "friction_coefficient",
+                    gr.friction_coefficient,
+                    b::FRICTION_COEFFICIENT,
+                ),
+                ("foot_radius_m", gr.foot_radius_m, b::FOOT_RADIUS_M),
+                (
+                    "touchdown_speed_max_m_s",
+                    gr.touchdown_speed_max_m_s,
+                    b::TOUCHDOWN_SPEED_MAX_M_S,
+                ),
+            ],
+        )?;
         let s = &self.sensors;
         within(
             "sensors",
@@ -725,6 +790,7 @@ impl WorldSpec {
             wind: self.wind.apply(base.wind),
             aero: self.aero.apply(base.aero),
             drag: self.drag.apply(base.drag),
+            ground: self.ground.apply(base.ground),
             sensors: self.sensors.apply(base.sensors),
         }
     }
