@@ -3,7 +3,7 @@
 #  1. the realistic campaigns (launch/campaigns/realistic-*.toml: the paper's four scenarios in
 #     the realistic world of docs/world.md; random-total-loss, random-partial-loss and
 #     random-fault: one drawn fault) flown by every method in OCTO_FLIGHTS worlds each
-#     (default 100) into docs/campaign/, with the README's campaign block;
+#     (default 100) into docs/campaign/, with the campaign block of docs/campaigns.md;
 #  2. the same scenarios in the ideal world (launch/campaigns/ideal-*.toml) in OCTO_IDEAL_FLIGHTS
 #     worlds (default 20: without dispersion the worlds differ only by motor noise and drawn
 #     faults) into docs/campaign-ideal/;
@@ -29,7 +29,7 @@ target/release/octo campaign \
   launch/campaigns/realistic-total-loss.toml launch/campaigns/realistic-motor-noise.toml \
   launch/campaigns/random-total-loss.toml launch/campaigns/random-partial-loss.toml \
   launch/campaigns/random-fault.toml \
-  --method "${methods[@]}" --flights "$flights" --seed 1 --out "$out" --readme README.md "$@"
+  --method "${methods[@]}" --flights "$flights" --seed 1 --out "$out" --readme docs/campaigns.md "$@"
 target/release/octo campaign \
   --scenario launch/campaigns/ideal-fault-free.toml launch/campaigns/ideal-partial-loss.toml \
   launch/campaigns/ideal-total-loss.toml launch/campaigns/ideal-motor-noise.toml \

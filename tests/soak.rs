@@ -1,6 +1,6 @@
 //! `launch/soak.sh` end to end, briefly: a 15 s real-time hover with a SIGKILL and an
 //! injection (the hidden `--seconds`). Checks what the report says and that it is complete —
-//! never its timing or memory figures, which are measurements (README, "Soak").
+//! never its timing or memory figures, which are measurements (docs/robustness.md, "Soak").
 
 use std::path::Path;
 use std::process::{Command, Output};

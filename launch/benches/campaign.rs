@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! cargo bench -p octo --bench campaign                    # prints the table
-//! OCTO_README=README.md cargo bench -p octo --bench campaign   # and updates the README block
+//! OCTO_README=docs/performance.md cargo bench -p octo --bench campaign   # and its block there
 //! ```
 //!
 //! The campaign: `launch/campaigns/random-fault.toml` cut to 40 s (a random single fault at
@@ -86,7 +86,7 @@ fn main() {
     );
     println!("{table}");
     let block = format!(
-        "Measured with `OCTO_README=README.md cargo bench -p octo --bench campaign` (random-fault \
+        "Measured with `OCTO_README=docs/performance.md cargo bench -p octo --bench campaign` (random-fault \
          cut to {duration_s:.0} s, sta and aftc-online, {flights} worlds; best of two runs per \
          worker count, this machine, {} logical CPUs; identical rows for both):\n\n{table}",
         std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
@@ -98,6 +98,6 @@ fn main() {
     }
 }
 
-/// Markers of the block in the README ("Campaigns").
+/// Markers of the block in docs/performance.md ("Campaign throughput").
 const BEGIN: &str = "<!-- bench campaign: begin (generated, do not edit) -->";
 const END: &str = "<!-- bench campaign: end -->";

@@ -5,7 +5,7 @@
 //!
 //! ```text
 //! cargo bench -p octo --bench flight_log                    # prints the table
-//! OCTO_README=README.md cargo bench -p octo --bench flight_log   # and updates the README block
+//! OCTO_README=docs/flightlog.md cargo bench -p octo --bench flight_log   # and its block there
 //! ```
 
 use std::path::PathBuf;
@@ -67,7 +67,7 @@ fn main() {
     );
     println!("{table}");
     let block = format!(
-        "Measured with `OCTO_README=README.md cargo bench -p octo --bench flight_log` (total-loss, \
+        "Measured with `OCTO_README=docs/flightlog.md cargo bench -p octo --bench flight_log` (total-loss, \
          hybrid, 400 s in-process; best of two runs each, alternating, this machine, {} logical \
          CPUs; the same trajectory digest with and without the log):\n\n{table}",
         std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
@@ -79,6 +79,6 @@ fn main() {
     }
 }
 
-/// Markers of the block in the README ("Flight log").
+/// Markers of the block in docs/flightlog.md ("Size and cost").
 const BEGIN: &str = "<!-- bench flight-log: begin (generated, do not edit) -->";
 const END: &str = "<!-- bench flight-log: end -->";

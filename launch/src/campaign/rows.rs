@@ -14,7 +14,7 @@ use shared_types::metrics::Summary;
 use shared_types::scenario::{FailureMode, Fault, Method};
 
 /// Columns of `flights.csv`, in order.
-pub const FLIGHT_COLUMNS: [&str; 22] = [
+pub const FLIGHT_COLUMNS: [&str; 23] = [
     "scenario",
     "method",
     "flight",
@@ -35,6 +35,7 @@ pub const FLIGHT_COLUMNS: [&str; 22] = [
     "steps",
     "duration_s",
     "rail_fraction",
+    "torque_limited_fraction",
     "max_motor_torque_n_m",
     "max_yaw_rate_rad_s",
 ];
@@ -103,6 +104,8 @@ pub struct FlightRow {
     /// Share of frames with some motor command at 0 or its maximum (`actuation` of the
     /// summary).
     pub rail_fraction: f64,
+    /// Share of frames with some motor at its torque limit (`actuation` of the summary).
+    pub torque_limited_fraction: f64,
     /// Largest |motor torque| of any rotor, N·m.
     pub max_motor_torque_n_m: f64,
     /// Largest |yaw rate| after the settle time, rad/s.
@@ -223,6 +226,7 @@ pub fn rows_of(summary: &Summary, method: Method, k: u64) -> (FlightRow, Vec<Fau
         steps: summary.steps,
         duration_s: summary.duration_s,
         rail_fraction: summary.actuation.rail_fraction,
+        torque_limited_fraction: summary.actuation.torque_limited_fraction,
         max_motor_torque_n_m: summary.actuation.max_motor_torque_n_m,
         max_yaw_rate_rad_s: summary.actuation.max_yaw_rate_rad_s,
     };
@@ -310,6 +314,7 @@ mod tests {
             steps: 12_000,
             duration_s: 12.0,
             rail_fraction: 0.0,
+            torque_limited_fraction: 0.0,
             max_motor_torque_n_m: 0.0,
             max_yaw_rate_rad_s: 0.0,
         }

@@ -895,6 +895,7 @@ mod tests {
             steps: 100_000,
             duration_s: 100.0,
             rail_fraction: 0.0,
+            torque_limited_fraction: 0.0,
             max_motor_torque_n_m: 0.0,
             max_yaw_rate_rad_s: 0.0,
         }

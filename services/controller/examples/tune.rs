@@ -24,6 +24,10 @@
 //!   tracks). The 10 × weights the ideal-world deviation (a few cm) and a 5 % rail fraction
 //!   like the realistic errors (a few tenths of a metre).
 //!
+//! - **Margin guard:** the chosen setting is the one whose *guarded* objective — the worst
+//!   objective of the setting and its grid neighbours (one step in ω_z or ω_att) — is smallest,
+//!   so a setting one grid step from a cliff (a neighbour that crashes) is not chosen.
+//!
 //! `sta` is tuned as `sta` (and `hybrid` inherits its gains), `pid` as `pid`, the PD as
 //! `aftc-online`. Prints every setting's score and the chosen poles, and whether any chosen
 //! value sits on a grid edge. Flies the settings on two threads (a few minutes per method).
@@ -143,7 +147,7 @@ fn main() -> anyhow::Result<()> {
     let total_loss = Flight::of(&Scenario::from_toml_str(TOTAL_LOSS)?);
     for method in methods {
         println!(
-            "== {method}: objective  crashes  realistic mean max error (m)  2-6-4-8 max error (m)  rail fraction  ω_z  ω_att"
+            "== {method}: objective  guarded  crashes  realistic mean max error (m)  2-6-4-8 max error (m)  rail fraction  ω_z  ω_att"
         );
         let settings: Vec<[f64; 2]> = OMEGA_Z
             .iter()
@@ -177,19 +181,24 @@ fn main() -> anyhow::Result<()> {
             all.sort_by_key(|(i, _, _)| *i);
             Ok(all)
         })?;
-        let mut best: Option<(f64, [f64; 2])> = None;
-        for (_, [wz, wa], (j, crashes, mean, loss, rail)) in scored {
+        let objective: Vec<f64> = scored.iter().map(|(_, _, r)| r.0).collect();
+        let guarded: Vec<f64> = (0..objective.len())
+            .map(|i| guarded_objective(&objective, i))
+            .collect();
+        let mut best: Option<(f64, f64, [f64; 2])> = None;
+        for ((_, [wz, wa], (j, crashes, mean, loss, rail)), g) in scored.into_iter().zip(guarded) {
             println!(
-                "{j:10.4}  {crashes:7}  {mean:28.4}  {loss:21.4}  {rail:13.4}  {wz:4}  {wa:4}"
+                "{j:10.4}  {g:8.4}  {crashes:7}  {mean:28.4}  {loss:21.4}  {rail:13.4}  {wz:4}  {wa:4}"
             );
-            if best.is_none_or(|(b, _)| j < b) {
-                best = Some((j, [wz, wa]));
+            if best.is_none_or(|(b, _, _)| g < b) {
+                best = Some((g, j, [wz, wa]));
             }
         }
-        if let Some((j, [wz, wa])) = best {
+        if let Some((g, j, [wz, wa])) = best {
             let edge = |v: f64, grid: &[f64]| v == grid[0] || v == grid[grid.len() - 1];
             println!(
-                "chosen for {method}: ω_z = {wz} rad/s, ω_att = {wa} rad/s (objective {j:.4}){}",
+                "chosen for {method}: ω_z = {wz} rad/s, ω_att = {wa} rad/s (guarded {g:.4}, \
+                 objective {j:.4}){}",
                 if edge(wz, &OMEGA_Z) || edge(wa, &OMEGA_ATTITUDE) {
                     " — ON A GRID EDGE: widen the grid"
                 } else {
@@ -199,4 +208,31 @@ fn main() -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The margin guard: the worst objective of setting `i` and its grid neighbours (one step in
+/// ω_z or in ω_att; settings are ordered ω_z-major), so that a setting one step from a cliff
+/// is not chosen.
+fn guarded_objective(objective: &[f64], i: usize) -> f64 {
+    let cols = OMEGA_ATTITUDE.len();
+    let (row, col) = (i / cols, i % cols);
+    let mut worst = objective[i];
+    let mut visit = |r: usize, c: usize| {
+        if let Some(&j) = objective.get(r * cols + c) {
+            worst = worst.max(j);
+        }
+    };
+    if row > 0 {
+        visit(row - 1, col);
+    }
+    if row + 1 < OMEGA_Z.len() {
+        visit(row + 1, col);
+    }
+    if col > 0 {
+        visit(row, col - 1);
+    }
+    if col + 1 < cols {
+        visit(row, col + 1);
+    }
+    worst
 }

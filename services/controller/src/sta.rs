@@ -472,24 +472,24 @@ mod tests {
     /// Proves the shipped gains, with the motor lag, reject a constant matched roll
     /// disturbance of −16 rad/s² (about one rotor's share of the hover roll torque): the
     /// integral term learns it and the error converges — no chattering band is left (the old
-    /// δ = 0.5 law kept 1.4e-5 rad here). Measured: peak 20.6 mrad, within 1e-4 rad after
-    /// 593 ms, over 2–3 s |e| ≤ 2.1e-11 rad, z within 5.7e-14 rad/s² of −d. Bounds 2× on the
-    /// peak and the settling; 1e-9 (convergence, not a band) on the rest.
+    /// δ = 0.5 law kept 1.4e-5 rad here). Measured (ω_att = 14 rad/s): peak 31.7 mrad, within
+    /// 1e-4 rad after 810 ms, over 4–5 s |e| ≤ 4.4e-16 rad, z within 1.2e-13 rad/s² of −d.
+    /// Bounds 2× on the peak and the settling; 1e-9 (convergence, not a band) on the rest.
     #[test]
     fn with_the_motor_lag_the_shipped_gains_reject_a_constant_matched_disturbance() {
         let d = -16.0;
         let mut plane = VerticalPlane::at_hover();
-        let log = plane.fly(3000, 0.0, 0.0, |k, p| {
+        let log = plane.fly(5000, 0.0, 0.0, |k, p| {
             if k == 100 {
                 p.disturbance_rad_s2 = d;
             }
         });
-        let worst = peak(&log, 0, 3000, |r| r.error_roll_rad);
+        let worst = peak(&log, 0, 5000, |r| r.error_roll_rad);
         assert!(worst > 1e-3, "the disturbance acted: {worst}");
-        assert!(worst < 41e-3, "peak {worst} rad");
+        assert!(worst < 64e-3, "peak {worst} rad");
         let settle = settling_frames(&log, 100, 1e-4, |r| r.error_roll_rad);
-        assert!(settle < 1190, "within 1e-4 rad after {settle} ms");
-        let band = peak(&log, 2000, 3000, |r| r.error_roll_rad);
+        assert!(settle < 1620, "within 1e-4 rad after {settle} ms");
+        let band = peak(&log, 4000, 5000, |r| r.error_roll_rad);
         assert!(band < 1e-9, "band {band} rad");
         let learned = plane.sta[1].integral();
         assert!((learned + d).abs() < 1e-9, "z = {learned} against d = {d}");
@@ -498,27 +498,28 @@ mod tests {
     /// Proves the shipped gains, with the motor lag and the fixed allocation, ride out a total
     /// loss of motor 1 in hover: bounded peak, back within 1 mrad, then converged (no limit
     /// cycle; the old δ = 0.5 law kept 9.7e-5 rad and 4.4e-3 N·m of chattering here).
-    /// Measured: peak 26.5 mrad and 4.33 mm, within 1 mrad after 455 ms, over 4–5 s |e| ≤
-    /// 2.5e-15 rad and 2.5e-15 m, command peak-to-peak 6.5e-13 N of thrust and 1.1e-13 N·m of
-    /// roll torque. Bounds 2× on the peaks and the settling; 1e-9 on the rest.
+    /// Measured (ω_z = 6, ω_att = 14 rad/s): peak 41.6 mrad and 14.5 mm, within 1 mrad after
+    /// 607 ms, over 7–8 s |e| ≤ 1.3e-14 rad and 9.1e-14 m, command peak-to-peak 3.5e-12 N of
+    /// thrust and 1.0e-13 N·m of roll torque. Bounds 2× on the peaks and the settling; 1e-9 on
+    /// the rest.
     #[test]
     fn with_the_motor_lag_the_shipped_gains_ride_out_a_total_loss_of_motor_1() {
-        let log = VerticalPlane::at_hover().fly(5000, 0.0, 0.0, |k, p| {
+        let log = VerticalPlane::at_hover().fly(8000, 0.0, 0.0, |k, p| {
             if k == 100 {
                 p.effectiveness[0] = 0.0;
             }
         });
-        let worst_roll = peak(&log, 0, 5000, |r| r.error_roll_rad);
-        let worst_z = peak(&log, 0, 5000, |r| r.error_z_m);
+        let worst_roll = peak(&log, 0, 8000, |r| r.error_roll_rad);
+        let worst_z = peak(&log, 0, 8000, |r| r.error_z_m);
         assert!(worst_roll > 1e-3, "the loss acted: {worst_roll}");
-        assert!(worst_roll < 53e-3, "roll peak {worst_roll} rad");
-        assert!(worst_z < 8.7e-3, "z peak {worst_z} m");
+        assert!(worst_roll < 83e-3, "roll peak {worst_roll} rad");
+        assert!(worst_z < 29e-3, "z peak {worst_z} m");
         let settle = settling_frames(&log, 100, 1e-3, |r| r.error_roll_rad);
-        assert!(settle < 910, "within 1 mrad after {settle} ms");
-        let band_roll = peak(&log, 4000, 5000, |r| r.error_roll_rad);
-        let band_z = peak(&log, 4000, 5000, |r| r.error_z_m);
-        let thrust_pp = spread(&log, 4000, 5000, |r| r.thrust_n);
-        let torque_pp = spread(&log, 4000, 5000, |r| r.torque_n_m);
+        assert!(settle < 1214, "within 1 mrad after {settle} ms");
+        let band_roll = peak(&log, 7000, 8000, |r| r.error_roll_rad);
+        let band_z = peak(&log, 7000, 8000, |r| r.error_z_m);
+        let thrust_pp = spread(&log, 7000, 8000, |r| r.thrust_n);
+        let torque_pp = spread(&log, 7000, 8000, |r| r.torque_n_m);
         assert!(band_roll < 1e-9, "roll band {band_roll} rad");
         assert!(band_z < 1e-9, "z band {band_z} m");
         assert!(thrust_pp < 1e-9, "thrust chattering {thrust_pp} N");

@@ -214,6 +214,7 @@ pub struct Plant {
     turbulence_rng: ChaCha8Rng,
     /// Each motor's torque at the start of the last step, N·m.
     motor_torque_n_m: [f64; ROTOR_COUNT],
+    torque_limited_mask: u8,
     /// Resolution of the rotor-speed telemetry, rad/s (0: exact).
     speed_quantum_rad_s: f64,
 }
@@ -276,6 +277,7 @@ impl Plant {
             motor_rng: stream(seed, MOTOR_NOISE_STREAM),
             turbulence_rng: stream(seed, TURBULENCE_STREAM),
             motor_torque_n_m: [0.0; ROTOR_COUNT],
+            torque_limited_mask: 0,
             speed_quantum_rad_s: 0.0,
         })
     }
@@ -360,6 +362,12 @@ impl Plant {
     /// rotor; without rotor inertia, its drag torque).
     pub fn motor_torque_n_m(&self) -> &[f64; ROTOR_COUNT] {
         &self.motor_torque_n_m
+    }
+
+    /// Whether some driven motor's torque was at its limit at the start of the last step
+    /// (its ESC asked for more than the motor can give).
+    pub fn motor_torque_limited(&self) -> bool {
+        self.torque_limited_mask != 0
     }
 
     /// The measurement of the current frame, as the flight's sensors give it (the rotor
@@ -458,10 +466,11 @@ impl Plant {
         });
         let mut rotors = [0.0; ROTOR_COUNT];
         rotors.copy_from_slice(&self.state[13..]);
-        self.motor_torque_n_m = self
+        let loads = self
             .world
-            .rotor_loads(&self.params, &rotors, &cmd, &self.condition)
-            .motor_torque_n_m;
+            .rotor_loads(&self.params, &rotors, &cmd, &self.condition);
+        self.motor_torque_n_m = loads.motor_torque_n_m;
+        self.torque_limited_mask = loads.torque_limited_mask;
         self.state = if self.world.nominal && self.condition.all_driven() {
             dynamics::rk4_step(
                 &self.params,

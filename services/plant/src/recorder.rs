@@ -109,6 +109,7 @@ impl FlightRecorder {
             rotor_cmd_rad_s: cmd,
             rotor_speed_rad_s: &truth.rotor_speed_rad_s,
             motor_torque_n_m: plant.motor_torque_n_m(),
+            motor_torque_limited: plant.motor_torque_limited(),
             yaw_rate_rad_s: truth.body_rate_rad_s.z,
         });
         self.record_decisions(k, estimate);

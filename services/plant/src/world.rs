@@ -34,13 +34,15 @@ use crate::dynamics::{ActuatorCondition, RotorMode, STATE_LEN};
 use crate::wind::{Gust, Wind, body_drag_n};
 
 /// What the rotors do at one state: each rotor's thrust (N), aerodynamic torque magnitude
-/// (N·m), acceleration (rad/s²) and motor torque (N·m, signed: positive drives the rotor).
+/// (N·m), acceleration (rad/s²) and motor torque (N·m, signed: positive drives the rotor), and
+/// which driven motors sit at their torque limit (bit i: rotor i + 1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RotorLoads {
     pub thrust_n: [f64; ROTOR_COUNT],
     pub aero_torque_n_m: [f64; ROTOR_COUNT],
     pub accel_rad_s2: [f64; ROTOR_COUNT],
     pub motor_torque_n_m: [f64; ROTOR_COUNT],
+    pub torque_limited_mask: u8,
 }
 
 /// The drawn world as the integrator uses it.
@@ -222,11 +224,7 @@ impl PlantWorld {
                 m.drag.cda_vertical_m2,
             ],
             air_density_kg_m3: m.drag.air_density_kg_m3,
-            ground: GroundContact::of(
-                &m.ground,
-                world.vehicle.mass_kg,
-                world.vehicle.gravity_m_s2,
-            ),
+            ground: GroundContact::of(&m.ground, world.vehicle.mass_kg, world.vehicle.gravity_m_s2),
         }
     }
 
@@ -300,6 +298,7 @@ impl PlantWorld {
             aero_torque_n_m: forces.map(|f| f.1),
             accel_rad_s2: [0.0; ROTOR_COUNT],
             motor_torque_n_m: [0.0; ROTOR_COUNT],
+            torque_limited_mask: 0,
         };
         for i in 0..ROTOR_COUNT {
             let r = &self.rotors[i];
@@ -321,7 +320,11 @@ impl PlantWorld {
                             } else {
                                 0.0
                             };
-                            q = q.clamp(low, r.torque_max_n_m);
+                            let clamped = q.clamp(low, r.torque_max_n_m);
+                            if clamped != q {
+                                loads.torque_limited_mask |= 1 << i;
+                            }
+                            q = clamped;
                         }
                         ((q - q_aero) / j, q)
                     } else {

@@ -21,7 +21,9 @@
 //! - **Actuation**: `rail_fraction` is the share of frames in which at least one motor
 //!   command is at the nominal speed range's lower or upper end (a motor commanded 0 because
 //!   it is declared failed counts too: read it on fault-free flights or before the first
-//!   fault); `max_motor_torque_n_m` the largest |Q_m| any motor gave over the run (the
+//!   fault); `torque_limited_fraction` the share of frames in which at least one driven
+//!   motor's torque sits at its limit ±Q_max (its ESC asks for more than it can give: the
+//!   speed loop is saturated; 0 in a world without a torque limit); `max_motor_torque_n_m` the largest |Q_m| any motor gave over the run (the
 //!   plant's truth; without rotor inertia the drag torque); `rms_speed_tracking_rad_s` the
 //!   RMS over rotors and frames of the command sent minus the true rotor speed;
 //!   `max_yaw_rate_rad_s` the largest |r| of the true body rate in frames with t ≥ `settle_s`.
@@ -103,6 +105,7 @@ mod tests {
                 rotor_cmd_rad_s: &zero,
                 rotor_speed_rad_s: &zero,
                 motor_torque_n_m: &zero,
+                motor_torque_limited: false,
                 yaw_rate_rad_s: 0.0,
             });
         }

@@ -23,6 +23,8 @@ pub struct FrameRecord<'a> {
     pub rotor_speed_rad_s: &'a [f64; ROTOR_COUNT],
     /// Each motor's torque, N·m (the plant's truth).
     pub motor_torque_n_m: &'a [f64; ROTOR_COUNT],
+    /// Whether some motor's torque sits at its limit (the plant's truth).
+    pub motor_torque_limited: bool,
     /// True body yaw rate, rad/s.
     pub yaw_rate_rad_s: f64,
 }
@@ -108,6 +110,7 @@ pub struct MetricsRecorder {
     cmd_range_rad_s: [f64; 2],
     frames: u64,
     rail_frames: u64,
+    torque_limited_frames: u64,
     max_motor_torque_n_m: f64,
     sum_sq_tracking: f64,
     max_yaw_rate_rad_s: f64,
@@ -135,6 +138,7 @@ impl MetricsRecorder {
             ],
             frames: 0,
             rail_frames: 0,
+            torque_limited_frames: 0,
             max_motor_torque_n_m: 0.0,
             sum_sq_tracking: 0.0,
             max_yaw_rate_rad_s: 0.0,
@@ -176,6 +180,9 @@ impl MetricsRecorder {
         if r.rotor_cmd_rad_s.iter().any(|&c| c <= low || c >= high) {
             self.rail_frames += 1;
         }
+        if r.motor_torque_limited {
+            self.torque_limited_frames += 1;
+        }
         for i in 0..ROTOR_COUNT {
             let miss = r.rotor_cmd_rad_s[i] - r.rotor_speed_rad_s[i];
             self.sum_sq_tracking += miss * miss;
@@ -191,6 +198,7 @@ impl MetricsRecorder {
         let frames = self.frames.max(1) as f64;
         Actuation {
             rail_fraction: self.rail_frames as f64 / frames,
+            torque_limited_fraction: self.torque_limited_frames as f64 / frames,
             max_motor_torque_n_m: self.max_motor_torque_n_m,
             rms_speed_tracking_rad_s: (self.sum_sq_tracking / (frames * ROTOR_COUNT as f64)).sqrt(),
             max_yaw_rate_rad_s: self.max_yaw_rate_rad_s,

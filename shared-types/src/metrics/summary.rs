@@ -126,6 +126,9 @@ pub struct Actuation {
     /// Share of the frames in which some motor's command sits at the speed range's lower or
     /// upper end.
     pub rail_fraction: f64,
+    /// Share of the frames in which some motor's torque sits at its limit (the ESC asks for
+    /// more than the motor gives; 0 without a torque limit).
+    pub torque_limited_fraction: f64,
     /// Largest |motor torque| of any rotor over the run, N·m.
     pub max_motor_torque_n_m: f64,
     /// RMS over rotors and frames of command − actual rotor speed, rad/s.
