@@ -23,7 +23,9 @@ const RAIL_FRACTION_MAX: f64 = 0.05;
 /// [`WORLDS`] held-out worlds each, every method's rail fraction stays at most
 /// [`RAIL_FRACTION_MAX`] and its largest motor torque within the drawn motors' limit. (With the
 /// rotor inertia behind an unlimited torque, some motor sat on a rail in 62–100 % of the
-/// frames for every method.)
+/// frames for every method.) What this does not show: the motors' *torque* is at its limit in
+/// most frames (the printed torque-limited share, 0.67–0.94 median in the campaigns): the speed
+/// rails are clear, the ESCs are not; `docs/campaigns.md` says so.
 #[test]
 fn fault_free_realistic_flights_keep_the_motors_off_the_rails() {
     let s = Scenario::load(&workspace_root().join("launch/campaigns/realistic-fault-free.toml"))

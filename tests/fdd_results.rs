@@ -151,6 +151,8 @@ struct Figures {
     faults: u32,
     isolated: u32,
     wrong: u32,
+    /// Of the wrong isolations, those that named the coaxial partner.
+    wrong_partner: u32,
     withheld: u32,
     crashed: u32,
     /// Fault to isolation, s, of the correct isolations.
@@ -176,7 +178,12 @@ fn figures(summaries: &[shared_types::metrics::Summary]) -> Figures {
                         f.loss_errors.push((e - l).abs());
                     }
                 }
-                Some(_) => f.wrong += 1,
+                Some(m) => {
+                    f.wrong += 1;
+                    if m == shared_types::metrics::recorder::coaxial_partner(fault.motor) {
+                        f.wrong_partner += 1;
+                    }
+                }
                 None => {}
             }
         }
@@ -191,12 +198,13 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
-/// Proves, on held-out realistic worlds (seed 9), what the README claims of a single random
-/// total loss and of a partial loss for the FDD methods, guarded at about 2× the measured
-/// figures (printed by the test; measured with `cargo test --release -p octo-tests --test
+/// Proves, on held-out realistic worlds (seed 9), what docs/campaigns.md and docs/fdd.md
+/// state of a single random total loss and of a partial loss for the FDD methods, guarded
+/// near the measured figures (printed by the test; measured with `cargo test --release -p octo-tests --test
 /// fdd_results held_out -- --nocapture`): see the constants.
 #[test]
 fn held_out_realistic_single_losses_are_isolated_and_estimated() {
+    let mut failures = Vec::new();
     for method in [Method::AftcOnline, Method::Hybrid] {
         let total = figures(&held_out("random-total-loss", method, 40));
         let partial = figures(&held_out("random-partial-loss", method, 40));
@@ -205,30 +213,27 @@ fn held_out_realistic_single_losses_are_isolated_and_estimated() {
         let p95 = quantile(&total.delays_s, 0.95);
         let median_error = quantile(&partial.loss_errors, 0.5);
         println!(
-            "{method}: total isolated {}/{} wrong {} withheld {} p95 {:.3} s; partial isolated {}/{} median |ε̂−ε| {:.3}",
+            "{method}: total isolated {}/{} wrong {} (partner {}) withheld {} crashed {} p95 {:.3} s; partial isolated {}/{} median |ε̂−ε| {:.3}",
             total.isolated,
             total.faults,
             total.wrong,
+            total.wrong_partner,
             total.withheld,
+            total.crashed,
             p95,
             partial.isolated,
             partial.faults,
             median_error
         );
-        assert!(
-            total.isolated * 100 >= TOTAL_ISOLATED_PERCENT_MIN * total.faults,
-            "{method}: {total:?}"
-        );
-        assert!(p95 <= TOTAL_P95_MAX_S, "{method}: p95 {p95}");
-        assert!(
-            partial.isolated * 100 >= PARTIAL_ISOLATED_PERCENT_MIN * partial.faults,
-            "{method}: {partial:?}"
-        );
-        assert!(
-            median_error <= PARTIAL_MEDIAN_ERROR_MAX,
-            "{method}: {median_error}"
-        );
+        if total.isolated * 100 < TOTAL_ISOLATED_PERCENT_MIN * total.faults
+            || p95 > TOTAL_P95_MAX_S
+            || partial.isolated * 100 < PARTIAL_ISOLATED_PERCENT_MIN * partial.faults
+            || median_error > PARTIAL_MEDIAN_ERROR_MAX
+        {
+            failures.push(format!("{method}: total {total:?}, partial {partial:?}"));
+        }
     }
+    assert!(failures.is_empty(), "{failures:#?}");
 }
 
 /// Proves the FDD raises few false alarms on held-out realistic fault-free flights (seed 9):
@@ -244,12 +249,17 @@ fn held_out_realistic_fault_free_flights_raise_few_false_alarms() {
 }
 
 // Bounds of the held-out tests. Measured (40 worlds per scenario and method, seed 9, the
-// shipped calibration): total losses isolated 40/40 by aftc-online and hybrid (none wrong,
-// none withheld), fault-to-isolation p95 0.487 s and 0.498 s; partial 40–80 % losses isolated
-// 35/40 and 37/40, median |ε̂ − ε| 0.038 and 0.035; 0 false alarms in 10 fault-free 400 s
-// flights per FDD method. Bounds about 2× the measured shortfall or figure.
-const TOTAL_ISOLATED_PERCENT_MIN: u32 = 90;
-const TOTAL_P95_MAX_S: f64 = 1.0;
-const PARTIAL_ISOLATED_PERCENT_MIN: u32 = 75;
-const PARTIAL_MEDIAN_ERROR_MAX: f64 = 0.08;
+// shipped calibration, the world with motor torque limits, rotor drag and wind torques): total
+// losses isolated 18/40 by aftc-online and 19/40 by hybrid — every wrong isolation (22 and 21)
+// the coaxial partner, and 22 and 20 of those flights crash — fault-to-isolation p95 0.130 s
+// for both; partial 40–80 % losses isolated 24/40 and 27/40, median |ε̂ − ε| 0.097 and 0.156;
+// 0 false alarms in 10 fault-free 400 s flights per FDD method. In the earlier world (no
+// torque limit, wind at the centre of mass only) the same test measured 40/40 and 35–37/40:
+// the upper/lower decision does not survive the honest world (`docs/fdd.md`, "Limits").
+// Bounds: the isolated shares about two binomial standard deviations (≈ 15 points) below the
+// measured ones, the p95 and the median error 2×.
+const TOTAL_ISOLATED_PERCENT_MIN: u32 = 30;
+const TOTAL_P95_MAX_S: f64 = 0.26;
+const PARTIAL_ISOLATED_PERCENT_MIN: u32 = 45;
+const PARTIAL_MEDIAN_ERROR_MAX: f64 = 0.31;
 const FALSE_ALARMS_MAX: u32 = 2;

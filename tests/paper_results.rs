@@ -15,59 +15,61 @@ fn run(name: &str, method: Method) -> Summary {
 
 /// Proves the STA tracks the fault-free helix within 3.7 mm from 5 s. The largest error is
 /// the end of the take-off transient at 5 s, left by the lag-aware gains and the PID position
-/// loop (`docs/controller.md`); from 20 s the error is about 0.5 µm. (Before the lag-aware
+/// loop (`docs/controller.md`); after it the error is far smaller. (Before the lag-aware
 /// retuning: 0.073 mm — gains that crash in the realistic world.)
 #[test]
 fn sta_tracks_the_fault_free_helix_within_3_7_mm() {
     let s = run("fault-free", Method::Sta);
     assert!(!s.crashed);
-    // measured 1.847 mm (octo sim, fault-free, sta, seed 1); bound 2×.
+    // measured 1.804 mm (octo sim, fault-free, sta, seed 1); bound 2×.
     assert!(s.tracking.max_error_m < 0.0037, "{:?}", s.tracking);
 }
 
 /// Proves the STA survives the four successive total losses (motors 1, 5, 3, 7), deviating
-/// less than 4.1 cm after each and returning into the recovery band within 8.7 s every time.
+/// less than 9.7 cm after each and returning into the recovery band within 8.4 s every time.
+/// (The gains the motors' torque limit allows are softer than the earlier ones: those
+/// deviated about 20 mm here.)
 #[test]
 fn sta_survives_four_successive_total_losses() {
     let s = run("total-loss", Method::Sta);
     assert!(!s.crashed, "crashed at {:?}", s.crash_t_s);
     assert_eq!(s.faults.len(), 4);
     for f in &s.faults {
-        // measured 20.20, 19.83, 20.27, 19.56 mm (octo sim, total-loss, sta, seed 1); bound 2×.
-        assert!(f.max_deviation_m < 0.041, "{f:?}");
-        // measured 4.297, 4.326, 4.277, 4.328 s (the band relative to each loss's own peak);
+        // measured 47.32, 48.46, 47.70, 48.27 mm (octo sim, total-loss, sta, seed 1); bound 2×.
+        assert!(f.max_deviation_m < 0.097, "{f:?}");
+        // measured 4.186, 4.161, 4.144, 4.153 s (the band relative to each loss's own peak);
         // bound 2×.
         let recovery = f
             .recovery_s
             .unwrap_or_else(|| panic!("never recovered: {f:?}"));
-        assert!(recovery < 8.7, "{f:?}");
+        assert!(recovery < 8.4, "{f:?}");
     }
     // The faults really happened: the deviations are well above fault-free tracking
-    // (0.5 µm from 20 s); bound half the measured 19.6 mm.
+    // (1.8 mm at most, at the take-off transient); bound half the measured 47.3 mm.
     assert!(
-        s.faults.iter().all(|f| f.max_deviation_m > 0.0098),
+        s.faults.iter().all(|f| f.max_deviation_m > 0.0236),
         "{:?}",
         s.faults
     );
 }
 
-/// Proves the STA stays within 2.6 cm through the partial losses and, once the motor turns
-/// noisy, within 1.3 mm.
+/// Proves the STA stays within 6 cm through the partial losses and, once the motor turns
+/// noisy, within 2.5 mm.
 #[test]
-fn sta_stays_within_2_6_cm_under_partial_loss_and_1_3_mm_under_motor_noise() {
-    // measured 12.77 mm (partial-loss, the whole flight from 5 s) and 0.61 mm (motor-noise,
+fn sta_stays_within_6_cm_under_partial_loss_and_2_5_mm_under_motor_noise() {
+    // measured 30.01 mm (partial-loss, the whole flight from 5 s) and 1.23 mm (motor-noise,
     // from the noise's start) (octo sim, sta, seed 1); bounds 2×.
     let partial = run("partial-loss", Method::Sta);
     assert!(!partial.crashed);
     assert!(
-        partial.tracking.max_error_m < 0.026,
+        partial.tracking.max_error_m < 0.060,
         "{:?}",
         partial.tracking
     );
     let noise = run("motor-noise", Method::Sta);
     assert!(!noise.crashed);
     assert!(
-        noise.faults[0].max_deviation_m < 0.0013,
+        noise.faults[0].max_deviation_m < 0.0025,
         "{:?}",
         noise.faults
     );
@@ -201,21 +203,21 @@ fn sta_perturbation_rates(scenario: &Scenario, r: &octo::sim::SimResult) -> Vec<
 }
 
 /// The bound on |ρ̇| per inner axis (z, φ, θ, ψ) outside the first 0.5 s after a total loss:
-/// 2× the measured 4.36 m/s³, 52.9, 53.5 and 8.05 rad/s³ (octo sim, total-loss, sta, seed 1,
+/// 2× the measured 10.7 m/s³, 105.4, 106.7 and 24.2 rad/s³ (octo sim, total-loss, sta, seed 1,
 /// every frame from 5 s, the shipped regularised GSTA). `services/controller/src/gains.rs`
 /// documents the largest β Levant's condition allows for the shipped γ₁, γ₂ (0.063 m/s³,
 /// 0.34 rad/s³): far below these.
-const STA_BETA: [f64; 4] = [8.7, 106.0, 107.0, 16.1];
+const STA_BETA: [f64; 4] = [21.4, 211.0, 213.0, 48.4];
 
 /// Measures the perturbation rate the STA's γ₂ condition of `docs/paper-errata.md` §3 is
 /// about — γ₂ > β, β bounding the rate of the perturbation ρ of the sliding variable's
 /// dynamics — on the worst shipped fault, the total loss, and documents that the shipped
 /// (lag-limited) gains do NOT satisfy it: outside the first 0.5 s after each loss |ρ̇| stays
-/// below [`STA_BETA`] but above γ₂ on every axis (γ₂ = 0.38 m/s³ on z, 1.01 rad/s³ on the
+/// below [`STA_BETA`] but above γ₂ on every axis (γ₂ = 0.1125 m/s³ on z, 0.6125 rad/s³ on the
 /// attitude; the motor lag caps the slope at the origin and with it γ₂ ≤ K²ε/8). The
 /// vehicle still recovers (`sta_survives_four_successive_total_losses`): the linear terms of
 /// the GSTA carry it, not the finite-time theorem. In the first 0.5 s after a loss |ρ̇|
-/// reaches 39.6 m/s³ and 872 rad/s³ (measured); bounds 2×.
+/// reaches 22.0 m/s³, 677 rad/s³ (roll, pitch) and 50.9 rad/s³ (yaw) (measured); bounds 2×.
 #[test]
 fn the_sta_perturbation_rate_on_the_total_losses_is_measured() {
     let mut s = Scenario::load(&scenario("total-loss")).unwrap();
@@ -250,6 +252,7 @@ fn the_sta_perturbation_rate_on_the_total_losses_is_measured() {
             }
         }
     }
+    println!("|ρ̇| outside {outside:?}, in the transients {transient:?}, γ₂ {gamma2:?}");
     for ax in 0..4 {
         assert!(
             outside[ax] < STA_BETA[ax],
@@ -264,7 +267,7 @@ fn the_sta_perturbation_rate_on_the_total_losses_is_measured() {
             outside[ax],
             gamma2[ax]
         );
-        let bound = [79.2, 1744.0, 1744.0, 105.0][ax];
+        let bound = [43.9, 1355.0, 1354.0, 101.7][ax];
         assert!(
             transient[ax] < bound,
             "axis {ax}: transient {}",
