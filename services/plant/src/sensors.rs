@@ -350,10 +350,10 @@ mod tests {
     /// of terms in the denominator.
     fn autocorrelation(e: &[[f64; 3]], lag: usize) -> (f64, f64) {
         let (mut num, mut den) = (0.0, 0.0);
-        for k in 0..e.len() - lag {
-            for a in 0..3 {
-                num += e[k][a] * e[k + lag][a];
-                den += e[k][a] * e[k][a];
+        for (x, y) in e.iter().zip(&e[lag..]) {
+            for (xa, ya) in x.iter().zip(y) {
+                num += xa * ya;
+                den += xa * xa;
             }
         }
         (num / den, (3 * (e.len() - lag)) as f64)
