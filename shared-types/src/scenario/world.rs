@@ -1,6 +1,7 @@
 //! The world the plant flies in (`[world]`): how far the real vehicle departs from the nominal
-//! one the stages know, the coaxial wake, rotor inertia, wind and body drag, and what the
-//! sensors hand the stages. Every value has a profile default (`ideal`: everything off, the
+//! one the stages know, the coaxial wake, the rotors and their motors (inertia, torque limit,
+//! battery sag, telemetry), rotor drag and the wind, the ground, and what the sensors hand the
+//! stages. Every value has a profile default (`ideal`: everything off, the
 //! paper's exact world; `realistic`: `docs/world.md`), and every key can be overridden.
 //!
 //! Only the plant sees the world. The stages get the nominal vehicle (`[vehicle]`) and never
@@ -86,9 +87,10 @@ section! {
     /// upper rotor's slipstream and loses a fraction of its thrust and of its torque.
     Coaxial / CoaxialFile {
         /// Fraction of the lower rotor's thrust lost when both rotors of the pair spin at the
-        /// same speed; the loss scales with the pair's speed ratio Ω_upper/Ω_lower (the upper
-        /// wake's inflow against the lower rotor's own), capped at twice this, and vanishes when
-        /// the upper rotor stops or loses its propeller.
+        /// same speed; the loss scales with the inflow ratio ρ = √(T_upper/T_lower) (the upper
+        /// wake's induced velocity against the lower rotor's own, momentum theory; Ω_upper/Ω_lower
+        /// for equal rotors), capped at twice this, and vanishes when the upper rotor stops or
+        /// loses its propeller.
         lower_loss_at_hover: f64,
         /// Fraction of the lower rotor's drag torque lost at equal speeds (same law): smaller
         /// than the thrust loss, since the faster inflow raises the induced torque per thrust.
