@@ -36,34 +36,16 @@ fn fault_free_realistic_flights_keep_the_motors_off_the_rails() {
         .iter()
         .flat_map(|m| (0..WORLDS).map(move |k| (*m, k)))
         .collect();
-    let results: Vec<_> = std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..2usize)
-            .map(|w| {
-                let (s, flights) = (&s, &flights);
-                scope.spawn(move || {
-                    flights
-                        .iter()
-                        .enumerate()
-                        .filter(|(i, _)| i % 2 == w)
-                        .map(|(_, &(method, k))| {
-                            let f = Flight::draw(s, flight_seed(HELD_OUT_SEED, &s.name, k));
-                            let q_max = f
-                                .world
-                                .rotors
-                                .iter()
-                                .map(|r| r.torque_max_n_m)
-                                .fold(0.0, f64::max);
-                            let summary = simulate_flight(&f, method).unwrap().summary;
-                            (method, k, q_max, summary)
-                        })
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .flat_map(|h| h.join().unwrap())
-            .collect()
+    let results = octo_tests::map_on_two_threads(&flights, |&(method, k)| {
+        let f = Flight::draw(&s, flight_seed(HELD_OUT_SEED, &s.name, k));
+        let q_max = f
+            .world
+            .rotors
+            .iter()
+            .map(|r| r.torque_max_n_m)
+            .fold(0.0, f64::max);
+        let summary = simulate_flight(&f, method).unwrap().summary;
+        (method, k, q_max, summary)
     });
     let mut failures = Vec::new();
     for (method, k, q_max, summary) in &results {

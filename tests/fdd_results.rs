@@ -122,26 +122,11 @@ const HELD_OUT_SEED: u64 = 9;
 fn held_out(name: &str, method: Method, flights: u64) -> Vec<shared_types::metrics::Summary> {
     let path = octo_tests::workspace_root().join(format!("launch/campaigns/{name}.toml"));
     let s = Scenario::load(&path).unwrap();
-    std::thread::scope(|scope| {
-        let workers: Vec<_> = (0..2u64)
-            .map(|w| {
-                let s = &s;
-                scope.spawn(move || {
-                    (0..flights)
-                        .filter(|k| k % 2 == w)
-                        .map(|k| {
-                            let seed = shared_types::flight::flight_seed(HELD_OUT_SEED, &s.name, k);
-                            let f = shared_types::flight::Flight::draw(s, seed);
-                            octo::sim::simulate_flight(&f, method).unwrap().summary
-                        })
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        workers
-            .into_iter()
-            .flat_map(|h| h.join().unwrap())
-            .collect()
+    let worlds: Vec<u64> = (0..flights).collect();
+    octo_tests::map_on_two_threads(&worlds, |&k| {
+        let seed = shared_types::flight::flight_seed(HELD_OUT_SEED, &s.name, k);
+        let f = shared_types::flight::Flight::draw(&s, seed);
+        octo::sim::simulate_flight(&f, method).unwrap().summary
     })
 }
 

@@ -1,4 +1,4 @@
-//! End-to-end tests of the flight log (issue 13): `flight.mcap` written by `octo sim` and
+//! End-to-end tests of the flight log: `flight.mcap` written by `octo sim` and
 //! `octo run`, re-simulated stage by stage by `octo replay` (bit for bit, with other
 //! parameters, and refusing bad input), read by an independent Python reader, and served live
 //! by `octo monitor --foxglove` to a Python Foxglove WebSocket client.
