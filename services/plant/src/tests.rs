@@ -468,6 +468,11 @@ fn a_torque_limited_motor_spins_up_at_its_torque_limit() {
     assert!(got < w0 + 0.5 * (lag - w0), "{got} against the lag's {lag}");
     assert_eq!(plant.motor_torque_n_m()[0], q_max);
     assert!((plant.motor_torque_n_m()[1] - kq * hover[1] * hover[1]).abs() < 1e-12);
+    // The metric's flag: limited during the spin-up, not while every rotor holds hover.
+    assert!(plant.motor_torque_limited());
+    let mut holding = Plant::for_flight(&f).unwrap();
+    holding.step(&hover);
+    assert!(!holding.motor_torque_limited());
 }
 
 /// Commanded down, a braking ESC pulls the rotor back with −Q_max; one without active
