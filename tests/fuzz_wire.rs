@@ -587,7 +587,8 @@ proptest! {
         let s = Scenario::load(&path).unwrap().with_duration_s(RUN_FRAMES as f64 * FRAME_PERIOD_S).unwrap();
         let vehicle = s.vehicle;
         let mut plant = Plant::for_scenario(&s).unwrap();
-        let mut controller = FlightController::new(method, vehicle, s.trajectory);
+        let mut controller = FlightController::new(method, vehicle, s.trajectory)
+            .with_rotor_inertia(s.world.resolve().rotor.inertia_kg_m2);
         let mut detector = FaultDetector::new(vehicle, DetectorConfig::default());
         let mut allocator = AllocatorStage::for_method(method, &vehicle).unwrap();
         let mut gap = FrameGap::default();

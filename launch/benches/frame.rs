@@ -85,7 +85,8 @@ fn main() {
             params,
             scenario.trajectory,
             octo::sim::SimConfig::default().gains,
-        );
+        )
+        .with_rotor_inertia(scenario.world.resolve().rotor.inertia_kg_m2);
         let t = Instant::now();
         for f in &frames {
             black_box(controller.step(&f.measured, FRAME_PERIOD_S));

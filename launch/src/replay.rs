@@ -314,7 +314,8 @@ pub fn replay(
         Stage::Controller => {
             let gains: Gains = settings(&log.info.gains_toml, "gains", overrides)?;
             let mut controller =
-                FlightController::with_gains(method, nominal, flight.scenario.trajectory, gains);
+                FlightController::with_gains(method, nominal, flight.scenario.trajectory, gains)
+                    .with_rotor_inertia(flight.scenario.world.resolve().rotor.inertia_kg_m2);
             let mut guard = Guard::<StateSample>::default();
             let mut gap = FrameGap::default();
             for (k, f) in frames {

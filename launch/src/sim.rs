@@ -135,7 +135,8 @@ pub fn simulate_flight_observing(
     let params = scenario.vehicle;
     let mut plant = Plant::for_flight(flight)?;
     let mut controller =
-        FlightController::with_gains(method, params, scenario.trajectory, config.gains);
+        FlightController::with_gains(method, params, scenario.trajectory, config.gains)
+            .with_rotor_inertia(scenario.world.resolve().rotor.inertia_kg_m2);
     let mut fdd = method
         .has_fdd()
         .then(|| FaultDetector::new(params, config.fdd));

@@ -9,11 +9,13 @@
 //! - The references (the helix of eq. 23, hover-at-point) are `octo_model::trajectory`'s.
 //! - [`gains`]: every gain, documented with how it was chosen and what it satisfies.
 //! - [`sta`], [`pid`]: one axis of each inner-loop law, plain structs.
+//! - [`reaction`]: the yaw loop's compensator of the rotors' reaction torque.
 //! - [`FlightController`]: the cascade. A PID position loop (anti-windup: clamped integral,
 //!   held while the tilt limit is active or the error is outside a band) with the reference's acceleration fed forward maps the x–y error to desired roll and pitch (small-angle inversion, tilt
 //!   limited); the inner loop (STA or PID) tracks z, φ, θ, ψ and the model inversion
 //!   u = g⁻¹(v − f(x)) of the corrected eq. (14) turns its commanded accelerations into the
-//!   virtual input U = (u_f, τφ, τθ, τψ).
+//!   virtual input U = (u_f, τφ, τθ, τψ); the yaw torque goes through the reaction-path
+//!   compensator (the rotors' spin-up reaction makes most of a fast yaw torque).
 //!
 //! Time is handed in: [`FlightController::step`] uses the sample's frame time and the fixed
 //! frame period, never a clock, so tests step it by hand.
@@ -22,6 +24,7 @@
 
 pub mod gains;
 pub mod pid;
+pub mod reaction;
 pub mod sta;
 
 use octo_model::params::VehicleParams;
@@ -32,6 +35,7 @@ use shared_types::scenario::Method;
 
 use crate::gains::Gains;
 use crate::pid::Pid;
+use crate::reaction::ReactionCompensator;
 use crate::sta::SuperTwisting;
 
 /// Desired roll and pitch from a desired horizontal acceleration (small-angle inversion of
@@ -67,6 +71,7 @@ pub struct FlightController {
     position: gains::PositionGains,
     position_integral: [f64; 2],
     inner: InnerLoop,
+    yaw_reaction: ReactionCompensator,
 }
 
 impl FlightController {
@@ -98,7 +103,16 @@ impl FlightController {
             position,
             position_integral: [0.0; 2],
             inner,
+            yaw_reaction: ReactionCompensator::new(&params, 0.0),
         }
+    }
+
+    /// The controller for rotors of inertia `rotor_inertia_kg_m2` each (the world's nominal
+    /// `rotor.inertia_kg_m2`; 0, the default, in the ideal world): the yaw torque is then
+    /// shaped by the [`reaction`] compensator.
+    pub fn with_rotor_inertia(mut self, rotor_inertia_kg_m2: f64) -> Self {
+        self.yaw_reaction = ReactionCompensator::new(&self.params, rotor_inertia_kg_m2);
+        self
     }
 
     /// The reference at the sample's time.
@@ -173,7 +187,8 @@ impl FlightController {
         let torque_n_m = [
             ixx * v[1] - (iyy - izz) * pitch_rate * yaw_rate,
             iyy * v[2] - (izz - ixx) * roll_rate * yaw_rate,
-            izz * v[3] - (ixx - iyy) * roll_rate * pitch_rate,
+            self.yaw_reaction
+                .step(izz * v[3] - (ixx - iyy) * roll_rate * pitch_rate, dt_s),
         ];
         VirtualInput {
             header: Header {
@@ -189,8 +204,9 @@ impl FlightController {
     }
 }
 
-/// The state: the position loop's two integrals and the inner loop's four (the gains,
-/// vehicle and reference are the run's and come from its spec).
+/// The state: the position loop's two integrals, the inner loop's four and the yaw
+/// compensator's low-pass (the gains, vehicle and reference are the run's and come from its
+/// spec).
 impl Checkpointed for FlightController {
     fn save(&self, w: &mut StateWriter<'_>) {
         w.f64s(&self.position_integral);
@@ -198,6 +214,7 @@ impl Checkpointed for FlightController {
             InnerLoop::Sta(axes) => axes.iter().for_each(|a| w.f64(a.integral())),
             InnerLoop::Pid(axes) => axes.iter().for_each(|a| w.f64(a.integral())),
         }
+        w.f64(self.yaw_reaction.state_n_m());
     }
 
     fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), CheckpointError> {
@@ -213,6 +230,7 @@ impl Checkpointed for FlightController {
                 .zip(inner)
                 .for_each(|(a, z)| a.set_integral(z)),
         }
+        self.yaw_reaction.set_state_n_m(r.f64()?);
         Ok(())
     }
 }

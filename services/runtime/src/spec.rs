@@ -136,9 +136,10 @@ impl Namespace {
     }
 }
 
-/// What every stage may know of the run: the method, the nominal vehicle, the reference and
-/// the run's length, deadlines and supervision. Nothing of the world the plant flies in, its
-/// faults or its seed: only the plant reads those (the run folder's `flight.json`).
+/// What every stage may know of the run: the method, the nominal vehicle (with its rotors'
+/// nominal inertia), the reference and the run's length, deadlines and supervision. Nothing
+/// else of the world the plant flies in, its faults or its seed: only the plant reads those
+/// (the run folder's `flight.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StageBrief {
@@ -148,6 +149,10 @@ pub struct StageBrief {
     pub method: Method,
     /// The nominal vehicle.
     pub vehicle: VehicleParams,
+    /// Each rotor's nominal inertia, kg·m² (the world's `rotor.inertia_kg_m2`; 0 in the ideal
+    /// world): the controller's yaw compensator needs it.
+    #[serde(default)]
+    pub rotor_inertia_kg_m2: f64,
     /// The reference to follow.
     pub trajectory: TrajectorySpec,
     /// Simulated duration, s.
@@ -168,6 +173,7 @@ impl StageBrief {
             name: scenario.name.clone(),
             method: scenario.method,
             vehicle: scenario.vehicle,
+            rotor_inertia_kg_m2: scenario.world.resolve().rotor.inertia_kg_m2,
             trajectory: scenario.trajectory,
             duration_s: scenario.duration_s,
             deadlines: scenario.deadlines,

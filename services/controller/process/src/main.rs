@@ -42,7 +42,8 @@ impl Checkpointed for Task {
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let s = &ctx.spec;
     let mut task = Task {
-        controller: FlightController::new(s.brief.method, s.brief.vehicle, s.brief.trajectory),
+        controller: FlightController::new(s.brief.method, s.brief.vehicle, s.brief.trajectory)
+            .with_rotor_inertia(s.brief.rotor_inertia_kg_m2),
         gap: FrameGap::default(),
     };
     run_transform(ctx, topics::STATE, topics::VIRTUAL_INPUT, &mut task)
