@@ -164,9 +164,14 @@ fn fault_estimate() -> impl Strategy<Value = FaultEstimate> {
 }
 
 fn motor_command() -> impl Strategy<Value = MotorCommand> {
-    (header(), floats::<8>()).prop_map(|(header, w)| MotorCommand {
-        header,
-        rotor_speed_cmd_rad_s: w,
+    (header(), floats::<8>(), floats::<4>(), any::<u8>()).prop_map(|(header, w, a, mask)| {
+        MotorCommand {
+            header,
+            rotor_speed_cmd_rad_s: w,
+            achieved_thrust_n: a[0],
+            achieved_torque_n_m: [a[1], a[2], a[3]],
+            saturated_mask: mask,
+        }
     })
 }
 
@@ -505,7 +510,10 @@ impl Floats for FaultEstimate {
 
 impl Floats for MotorCommand {
     fn floats(&mut self) -> Vec<&mut f64> {
-        self.rotor_speed_cmd_rad_s.iter_mut().collect()
+        let mut f: Vec<&mut f64> = self.rotor_speed_cmd_rad_s.iter_mut().collect();
+        f.push(&mut self.achieved_thrust_n);
+        f.extend(self.achieved_torque_n_m.iter_mut());
+        f
     }
     fn header_mut(&mut self) -> &mut Header {
         &mut self.header
@@ -631,14 +639,14 @@ proptest! {
                             }
                             _ => e_rx.last().copied().unwrap_or_default(),
                         };
-                        let w = allocator.allocate(a.thrust_n, &a.torque_n_m, &b);
+                        let c = allocator.command(&a, &b);
+                        let w = c.rotor_speed_cmd_rad_s;
                         for x in w {
                             prop_assert!(
                                 x == 0.0 || (vehicle.rotor_speed_min_rad_s..=vehicle.rotor_speed_max_rad_s).contains(&x),
                                 "{method}: {w:?}"
                             );
                         }
-                        let c = MotorCommand { header: a.header, rotor_speed_cmd_rad_s: w };
                         prop_assert!(c.validate().is_ok(), "the allocator emitted {c:?}");
                         Some(c)
                     }

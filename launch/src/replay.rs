@@ -150,7 +150,16 @@ fn estimate_fields(e: &FaultEstimate) -> Fields {
 
 fn command_fields(c: &MotorCommand) -> Fields {
     let mut f = header_fields(&c.header);
-    f.push(bits("rotor_speed_cmd_rad_s", &c.rotor_speed_cmd_rad_s));
+    f.extend([
+        bits("rotor_speed_cmd_rad_s", &c.rotor_speed_cmd_rad_s),
+        bits("achieved_thrust_n", &[c.achieved_thrust_n]),
+        bits("achieved_torque_n_m", &c.achieved_torque_n_m),
+        (
+            "saturated_mask",
+            vec![u64::from(c.saturated_mask)],
+            vec![f64::from(c.saturated_mask)],
+        ),
+    ]);
     f
 }
 
@@ -317,8 +326,12 @@ pub fn replay(
                 FlightController::with_gains(method, nominal, flight.scenario.trajectory, gains)
                     .with_rotor_inertia(flight.scenario.world.resolve().rotor.inertia_kg_m2);
             let mut guard = Guard::<StateSample>::default();
+            let mut applied_guard = Guard::<MotorCommand>::default();
             let mut gap = FrameGap::default();
+            // The allocator's command of the frame before, as the process read it on the side.
+            let mut previous_command: Option<MotorCommand> = None;
             for (k, f) in frames {
+                let applied = std::mem::replace(&mut previous_command, f.command);
                 let Some(y) = f.measurement else { continue };
                 // Real time: the stage took the newest state and skipped others — fed only the
                 // frames it answered. Lockstep and in-process: every frame.
@@ -328,6 +341,9 @@ pub fn replay(
                 let Some(value) = guard.admit(y, &mut rejected) else {
                     continue;
                 };
+                if let Some(c) = applied.and_then(|c| applied_guard.admit(c, &mut rejected)) {
+                    controller.note_applied(&c);
+                }
                 let mut out = controller.step(&value, gap.dt_s(y.header.frame));
                 *out.header_mut() = y.header;
                 if poison(y.header.frame) {
@@ -391,11 +407,8 @@ pub fn replay(
                     continue;
                 };
                 let e_value = e_guard.admit(e, &mut rejected).unwrap_or_default();
-                let cmd = allocator.allocate(u_value.thrust_n, &u_value.torque_n_m, &e_value);
-                let mut out = MotorCommand {
-                    header: u.header,
-                    rotor_speed_cmd_rad_s: cmd,
-                };
+                let mut out = allocator.command(&u_value, &e_value);
+                out.header = u.header;
                 if poison(u.header.frame) {
                     out.poison();
                 }

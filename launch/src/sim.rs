@@ -147,6 +147,7 @@ pub fn simulate_flight_observing(
     let mut cost_ns = [0u128; 4];
     let mut timed_frames = 0u64;
     let mut estimate = FaultEstimate::default();
+    let mut applied: Option<MotorCommand> = None;
 
     for k in 0..frames {
         if !recorder.begin_frame(&plant) {
@@ -161,27 +162,31 @@ pub fn simulate_flight_observing(
         let t0 = now();
         let measured = plant.measure();
         let t1 = now();
+        // The allocator's report of the previous frame, as the controller process reads it.
+        if let Some(applied) = &applied {
+            controller.note_applied(applied);
+        }
         let mut u = controller.step(&measured, FRAME_PERIOD_S);
         let t2 = now();
         if let Some(fdd) = fdd.as_mut() {
             estimate = fdd.step(&measured, FRAME_PERIOD_S);
         }
         let t3 = now();
-        let cmd = allocator.allocate(u.thrust_n, &u.torque_n_m, &estimate);
+        let mut command = allocator.command(&u, &estimate);
         let t4 = now();
         // Stamped as the runtime stamps what a stage publishes: the header of its input.
         u.header = measured.header;
         estimate.header = measured.header;
+        command.header = measured.header;
         observe(&Observation {
             plant: &plant,
             measured: &measured,
             virtual_input: &u,
             estimate: &estimate,
-            command: &MotorCommand {
-                header: measured.header,
-                rotor_speed_cmd_rad_s: cmd,
-            },
+            command: &command,
         });
+        let cmd = command.rotor_speed_cmd_rad_s;
+        applied = Some(command);
         recorder.record(&plant, &u, &estimate, &cmd);
         let t5 = now();
         plant.step(&cmd);

@@ -13,8 +13,8 @@
 
 use octo_model::ROTOR_COUNT;
 use octo_model::params::VehicleParams;
-use shared_types::messages::FaultEstimate;
 use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateReader, StateWriter};
+use shared_types::messages::{FaultEstimate, MotorCommand, VirtualInput, saturation};
 use shared_types::scenario::Method;
 
 use crate::constrained::ConstrainedAllocator;
@@ -176,6 +176,31 @@ impl AllocatorStage {
     }
 }
 
+impl AllocatorStage {
+    /// The motor command of the frame of `u`: [`Self::allocate`]'s speeds, with what they make
+    /// by the allocator's model (B times the squared commands; a motor it takes as failed is
+    /// commanded 0 and gives nothing) and the axes that fall short of `u`
+    /// ([`saturation::mask`]). Stamped with `u`'s header.
+    pub fn command(&mut self, u: &VirtualInput, estimate: &FaultEstimate) -> MotorCommand {
+        let speeds = self.allocate(u.thrust_n, &u.torque_n_m, estimate);
+        let made = self.b * SquaredSpeeds::from_fn(|i, _| speeds[i] * speeds[i]);
+        let demand = [
+            u.thrust_n,
+            u.torque_n_m[0],
+            u.torque_n_m[1],
+            u.torque_n_m[2],
+        ];
+        let achieved = [made[0], made[1], made[2], made[3]];
+        MotorCommand {
+            header: u.header,
+            rotor_speed_cmd_rad_s: speeds,
+            achieved_thrust_n: made[0],
+            achieved_torque_n_m: [made[1], made[2], made[3]],
+            saturated_mask: saturation::mask(&demand, &achieved),
+        }
+    }
+}
+
 /// The state: the fallback count. Every allocation is a function of the frame's inputs: the
 /// fixed and offline ones and the constrained allocator keep nothing between frames, and the
 /// cached eq. (28) matrix is recomputed from the next estimate's weights, bit for bit the same
@@ -240,6 +265,41 @@ mod tests {
                 let bits = |w: [f64; 8]| w.map(f64::to_bits);
                 assert_eq!(bits(got), bits(want), "estimate {k}, torque {torque:?}");
             }
+        }
+    }
+
+    /// Proves the command reports what it applied: a hover demand is met (nothing saturated,
+    /// B·u equal to it), a yaw demand past what the motors can give is flagged on yaw from
+    /// above and its achieved yaw is the most the clamped speeds make, and a negative thrust
+    /// is flagged from below.
+    #[test]
+    fn the_command_reports_what_it_achieved_and_which_axes_saturate() {
+        let p = VehicleParams::default();
+        let hover_n = p.mass_kg * p.gravity_m_s2;
+        for m in Method::ALL {
+            let mut s = AllocatorStage::for_method(m, &p).unwrap();
+            let u = |thrust_n: f64, yaw_n_m: f64| VirtualInput {
+                thrust_n,
+                torque_n_m: [0.0, 0.0, yaw_n_m],
+                ..Default::default()
+            };
+            let healthy = FaultEstimate::default();
+            let c = s.command(&u(hover_n, 0.0), &healthy);
+            assert_eq!(c.saturated_mask, 0, "{m}: {c:?}");
+            assert!((c.achieved_thrust_n - hover_n).abs() < 1e-9, "{m}: {c:?}");
+            let c = s.command(&u(hover_n, 5.0), &healthy);
+            assert_eq!(
+                c.saturated_mask & saturation::high(3),
+                saturation::high(3),
+                "{m}: {c:?}"
+            );
+            assert!(c.achieved_torque_n_m[2] < 5.0 && c.achieved_torque_n_m[2] > 0.0);
+            let c = s.command(&u(-10.0, 0.0), &healthy);
+            assert_eq!(
+                c.saturated_mask & saturation::low(0),
+                saturation::low(0),
+                "{m}: {c:?}"
+            );
         }
     }
 

@@ -10,6 +10,8 @@
 //! - [`gains`]: every gain, documented with how it was chosen and what it satisfies.
 //! - [`sta`], [`pid`]: one axis of each inner-loop law, plain structs.
 //! - [`reaction`]: the yaw loop's compensator of the rotors' reaction torque.
+//! - [`windup`]: the inner integrators hold on an axis the allocator reports saturated
+//!   ([`FlightController::note_applied`], the previous frame's motor command).
 //! - [`FlightController`]: the cascade. A PID position loop (anti-windup: clamped integral,
 //!   held while the tilt limit is active or the error is outside a band) with the reference's acceleration fed forward maps the x–y error to desired roll and pitch (small-angle inversion, tilt
 //!   limited); the inner loop (STA or PID) tracks z, φ, θ, ψ and the model inversion
@@ -26,17 +28,19 @@ pub mod gains;
 pub mod pid;
 pub mod reaction;
 pub mod sta;
+pub mod windup;
 
 use octo_model::params::VehicleParams;
 use octo_model::trajectory::{Reference, Trajectory, TrajectorySpec};
 use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateReader, StateWriter};
-use shared_types::messages::{Header, StateSample, VirtualInput};
+use shared_types::messages::{Header, MotorCommand, StateSample, VirtualInput};
 use shared_types::scenario::Method;
 
 use crate::gains::Gains;
 use crate::pid::Pid;
 use crate::reaction::ReactionCompensator;
 use crate::sta::SuperTwisting;
+use crate::windup::AxisSaturation;
 
 /// Desired roll and pitch from a desired horizontal acceleration (small-angle inversion of
 /// ẍ = (θcosψ + φsinψ)g, ÿ = (θsinψ − φcosψ)g), each limited to ±`max_tilt_rad`.
@@ -72,6 +76,8 @@ pub struct FlightController {
     position_integral: [f64; 2],
     inner: InnerLoop,
     yaw_reaction: ReactionCompensator,
+    /// The allocator's saturation report of the last command it noted.
+    saturated_mask: u8,
 }
 
 impl FlightController {
@@ -104,7 +110,15 @@ impl FlightController {
             position_integral: [0.0; 2],
             inner,
             yaw_reaction: ReactionCompensator::new(&params, 0.0),
+            saturated_mask: 0,
         }
+    }
+
+    /// Takes note of what the allocator applied (the last motor command, the previous frame's
+    /// in lockstep): its saturated axes hold the inner integrators of the next [`Self::step`]
+    /// ([`windup`]).
+    pub fn note_applied(&mut self, applied: &MotorCommand) {
+        self.saturated_mask = applied.saturated_mask;
     }
 
     /// The controller for rotors of inertia `rotor_inertia_kg_m2` each (the world's nominal
@@ -165,17 +179,16 @@ impl FlightController {
             (wrap_angle(r.yaw_rad - yaw), -yaw_rate, 0.0),
         ];
         let mut v = [0.0; 4];
+        let limit = |a: usize| AxisSaturation::of(self.saturated_mask, a);
         match &mut self.inner {
             InnerLoop::Sta(axes) => {
-                for ((out, axis), (e, e_dot, acc)) in v.iter_mut().zip(axes.iter_mut()).zip(errors)
-                {
-                    *out = axis.step(e, e_dot, acc, dt_s);
+                for (a, (axis, (e, e_dot, acc))) in axes.iter_mut().zip(errors).enumerate() {
+                    v[a] = axis.step_within(e, e_dot, acc, dt_s, limit(a));
                 }
             }
             InnerLoop::Pid(axes) => {
-                for ((out, axis), (e, e_dot, acc)) in v.iter_mut().zip(axes.iter_mut()).zip(errors)
-                {
-                    *out = axis.step(e, e_dot, acc, dt_s);
+                for (a, (axis, (e, e_dot, acc))) in axes.iter_mut().zip(errors).enumerate() {
+                    v[a] = axis.step_within(e, e_dot, acc, dt_s, limit(a));
                 }
             }
         }
@@ -204,9 +217,9 @@ impl FlightController {
     }
 }
 
-/// The state: the position loop's two integrals, the inner loop's four and the yaw
-/// compensator's low-pass (the gains, vehicle and reference are the run's and come from its
-/// spec).
+/// The state: the position loop's two integrals, the inner loop's four, the yaw
+/// compensator's low-pass and the last saturation report (the gains, vehicle and reference
+/// are the run's and come from its spec).
 impl Checkpointed for FlightController {
     fn save(&self, w: &mut StateWriter<'_>) {
         w.f64s(&self.position_integral);
@@ -215,6 +228,7 @@ impl Checkpointed for FlightController {
             InnerLoop::Pid(axes) => axes.iter().for_each(|a| w.f64(a.integral())),
         }
         w.f64(self.yaw_reaction.state_n_m());
+        w.u64(u64::from(self.saturated_mask));
     }
 
     fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), CheckpointError> {
@@ -231,6 +245,7 @@ impl Checkpointed for FlightController {
                 .for_each(|(a, z)| a.set_integral(z)),
         }
         self.yaw_reaction.set_state_n_m(r.f64()?);
+        self.saturated_mask = u8::try_from(r.u64()?).unwrap_or(0);
         Ok(())
     }
 }

@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::windup::AxisSaturation;
+
 /// Gains of one PID axis.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -53,9 +55,24 @@ impl Pid {
     /// Commanded acceleration for error `e`, its rate `e_dot` and the reference's second
     /// derivative; then integrates e over `dt_s`.
     pub fn step(&mut self, e: f64, e_dot: f64, reference_accel: f64, dt_s: f64) -> f64 {
+        self.step_within(e, e_dot, reference_accel, dt_s, AxisSaturation::Clear)
+    }
+
+    /// [`Self::step`], with the integral held when it would push the axis further into the
+    /// allocator's limit `saturation`.
+    pub fn step_within(
+        &mut self,
+        e: f64,
+        e_dot: f64,
+        reference_accel: f64,
+        dt_s: f64,
+        saturation: AxisSaturation,
+    ) -> f64 {
         let g = self.gains;
         let v = reference_accel + g.kp * e + g.ki * self.integral + g.kd * e_dot;
-        self.integral += e * dt_s;
+        if !saturation.holds(g.ki * e) {
+            self.integral += e * dt_s;
+        }
         v
     }
 

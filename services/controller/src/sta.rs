@@ -49,6 +49,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::windup::AxisSaturation;
+
 /// Gains of one super-twisting axis (the law of the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -154,10 +156,25 @@ impl SuperTwisting {
     /// Commanded acceleration for error e = x₁d − x₁, its rate ė and the reference's
     /// second derivative; then integrates k₂φ₁'φ₁ over `dt_s`.
     pub fn step(&mut self, e: f64, e_dot: f64, reference_accel: f64, dt_s: f64) -> f64 {
+        self.step_within(e, e_dot, reference_accel, dt_s, AxisSaturation::Clear)
+    }
+
+    /// [`Self::step`], with the integral held when it would push the axis further into the
+    /// allocator's limit `saturation`.
+    pub fn step_within(
+        &mut self,
+        e: f64,
+        e_dot: f64,
+        reference_accel: f64,
+        dt_s: f64,
+        saturation: AxisSaturation,
+    ) -> f64 {
         let s = self.surface(e, e_dot);
         let (phi1, phi2) = self.phi(s);
         let v = reference_accel + self.gains.alpha * e_dot + phi1 + self.integral;
-        self.integral += phi2 * dt_s;
+        if !saturation.holds(phi2) {
+            self.integral += phi2 * dt_s;
+        }
         v
     }
 

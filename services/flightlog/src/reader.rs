@@ -214,6 +214,9 @@ impl Decoded for MotorCommand {
         Ok(MotorCommand {
             header: header_of(m)?,
             rotor_speed_cmd_rad_s: array_of(m, "rotor_speed_cmd_rad_s")?,
+            achieved_thrust_n: f64_of(m, "achieved_thrust_n")?,
+            achieved_torque_n_m: array_of(m, "achieved_torque_n_m")?,
+            saturated_mask: u8_of(m, "saturated_mask")?,
         })
     }
 }

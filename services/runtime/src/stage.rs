@@ -429,6 +429,13 @@ pub trait Join<A, B, O>: Checkpointed + Clone {
     fn step(&mut self, a: &A, b: &B) -> O;
 }
 
+/// A one-input stage that also reads a feedback topic (the controller, the allocator's
+/// report): it takes note of the newest valid feedback sample before each step.
+pub trait Fed<F> {
+    /// Takes note of `feedback`, the newest valid sample of the feedback topic.
+    fn feedback(&mut self, feedback: &F);
+}
+
 /// Runs a one-input stage: for every new `I` (newest first when several queued), `task`
 /// computes the `O` of the same frame, which is published after its state was checkpointed.
 pub fn run_transform<I, O>(
@@ -441,7 +448,63 @@ where
     I: Framed + Validate + std::fmt::Debug + ZeroCopySend + 'static,
     O: Framed + std::fmt::Debug + ZeroCopySend + Copy + 'static,
 {
+    transform_loop(
+        ctx,
+        input_topic,
+        None::<Topic<I>>,
+        output_topic,
+        task,
+        |_, _| {},
+    )
+}
+
+/// [`run_transform`] for a stage with a feedback topic: before each step the newest sample
+/// of `feedback_topic` that came since the last (none when nothing came: the task keeps what
+/// it noted) goes to [`Fed::feedback`], once checked like every sample (an invalid one is
+/// refused and counted, the last good one stands). Not a wake-up: the stage still runs on its
+/// input. In lockstep the feedback of frame k − 1 has been published before the input of
+/// frame k, so the task sees exactly that one, as the in-process loop hands it.
+pub fn run_transform_fed<I, F, O, T>(
+    ctx: &mut ServiceContext,
+    input_topic: Topic<I>,
+    feedback_topic: Topic<F>,
+    output_topic: Topic<O>,
+    task: &mut T,
+) -> Result<(), ServiceError>
+where
+    I: Framed + Validate + std::fmt::Debug + ZeroCopySend + 'static,
+    F: Framed + Validate + std::fmt::Debug + ZeroCopySend + Copy + 'static,
+    O: Framed + std::fmt::Debug + ZeroCopySend + Copy + 'static,
+    T: Transform<I, O> + Fed<F>,
+{
+    transform_loop(
+        ctx,
+        input_topic,
+        Some(feedback_topic),
+        output_topic,
+        task,
+        |t, f| t.feedback(f),
+    )
+}
+
+/// The loop of [`run_transform`] and [`run_transform_fed`].
+fn transform_loop<I, F, O, T>(
+    ctx: &mut ServiceContext,
+    input_topic: Topic<I>,
+    feedback_topic: Option<Topic<F>>,
+    output_topic: Topic<O>,
+    task: &mut T,
+    mut on_feedback: impl FnMut(&mut T, &F),
+) -> Result<(), ServiceError>
+where
+    I: Framed + Validate + std::fmt::Debug + ZeroCopySend + 'static,
+    F: Framed + Validate + std::fmt::Debug + ZeroCopySend + Copy + 'static,
+    O: Framed + std::fmt::Debug + ZeroCopySend + Copy + 'static,
+    T: Transform<I, O>,
+{
     let input = ctx.bus.inbox(input_topic)?;
+    let feedback = feedback_topic.map(|t| ctx.bus.inbox(t)).transpose()?;
+    let mut feedback_guard = Guard::<F>::default();
     let output = ctx.bus.outbox(output_topic)?;
     let mut injections = Injections::of(ctx);
     let mut handover = Handover::open(ctx);
@@ -490,6 +553,20 @@ where
         let Some(value) = receiver.admit(sample, &mut ctx.timing.rejected_samples) else {
             return Flow::Worked;
         };
+        if let Some(inbox) = &feedback {
+            match inbox.latest() {
+                Ok(Some(f)) => {
+                    if let Some(f) = feedback_guard.admit(f, &mut ctx.timing.rejected_samples) {
+                        on_feedback(task, &f);
+                    }
+                }
+                Ok(None) => {}
+                Err(e) => {
+                    failure = Some(e);
+                    return Flow::Stop;
+                }
+            }
+        }
         let out = task.step(&value);
         handover.save(task, frame);
         // The admitted value's header: the sample's own, or (refused) its frame re-stamped.

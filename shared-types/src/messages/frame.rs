@@ -72,19 +72,64 @@ pub struct VirtualInput {
     pub attitude_ref_rad: [f64; 3],
 }
 
-/// Rotor speed commands for the step from frame k to k+1.
+/// Rotor speed commands for the step from frame k to k+1, and what the allocator applied: the
+/// virtual input the commands make by its model, and which axes it could not meet. The
+/// controller reads the previous frame's to stop its integrators on a saturated axis.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[cfg_attr(feature = "log", derive(foxglove::Encode))]
 #[cfg_attr(
     feature = "zero-copy",
     derive(ZeroCopySend),
-    type_name("octoftc::MotorCommand/v1")
+    type_name("octoftc::MotorCommand/v2")
 )]
 #[repr(C)]
 pub struct MotorCommand {
     pub header: Header,
     /// Commanded rotor speeds, rad/s, motor 1 first, within the motor limits.
     pub rotor_speed_cmd_rad_s: [f64; ROTOR_COUNT],
+    /// Total thrust these commands make by the allocator's model (B·u over the squared
+    /// speeds, motors it takes as failed giving nothing), N.
+    pub achieved_thrust_n: f64,
+    /// Roll, pitch and yaw torques these commands make by that model, N·m.
+    pub achieved_torque_n_m: [f64; 3],
+    /// The axes whose demand the commands do not meet ([`saturation`] bits: thrust, roll,
+    /// pitch, yaw limited from above or from below).
+    pub saturated_mask: u8,
+}
+
+/// The bits of [`MotorCommand::saturated_mask`]. Axis a is 0 (thrust), 1 (roll), 2 (pitch)
+/// or 3 (yaw); an axis is saturated when what the commands make differs from the demand by
+/// more than its tolerance ([`saturation::TOLERANCE`]).
+pub mod saturation {
+    /// Bit of axis `a` limited from above: the commands make less than a demand above it
+    /// (an integrator that would raise the demand further must hold).
+    pub const fn high(axis: usize) -> u8 {
+        1 << axis
+    }
+
+    /// Bit of axis `a` limited from below: the commands make more than a demand below it.
+    pub const fn low(axis: usize) -> u8 {
+        1 << (axis + 4)
+    }
+
+    /// The difference between demand and achieved that counts as saturated, per axis: N for
+    /// the thrust, N·m for the torques (0.1 % of the hover thrust, 0.1 mN·m: far above the
+    /// allocators' rounding, far below any control action).
+    pub const TOLERANCE: [f64; 4] = [0.02, 1e-4, 1e-4, 1e-4];
+
+    /// The mask of `achieved` against `demand` (axes thrust, roll, pitch, yaw).
+    pub fn mask(demand: &[f64; 4], achieved: &[f64; 4]) -> u8 {
+        let mut m = 0;
+        for a in 0..4 {
+            let short = demand[a] - achieved[a];
+            if short > TOLERANCE[a] {
+                m |= high(a);
+            } else if short < -TOLERANCE[a] {
+                m |= low(a);
+            }
+        }
+        m
+    }
 }
 
 /// Value of [`FaultEstimate::detected_frame`] while nothing has been detected.

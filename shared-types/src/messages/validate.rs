@@ -143,6 +143,16 @@ impl Validate for MotorCommand {
             &self.rotor_speed_cmd_rad_s,
             0.0,
             limits::ROTOR_SPEED_RAD_S,
+        )?;
+        bounded(
+            "achieved_thrust_n",
+            &[self.achieved_thrust_n],
+            limits::THRUST_N,
+        )?;
+        bounded(
+            "achieved_torque_n_m",
+            &self.achieved_torque_n_m,
+            limits::TORQUE_N_M,
         )
     }
 }

@@ -14,10 +14,7 @@ struct Task(AllocatorStage);
 
 impl Join<VirtualInput, FaultEstimate, MotorCommand> for Task {
     fn step(&mut self, u: &VirtualInput, e: &FaultEstimate) -> MotorCommand {
-        MotorCommand {
-            header: u.header,
-            rotor_speed_cmd_rad_s: self.0.allocate(u.thrust_n, &u.torque_n_m, e),
-        }
+        self.0.command(u, e)
     }
 }
 

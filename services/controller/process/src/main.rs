@@ -1,12 +1,13 @@
 //! `octo-controller`: the flight controller as a process — state in, virtual input out, once
-//! per frame. Started by the supervisor with `--run <run folder>`.
+//! per frame, with the allocator's last motor command read on the side (its saturation
+//! report). Started by the supervisor with `--run <run folder>`.
 
 use octo_controller::FlightController;
 use octo_model::FrameGap;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
-use octo_runtime::stage::{Transform, run_transform};
+use octo_runtime::stage::{Fed, Transform, run_transform_fed};
 use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateReader, StateWriter};
-use shared_types::messages::{Stage, StateSample, VirtualInput, topics};
+use shared_types::messages::{MotorCommand, Stage, StateSample, VirtualInput, topics};
 
 /// The controller and the frame gap its integrators step over. In real time the controller
 /// may skip frames (it takes the newest state); in lockstep every step is one frame.
@@ -20,6 +21,14 @@ impl Transform<StateSample, VirtualInput> for Task {
     fn step(&mut self, state: &StateSample) -> VirtualInput {
         let dt_s = self.gap.dt_s(state.header.frame);
         self.controller.step(state, dt_s)
+    }
+}
+
+/// The allocator's report of what it applied (its last motor command) holds the inner
+/// integrators on a saturated axis.
+impl Fed<MotorCommand> for Task {
+    fn feedback(&mut self, applied: &MotorCommand) {
+        self.controller.note_applied(applied);
     }
 }
 
@@ -46,7 +55,13 @@ fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
             .with_rotor_inertia(s.brief.rotor_inertia_kg_m2),
         gap: FrameGap::default(),
     };
-    run_transform(ctx, topics::STATE, topics::VIRTUAL_INPUT, &mut task)
+    run_transform_fed(
+        ctx,
+        topics::STATE,
+        topics::MOTOR_COMMAND,
+        topics::VIRTUAL_INPUT,
+        &mut task,
+    )
 }
 
 fn main() {
