@@ -328,6 +328,16 @@ impl Plant {
                 .hard_touchdown(&s.position_m, &s.velocity_m_s, &s.attitude)
     }
 
+    /// True when some foot of the gear is on the ground (never in a world without contact).
+    pub fn on_ground(&self) -> bool {
+        let ground = self.world.ground();
+        if !ground.contact {
+            return false;
+        }
+        let s = self.state();
+        ground.touching(&s.position_m, &s.attitude)
+    }
+
     /// The frame the plant is at.
     pub fn frame(&self) -> u64 {
         self.frame

@@ -12,7 +12,8 @@ use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 use shared_types::flight::Flight;
 use shared_types::messages::{FaultEstimate, VirtualInput};
 use shared_types::metrics::{
-    ComputeCost, Detection, FrameRecord, MetricsRecorder, Summary, TrajectoryDigest,
+    ComputeCost, Detection, FrameRecord, MetricsRecorder, Summary, TOUCHDOWNS_LISTED, Touchdown,
+    TrajectoryDigest,
     attribute_detections,
 };
 use shared_types::scenario::{Fault, Method, Scenario};
@@ -43,6 +44,14 @@ pub struct FlightRecorder {
     /// motor reports only its own share).
     attributed_loss: [f64; ROTOR_COUNT],
     crash_t_s: Option<f64>,
+    /// True while no foot is on the ground (None before the first frame).
+    airborne: Option<bool>,
+    /// The velocity (world, m/s) and tilt (rad) of the last frame in the air: a touchdown's
+    /// speeds are those of the moment before contact (within one frame on the gear, its
+    /// damper already takes ~0.5 m/s off a 14 m/s impact).
+    last_in_air: ([f64; 3], f64),
+    touchdowns: Vec<Touchdown>,
+    touchdowns_unlisted: u64,
 }
 
 impl FlightRecorder {
@@ -59,6 +68,10 @@ impl FlightRecorder {
             withheld_mask: 0,
             attributed_loss: [0.0; ROTOR_COUNT],
             crash_t_s: None,
+            airborne: None,
+            last_in_air: ([0.0; 3], 0.0),
+            touchdowns: Vec::with_capacity(TOUCHDOWNS_LISTED),
+            touchdowns_unlisted: 0,
         }
     }
 
@@ -83,11 +96,38 @@ impl FlightRecorder {
     /// when the vehicle has crashed: the run ends at this frame.
     pub fn begin_frame(&mut self, plant: &Plant) -> bool {
         self.digest.update(plant.state_array());
+        self.note_ground(plant);
         if plant.crashed() {
             self.crash_t_s = Some(plant.frame() as f64 * FRAME_PERIOD_S);
             return false;
         }
         true
+    }
+
+    /// Notes a touchdown: the first frame with a foot on the ground after one with none,
+    /// with the speeds and tilt of the frame before.
+    fn note_ground(&mut self, plant: &Plant) {
+        let on_ground = plant.on_ground();
+        if self.airborne == Some(true) && on_ground {
+            let ([vx, vy, vz], tilt_rad) = self.last_in_air;
+            let t = Touchdown {
+                t_s: plant.frame() as f64 * FRAME_PERIOD_S,
+                vertical_speed_m_s: -vz,
+                horizontal_speed_m_s: vx.hypot(vy),
+                tilt_rad,
+                hard: plant.crashed(),
+            };
+            if self.touchdowns.len() < TOUCHDOWNS_LISTED {
+                self.touchdowns.push(t);
+            } else {
+                self.touchdowns_unlisted += 1;
+            }
+        }
+        if !on_ground {
+            let s = plant.state();
+            self.last_in_air = (s.velocity_m_s.into(), s.tilt_rad());
+        }
+        self.airborne = Some(!on_ground);
     }
 
     /// Records frame k (the plant's current frame, before it steps): the virtual input, the
@@ -202,6 +242,7 @@ impl FlightRecorder {
         let steps = plant.frame();
         if self.crash_t_s.is_none() {
             self.digest.update(plant.state_array());
+            self.note_ground(plant);
             if plant.crashed() {
                 self.crash_t_s = Some(steps as f64 * FRAME_PERIOD_S);
             }
@@ -224,6 +265,8 @@ impl FlightRecorder {
             effort: self.metrics.effort(),
             smoothness: self.metrics.smoothness(),
             actuation: self.metrics.actuation(),
+            touchdowns: self.touchdowns,
+            touchdowns_unlisted: self.touchdowns_unlisted,
             false_alarms,
             compute,
             final_state: plant.state().summary_vector().to_vec(),

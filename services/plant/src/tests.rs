@@ -4,7 +4,7 @@ use super::*;
 use crate::world::PlantWorld;
 use nalgebra::Vector3;
 use shared_types::flight::Flight;
-use shared_types::scenario::{FailureMode, Scenario};
+use shared_types::scenario::{FailureMode, Method, Scenario};
 
 fn params() -> VehicleParams {
     VehicleParams::default()
@@ -724,4 +724,60 @@ fn a_sliding_vehicle_stops_within_the_coulomb_distance() {
         "{slid} m against {expected} m"
     );
     assert!(end.velocity_m_s.norm() < 1e-3 && end.tilt_rad() < 0.01);
+}
+
+/// Proves the recorder reports touchdowns as physics gives them: dropped with its motors cut
+/// from a hover at h, the vehicle touches down at about √(2gh) (less the motors' spin-down
+/// impulse, g·τ_down/2 ≈ 0.12 m/s), level and without sliding; from 0.1 m (1.40 m/s) that is
+/// a touchdown the 2 m/s gear survives, from 10 m (14.0 m/s) a hard one that ends the flight.
+/// A flight that stays in the air has none.
+#[test]
+fn the_recorder_reports_each_touchdown_with_its_speeds_and_tilt() {
+    use crate::recorder::FlightRecorder;
+    use shared_types::messages::{FaultEstimate, VirtualInput};
+    for (h, hard) in [(0.1, false), (10.0, true)] {
+        let f = Flight::of(
+            &Scenario::from_toml_str(&format!(
+                "name = \"drop\"\nduration_s = 3.0\n[trajectory]\nkind = \"hover\"\n\
+                 position_m = [0.0, 0.0, {h}]\n[world.ground]\ncontact = true\n\
+                 touchdown_speed_max_m_s = 2.0\n"
+            ))
+            .unwrap(),
+        );
+        let mut plant = Plant::for_flight(&f).unwrap();
+        let mut recorder = FlightRecorder::new(&f.scenario);
+        for _ in 0..f.scenario.frames() {
+            if !recorder.begin_frame(&plant) {
+                break;
+            }
+            let cut = [0.0; ROTOR_COUNT];
+            recorder.record(&plant, &VirtualInput::default(), &FaultEstimate::default(), &cut);
+            plant.step(&cut);
+        }
+        let s = recorder
+            .finish(&f, Method::Sta, &plant, Default::default())
+            .summary;
+        let expected = (2.0 * params().gravity_m_s2 * h).sqrt();
+        let t = s.touchdowns.first().copied().expect("a touchdown");
+        assert!(
+            t.vertical_speed_m_s < expected && t.vertical_speed_m_s > expected - 0.3,
+            "from {h} m: {t:?}, √(2gh) = {expected}"
+        );
+        assert!(t.horizontal_speed_m_s < 1e-9 && t.tilt_rad < 1e-9, "{t:?}");
+        assert_eq!(t.hard, hard, "from {h} m: {t:?}");
+        assert_eq!(s.crashed, hard);
+        assert_eq!(s.touchdowns.len(), 1, "{:?}", s.touchdowns);
+    }
+    // Hovering on commanded hover speeds: never on the ground, no touchdown.
+    let f = flight("[world.ground]\ncontact = true\n");
+    let mut plant = Plant::for_flight(&f).unwrap();
+    let mut recorder = FlightRecorder::new(&f.scenario);
+    let hover = [params().hover_rotor_speed_rad_s(ROTOR_COUNT); ROTOR_COUNT];
+    for _ in 0..2000 {
+        assert!(recorder.begin_frame(&plant));
+        recorder.record(&plant, &VirtualInput::default(), &FaultEstimate::default(), &hover);
+        plant.step(&hover);
+    }
+    let s = recorder.finish(&f, Method::Sta, &plant, Default::default()).summary;
+    assert!(s.touchdowns.is_empty(), "{:?}", s.touchdowns);
 }

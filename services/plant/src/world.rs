@@ -165,8 +165,12 @@ impl GroundContact {
         velocity_m_s: &Vector3<f64>,
         q: &UnitQuaternion<f64>,
     ) -> bool {
+        -velocity_m_s.z > self.touchdown_speed_max_m_s && self.touching(position_m, q)
+    }
+
+    /// True when the ground holds the vehicle up and some foot is on (or in) it.
+    pub fn touching(&self, position_m: &Vector3<f64>, q: &UnitQuaternion<f64>) -> bool {
         self.contact
-            && -velocity_m_s.z > self.touchdown_speed_max_m_s
             && self
                 .feet_m
                 .iter()

@@ -53,7 +53,7 @@ pub use report::{
 };
 pub use summary::{
     Actuation, ComputeCost, Detection, Effort, FINAL_STATE_FIELDS, FaultReport, InjectionRecord,
-    Smoothness, Summary, Tracking, WorldSummary,
+    Smoothness, Summary, TOUCHDOWNS_LISTED, Touchdown, Tracking, WorldSummary,
 };
 
 /// Tilt beyond which the vehicle counts as crashed, rad (60°).

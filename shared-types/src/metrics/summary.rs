@@ -137,6 +137,29 @@ pub struct Actuation {
     pub max_yaw_rate_rad_s: f64,
 }
 
+/// One touchdown: a foot of the gear reaching the ground after the vehicle was airborne
+/// (a flight that starts on the ground takes off without one). Only in a world whose ground
+/// holds the vehicle up (`[world.ground] contact`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Touchdown {
+    /// Simulation time of the first frame on the ground, s.
+    pub t_s: f64,
+    /// Sink speed at contact (positive downwards), m/s.
+    pub vertical_speed_m_s: f64,
+    /// Speed across the ground at contact, m/s.
+    pub horizontal_speed_m_s: f64,
+    /// Tilt (body z from world z) at contact, rad.
+    pub tilt_rad: f64,
+    /// The flight crashed at this touchdown (the crash rule at the contact frame: faster than
+    /// the gear survives, `touchdown_speed_max_m_s`, or past the crash tilt).
+    pub hard: bool,
+}
+
+/// The most touchdowns a summary lists (a vehicle bouncing on its gear makes one per bounce;
+/// the count beyond is in [`Summary::touchdowns_unlisted`]).
+pub const TOUCHDOWNS_LISTED: usize = 16;
+
 /// Mean computation time per frame of each stage, µs (in-process runs measure it around each
 /// library call, on one frame in sixteen; it does not influence the trajectory).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -189,6 +212,12 @@ pub struct Summary {
     /// Rails, motor torques, speed tracking and yaw rate.
     #[serde(default)]
     pub actuation: Actuation,
+    /// Touchdowns after take-off, in time order (at most [`TOUCHDOWNS_LISTED`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub touchdowns: Vec<Touchdown>,
+    /// Touchdowns beyond the first [`TOUCHDOWNS_LISTED`].
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub touchdowns_unlisted: u64,
     /// Detections the FDD made with no fault active (0 for methods without FDD).
     pub false_alarms: u32,
     pub compute: ComputeCost,
@@ -241,4 +270,8 @@ pub struct InjectionRecord {
     pub kind: crate::messages::InjectionKind,
     /// Loss fraction or noise σ (rad/s); 0 for `clear`.
     pub value: f64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
