@@ -6,51 +6,66 @@
 //! A flight's paper scenario is its campaign scenario's name without the profile prefix
 //! (`realistic-total-loss` and `ideal-total-loss` are both `total-loss`; [`paper_scenario`]);
 //! its profile is the `profile` column of `flights.csv`. For every (profile, scenario, method)
-//! a [`MethodCell`] holds, over the campaign's worlds:
+//! a [`MethodCell`] holds, over the campaign's **distinct worlds**:
+//! - **distinct worlds** ([`distinct_worlds`]): flights with the same `world_digest` and the
+//!   same `trajectory_digest` are one flight flown again (the ideal campaigns with fixed faults
+//!   draw the same world every time) and count once: `flights` is the number of distinct
+//!   worlds (`flights_flown` the rows read), and every rate and statistic below is over them.
+//!   A cell of one distinct world is one flight: its values carry no interval and its
+//!   scores are marked "1 world";
 //! - **survival** and **kept track** (survived with max error ≤ 1 m): proportions with their
-//!   95 % Wilson interval, over every flight;
+//!   95 % Wilson interval;
 //! - **max error**, **worst fault deviation** (largest `max_deviation_m` over the faults that
-//!   struck) and **recovery** (mean `recovery_s` over the faults that struck, a fault never
-//!   recovered counting as the rest of its window up to the next fault or the end, as in the
-//!   single-flight rule of [`super::scoring`]): means with their 95 % Student-t interval over
-//!   the **surviving** flights. A crash truncates a flight's errors, so crashed flights are
-//!   left out of every mean and counted by survival alone; a cell with no survivor has no
-//!   mean ("—");
+//!   struck) and **recovery** (mean `recovery_s` over a flight's faults that struck, a fault
+//!   never recovered counting as the rest of its window up to the next fault or the end, as
+//!   in the single-flight rule of [`super::scoring`]): **crash-inclusive** ([`MedianInterval`]):
+//!   a crashed flight counts as the worst value, +∞ (its errors were cut short, it never
+//!   recovered), over every world (for deviation and recovery: every world with a fault, a
+//!   crash before the fault included). Each is reported as its median and 90th percentile
+//!   (type 7, [`stats::quantile`]) with the 95 % percentile bootstrap interval of the median
+//!   ([`stats::bootstrap_ci95`]: 2000 resamples, a fixed-seed ChaCha8 generator, so the same
+//!   rows give the same interval). A median is +∞ ("∞") when half the worlds or more crashed;
+//!   the interval of a non-negative quantity is never negative;
 //! - for the methods with FDD, **detection** and **isolation** rates over the detectable
-//!   faults that struck (Wilson), the mean detection delay and the **false alarms per hour**:
-//!   the mean (t-interval) of each flight's false alarms over its simulated time.
+//!   faults that struck (Wilson), the median detection delay (bootstrap interval) and the
+//!   **false alarms per hour**: the mean of each world's false alarms over its simulated time,
+//!   with the percentile bootstrap interval of the mean.
 //!
 //! Every method flies the same worlds of a campaign, so each method is also compared with a
 //! reference method world by world ([`PairedCell`]): worlds matched by flight index and equal
-//! `world_digest`; survival by the exact McNemar test on the discordant worlds; max error,
-//! deviation and recovery by the mean and t-interval of the per-world difference over the
-//! worlds both survived.
+//! `world_digest`, a world counted once however often it was flown; survival by the exact
+//! McNemar test on the discordant worlds; max error, deviation and recovery by the median of
+//! the per-world difference and its bootstrap interval, over the worlds both survived (the
+//! crashes are in the McNemar counts).
 //!
 //! # Table III from campaigns ([`score_scenario`])
 //! Criteria: survival (more is better), kept track (more), worst fault deviation (less),
 //! recovery (less), detection (more), isolation (more), false alarms per hour (less). On each,
-//! among the methods with a value, a method scores 1 + 2·(value − worst)/(best − worst) on
-//! the **mean**, rounded (3 the best, 1 the worst); 3 for all when every value is equal; 0
-//! without a value (no survivor for a mean over survivors, no FDD for the FDD criteria). A
-//! score is **statistically supported** only against the methods whose 95 % interval does
-//! not overlap its own: each score lists the methods scored differently whose interval
-//! overlaps (`ties_with`, shown as "tie"), a mean of a single flight having no interval and
-//! so overlapping every other.
+//! among the methods with a value, a method scores 1 + 2·(value − worst)/(best − worst),
+//! rounded (3 the best, 1 the worst), on the **rate**, the crash-inclusive **median**
+//! (deviation, recovery) or the mean (false alarms); best and worst are over the finite
+//! values and an infinite median (half the worlds or more crashed) scores 1; 3 for all when
+//! every finite value is equal; 0 without a value (no world with a fault for deviation and
+//! recovery, no FDD for the FDD criteria). A score is **statistically supported** only
+//! against the methods whose 95 % interval does not overlap its own: each score lists the
+//! methods scored differently whose interval overlaps (`ties_with`, shown as "tie"); a value
+//! of one distinct world has no interval, ties with nothing and is marked "1 world"
+//! (`single_world`): one flight supports no statistical rank.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use octo_model::FRAME_PERIOD_S;
-use serde::Serialize;
+use serde::{Serialize, Serializer};
 use shared_types::scenario::Method;
 
 use super::campaign::{PAPER_SCENARIOS, SCORED_SCENARIO};
 use crate::campaign::folder::read_campaign;
 use crate::campaign::report::{p_value, sig};
 use crate::campaign::rows::{FaultRow, FlightRow};
-use crate::campaign::stats::{self, MeanInterval, Rate, TRACK_BOUND_M};
+use crate::campaign::stats::{self, Rate, TRACK_BOUND_M};
 
 /// The reference method of the paired differences unless `--reference` names another: the
 /// passive FTC (STA), the paper's baseline without FDD.
@@ -127,83 +142,240 @@ pub fn paper_scenario(name: &str, profile: &str) -> String {
         .to_string()
 }
 
-/// A mean or a rate with its 95 % interval (none for a mean of one value).
+/// Serialises a value that may be +∞ (a crashed flight counted as the worst): a number when
+/// finite, else the string `"inf"` (JSON has no infinity; `null` would read as "no value").
+fn ser_extended<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if x.is_finite() {
+        s.serialize_f64(*x)
+    } else if *x > 0.0 {
+        s.serialize_str("inf")
+    } else {
+        s.serialize_str(if x.is_nan() { "nan" } else { "-inf" })
+    }
+}
+
+/// [`ser_extended`] for an optional interval.
+fn ser_interval<S: Serializer>(x: &Option<[f64; 2]>, s: S) -> Result<S::Ok, S::Error> {
+    #[derive(Serialize)]
+    struct Bound(#[serde(serialize_with = "ser_extended")] f64);
+    match x {
+        None => s.serialize_none(),
+        Some([lo, hi]) => s.serialize_some(&[Bound(*lo), Bound(*hi)]),
+    }
+}
+
+/// A value scored on a criterion with its 95 % interval (none for one distinct world).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Estimate {
+    /// The rate, median or mean; +∞ for a crash-inclusive median of mostly crashed worlds.
+    #[serde(serialize_with = "ser_extended")]
     pub value: f64,
+    /// The 95 % interval.
+    #[serde(serialize_with = "ser_interval")]
     pub ci95: Option<[f64; 2]>,
 }
 
 impl Estimate {
-    fn of_rate(r: &Option<Rate>) -> Option<Self> {
+    fn of_rate(r: &Option<CellRate>) -> Option<Self> {
         r.map(|r| Self {
             value: r.rate,
-            ci95: Some(r.ci95),
+            ci95: r.ci95,
         })
     }
 
-    fn of_mean(m: &Option<MeanInterval>) -> Option<Self> {
+    fn of_median(m: &Option<MedianInterval>) -> Option<Self> {
+        m.map(|m| Self {
+            value: m.median,
+            ci95: m.ci95,
+        })
+    }
+
+    fn of_mean(m: &Option<MeanEstimate>) -> Option<Self> {
         m.map(|m| Self {
             value: m.mean,
             ci95: m.ci95,
         })
     }
 
-    /// True when the two intervals share a point (a missing interval overlaps everything).
+    /// True when both have an interval and the two intervals share a point.
     pub fn overlaps(&self, other: &Self) -> bool {
         match (self.ci95, other.ci95) {
             (Some([a_lo, a_hi]), Some([b_lo, b_hi])) => a_lo <= b_hi && b_lo <= a_hi,
-            _ => true,
+            _ => false,
         }
     }
 }
 
-/// One scenario flown by one method in one profile, over the worlds of its campaign (see the
-/// module doc).
+/// A proportion over a cell's distinct worlds (or their faults) with its 95 % Wilson interval;
+/// no interval when the cell has one distinct world (one flight).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CellRate {
+    /// Successes.
+    pub successes: u64,
+    /// Trials.
+    pub n: u64,
+    /// `successes / n`.
+    pub rate: f64,
+    /// Wilson score interval at 95 %; `None` for one distinct world.
+    pub ci95: Option<[f64; 2]>,
+}
+
+impl CellRate {
+    fn of(r: Option<Rate>, single_world: bool) -> Option<Self> {
+        r.map(|r| Self {
+            successes: r.successes,
+            n: r.n,
+            rate: r.rate,
+            ci95: (!single_world).then_some(r.ci95),
+        })
+    }
+}
+
+/// A crash-inclusive, heavy-tailed, non-negative quantity over distinct worlds (or, for
+/// paired differences, of a signed one over the worlds both survived): median, 90th
+/// percentile and the 95 % percentile bootstrap interval of the median (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MedianInterval {
+    /// Values (worlds, or faults for the detection delay).
+    pub n: u64,
+    /// Of them, crashed flights counted as +∞.
+    pub crashed: u64,
+    /// Median (type 7); +∞ when half the values or more are.
+    #[serde(serialize_with = "ser_extended")]
+    pub median: f64,
+    /// 90th percentile (type 7).
+    #[serde(serialize_with = "ser_extended")]
+    pub p90: f64,
+    /// Percentile bootstrap 95 % interval of the median; `None` for one value or one world.
+    #[serde(serialize_with = "ser_interval")]
+    pub ci95: Option<[f64; 2]>,
+}
+
+impl MedianInterval {
+    /// Of `values` (+∞ for a crashed flight); without interval when `intervals` is false.
+    /// `None` when empty or when a value is NaN.
+    pub fn of(values: &[f64], intervals: bool) -> Option<Self> {
+        let mut sorted = values.to_vec();
+        if sorted.iter().any(|x| x.is_nan()) {
+            return None;
+        }
+        sorted.sort_by(f64::total_cmp);
+        Some(Self {
+            n: values.len() as u64,
+            crashed: values.iter().filter(|x| x.is_infinite()).count() as u64,
+            median: stats::quantile(&sorted, 0.5)?,
+            p90: stats::quantile(&sorted, 0.9)?,
+            ci95: if intervals {
+                stats::bootstrap_ci95(values, stats::median_in_place)
+            } else {
+                None
+            },
+        })
+    }
+}
+
+/// A mean over distinct worlds with the 95 % percentile bootstrap interval of the mean (the
+/// false alarms per hour: mostly zeros, never a negative bound).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MeanEstimate {
+    /// Worlds.
+    pub n: u64,
+    /// Mean.
+    pub mean: f64,
+    /// Percentile bootstrap 95 % interval of the mean; `None` for one world.
+    pub ci95: Option<[f64; 2]>,
+}
+
+impl MeanEstimate {
+    /// Of `values`; without interval when `intervals` is false. `None` when empty.
+    pub fn of(values: &[f64], intervals: bool) -> Option<Self> {
+        let mean = stats::mean_of(&mut values.to_vec())?;
+        Some(Self {
+            n: values.len() as u64,
+            mean,
+            ci95: if intervals {
+                stats::bootstrap_ci95(values, stats::mean_of)
+            } else {
+                None
+            },
+        })
+    }
+}
+
+/// One scenario flown by one method in one profile, over the distinct worlds of its campaign
+/// (see the module doc).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct MethodCell {
+    /// World profile.
     pub profile: String,
     /// The paper scenario ([`paper_scenario`]).
     pub scenario: String,
     /// The campaign scenario it was flown as.
     pub campaign_scenario: String,
+    /// The method.
     pub method: Method,
+    /// Distinct worlds ([`distinct_worlds`]): the n of every statistic of the cell.
     pub flights: u64,
+    /// Flight rows read (the same world flown again counted each time).
+    pub flights_flown: u64,
+    /// Distinct worlds that crashed.
     pub crashed: u64,
-    pub survival: Option<Rate>,
-    pub kept_track: Option<Rate>,
-    /// Survivors only, m.
-    pub max_error_m: Option<MeanInterval>,
-    /// Survivors whose flight had a fault that struck, m.
-    pub worst_fault_deviation_m: Option<MeanInterval>,
-    /// Survivors whose flight had a fault that struck, s.
-    pub recovery_s: Option<MeanInterval>,
+    /// Distinct worlds survived.
+    pub survival: Option<CellRate>,
+    /// Distinct worlds survived with the max error within [`TRACK_BOUND_M`].
+    pub kept_track: Option<CellRate>,
+    /// Crash-inclusive (a crash counts +∞), m.
+    pub max_error_m: Option<MedianInterval>,
+    /// Crash-inclusive, over the worlds with a fault, m.
+    pub worst_fault_deviation_m: Option<MedianInterval>,
+    /// Crash-inclusive, over the worlds with a fault, s.
+    pub recovery_s: Option<MedianInterval>,
     /// FDD only.
-    pub detection: Option<Rate>,
+    pub detection: Option<CellRate>,
     /// FDD only.
-    pub isolation: Option<Rate>,
+    pub isolation: Option<CellRate>,
     /// FDD only: over the detected detectable faults, s.
-    pub detection_delay_s: Option<MeanInterval>,
-    /// FDD only: per flight, false alarms over its simulated time.
-    pub false_alarms_per_h: Option<MeanInterval>,
+    pub detection_delay_s: Option<MedianInterval>,
+    /// FDD only: per world, false alarms over its simulated time.
+    pub false_alarms_per_h: Option<MeanEstimate>,
 }
 
-/// A method against the reference on the same worlds: `method − reference`.
+impl MethodCell {
+    /// True when the cell holds one distinct world: one flight, no interval.
+    pub fn single_world(&self) -> bool {
+        self.flights == 1
+    }
+}
+
+/// A method against the reference on the same distinct worlds: `method − reference`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PairedCell {
+    /// World profile.
     pub profile: String,
+    /// The paper scenario.
     pub scenario: String,
+    /// The method.
     pub method: Method,
+    /// The reference it is compared with.
     pub reference: Method,
+    /// Distinct worlds both flew with the same world digest.
     pub worlds: u64,
+    /// Flights both flew whose world digests differ (not paired; 0 unless something is wrong).
     pub unpaired_worlds: u64,
+    /// Distinct worlds both survived: the differences are over these.
     pub both_survived: u64,
+    /// Distinct worlds only the method survived.
     pub only_method_survived: u64,
+    /// Distinct worlds only the reference survived.
     pub only_reference_survived: u64,
+    /// Exact McNemar p-value of the two counts above.
     pub survival_mcnemar_p: f64,
-    pub max_error_diff_m: Option<MeanInterval>,
-    pub worst_fault_deviation_diff_m: Option<MeanInterval>,
-    pub recovery_diff_s: Option<MeanInterval>,
+    /// Median difference of the max error (bootstrap interval), m.
+    pub max_error_diff_m: Option<MedianInterval>,
+    /// Median difference of the worst fault deviation (bootstrap interval), m.
+    pub worst_fault_deviation_diff_m: Option<MedianInterval>,
+    /// Median difference of the recovery time (bootstrap interval), s.
+    pub recovery_diff_s: Option<MedianInterval>,
 }
 
 /// Which way a criterion is better.
@@ -238,15 +410,15 @@ pub const CRITERIA: [Criterion; 7] = [
     },
     Criterion {
         key: "deviation",
-        label: "worst fault deviation (less)",
+        label: "worst fault deviation, median with crashes (less)",
         better: Better::Less,
-        value: |c| Estimate::of_mean(&c.worst_fault_deviation_m),
+        value: |c| Estimate::of_median(&c.worst_fault_deviation_m),
     },
     Criterion {
         key: "recovery",
-        label: "recovery time (less)",
+        label: "recovery time, median with crashes (less)",
         better: Better::Less,
-        value: |c| Estimate::of_mean(&c.recovery_s),
+        value: |c| Estimate::of_median(&c.recovery_s),
     },
     Criterion {
         key: "detection",
@@ -280,6 +452,8 @@ pub struct CriterionScore {
     /// Methods scored differently whose interval overlaps this one: the difference in points
     /// is not statistically supported.
     pub ties_with: Vec<Method>,
+    /// The value is of one distinct world (no interval, so no statistical support).
+    pub single_world: bool,
 }
 
 /// A method's campaign Table III on one (profile, scenario).
@@ -348,7 +522,60 @@ fn hours(f: &FlightRow) -> f64 {
     f.steps as f64 * FRAME_PERIOD_S / 3600.0
 }
 
-/// The cell of one (profile, campaign scenario, method) from its rows.
+/// The flights of distinct worlds, in flight order: of the flights with the same
+/// `world_digest` and `trajectory_digest` (the same world flown again to the same result), the
+/// first only.
+pub fn distinct_worlds<'a>(flights: &[&'a FlightRow]) -> Vec<&'a FlightRow> {
+    let mut sorted: Vec<&'a FlightRow> = flights.to_vec();
+    sorted.sort_by_key(|f| f.flight);
+    let mut seen: BTreeSet<(&'a str, &'a str)> = BTreeSet::new();
+    sorted
+        .into_iter()
+        .filter(|f| seen.insert((f.world_digest.as_str(), f.trajectory_digest.as_str())))
+        .collect()
+}
+
+/// True when a fault of `f` counts: one struck, or the flight crashed with faults to come (a
+/// crash before the fault is still a crash of a flight with a fault).
+fn has_fault(f: &FlightRow) -> bool {
+    f.worst_fault_deviation_m.is_some() || (f.crashed && f.faults > 0)
+}
+
+/// A flight's crash-inclusive worst fault deviation: +∞ when it crashed, `None` without a
+/// fault ([`has_fault`]).
+fn deviation_of(f: &FlightRow) -> Option<f64> {
+    if !has_fault(f) {
+        None
+    } else if f.crashed {
+        Some(f64::INFINITY)
+    } else {
+        f.worst_fault_deviation_m
+    }
+}
+
+/// A flight's crash-inclusive recovery: +∞ (never recovered) when it crashed, else
+/// [`recovery_of`]; `None` without a fault.
+fn crash_recovery_of(f: &FlightRow, faults: &[&FaultRow]) -> Option<f64> {
+    if !has_fault(f) {
+        None
+    } else if f.crashed {
+        Some(f64::INFINITY)
+    } else {
+        recovery_of(f, faults)
+    }
+}
+
+/// A flight's crash-inclusive max error: +∞ when it crashed.
+fn max_error_of(f: &FlightRow) -> f64 {
+    if f.crashed {
+        f64::INFINITY
+    } else {
+        f.max_error_m
+    }
+}
+
+/// The cell of one (profile, campaign scenario, method) from its rows, over their distinct
+/// worlds.
 pub fn method_cell(
     profile: &str,
     campaign_scenario: &str,
@@ -356,7 +583,14 @@ pub fn method_cell(
     flights: &[&FlightRow],
     faults: &[&FaultRow],
 ) -> MethodCell {
-    let base = stats::cell(campaign_scenario, method, flights, faults);
+    let worlds = distinct_worlds(flights);
+    let kept: BTreeSet<u64> = worlds.iter().map(|f| f.flight).collect();
+    let faults: Vec<&FaultRow> = faults
+        .iter()
+        .copied()
+        .filter(|r| kept.contains(&r.flight))
+        .collect();
+    let base = stats::cell(campaign_scenario, method, &worlds, &faults);
     let faults_of = |f: &FlightRow| -> Vec<&FaultRow> {
         faults
             .iter()
@@ -364,8 +598,9 @@ pub fn method_cell(
             .filter(|r| r.flight == f.flight)
             .collect()
     };
-    let survivors: Vec<&FlightRow> = flights.iter().copied().filter(|f| !f.crashed).collect();
-    let mean_of = |v: Vec<f64>| MeanInterval::of(&v);
+    let single = worlds.len() == 1;
+    let median = |v: Vec<f64>| MedianInterval::of(&v, !single);
+    let rate = |r: Option<Rate>| CellRate::of(r, single);
     let fdd = method.has_fdd();
     MethodCell {
         profile: profile.to_string(),
@@ -373,27 +608,23 @@ pub fn method_cell(
         campaign_scenario: campaign_scenario.to_string(),
         method,
         flights: base.flights,
+        flights_flown: flights.len() as u64,
         crashed: base.crashed,
-        survival: base.survival,
-        kept_track: base.kept_track,
-        max_error_m: mean_of(survivors.iter().map(|f| f.max_error_m).collect()),
-        worst_fault_deviation_m: mean_of(
-            survivors
+        survival: rate(base.survival),
+        kept_track: rate(base.kept_track),
+        max_error_m: median(worlds.iter().map(|f| max_error_of(f)).collect()),
+        worst_fault_deviation_m: median(worlds.iter().filter_map(|f| deviation_of(f)).collect()),
+        recovery_s: median(
+            worlds
                 .iter()
-                .filter_map(|f| f.worst_fault_deviation_m)
+                .filter_map(|f| crash_recovery_of(f, &faults_of(f)))
                 .collect(),
         ),
-        recovery_s: mean_of(
-            survivors
-                .iter()
-                .filter_map(|f| recovery_of(f, &faults_of(f)))
-                .collect(),
-        ),
-        detection: base.detection,
-        isolation: base.isolation,
+        detection: rate(base.detection),
+        isolation: rate(base.isolation),
         detection_delay_s: fdd
             .then(|| {
-                mean_of(
+                median(
                     faults
                         .iter()
                         .filter(|f| f.to_detect())
@@ -404,63 +635,85 @@ pub fn method_cell(
             .flatten(),
         false_alarms_per_h: fdd
             .then(|| {
-                mean_of(
-                    flights
-                        .iter()
-                        .filter(|f| hours(f) > 0.0)
-                        .map(|f| f64::from(f.false_alarms) / hours(f))
-                        .collect(),
-                )
+                let v: Vec<f64> = worlds
+                    .iter()
+                    .filter(|f| hours(f) > 0.0)
+                    .map(|f| f64::from(f.false_alarms) / hours(f))
+                    .collect();
+                MeanEstimate::of(&v, !single)
             })
             .flatten(),
     }
 }
 
-/// `method − reference` on the same worlds (see the module doc).
+/// `method − reference` on the same distinct worlds (see the module doc).
 pub fn paired_cell(
     profile: &str,
     scenario: &str,
     (method, a, a_faults): (Method, &[&FlightRow], &[&FaultRow]),
     (reference, b, b_faults): (Method, &[&FlightRow], &[&FaultRow]),
 ) -> PairedCell {
-    let p = stats::paired(scenario, (method, a), (reference, b));
     let by_flight: BTreeMap<u64, &FlightRow> = b.iter().map(|r| (r.flight, *r)).collect();
     let mut a_sorted: Vec<&FlightRow> = a.to_vec();
     a_sorted.sort_by_key(|r| r.flight);
     fn faults_of<'a>(rows: &[&'a FaultRow], k: u64) -> Vec<&'a FaultRow> {
         rows.iter().copied().filter(|r| r.flight == k).collect()
     }
-    let (mut deviation, mut recovery) = (Vec::new(), Vec::new());
+    let mut seen: BTreeSet<(&str, &str, &str)> = BTreeSet::new();
+    let (mut worlds, mut unpaired, mut both) = (0, 0, 0);
+    let (mut only_method, mut only_reference) = (0, 0);
+    let (mut max_error, mut deviation, mut recovery) = (Vec::new(), Vec::new(), Vec::new());
     for ra in a_sorted {
         let Some(rb) = by_flight.get(&ra.flight) else {
             continue;
         };
-        if ra.world_digest != rb.world_digest || ra.crashed || rb.crashed {
+        if ra.world_digest != rb.world_digest {
+            unpaired += 1;
             continue;
         }
-        if let (Some(x), Some(y)) = (ra.worst_fault_deviation_m, rb.worst_fault_deviation_m) {
-            deviation.push(x - y);
+        let key = (
+            ra.world_digest.as_str(),
+            ra.trajectory_digest.as_str(),
+            rb.trajectory_digest.as_str(),
+        );
+        if !seen.insert(key) {
+            continue;
         }
-        let ka = recovery_of(ra, &faults_of(a_faults, ra.flight));
-        let kb = recovery_of(rb, &faults_of(b_faults, rb.flight));
-        if let (Some(x), Some(y)) = (ka, kb) {
-            recovery.push(x - y);
+        worlds += 1;
+        match (ra.crashed, rb.crashed) {
+            (false, true) => only_method += 1,
+            (true, false) => only_reference += 1,
+            (true, true) => {}
+            (false, false) => {
+                both += 1;
+                max_error.push(ra.max_error_m - rb.max_error_m);
+                if let (Some(x), Some(y)) = (ra.worst_fault_deviation_m, rb.worst_fault_deviation_m)
+                {
+                    deviation.push(x - y);
+                }
+                let ka = recovery_of(ra, &faults_of(a_faults, ra.flight));
+                let kb = recovery_of(rb, &faults_of(b_faults, rb.flight));
+                if let (Some(x), Some(y)) = (ka, kb) {
+                    recovery.push(x - y);
+                }
+            }
         }
     }
+    let intervals = worlds > 1;
     PairedCell {
         profile: profile.to_string(),
         scenario: paper_scenario(scenario, profile),
         method,
         reference,
-        worlds: p.worlds,
-        unpaired_worlds: p.unpaired_worlds,
-        both_survived: p.both_survived,
-        only_method_survived: p.only_a_survived,
-        only_reference_survived: p.only_b_survived,
-        survival_mcnemar_p: p.survival_mcnemar_p,
-        max_error_diff_m: p.max_error_diff_m,
-        worst_fault_deviation_diff_m: MeanInterval::of(&deviation),
-        recovery_diff_s: MeanInterval::of(&recovery),
+        worlds,
+        unpaired_worlds: unpaired,
+        both_survived: both,
+        only_method_survived: only_method,
+        only_reference_survived: only_reference,
+        survival_mcnemar_p: stats::mcnemar_exact_p(only_method, only_reference),
+        max_error_diff_m: MedianInterval::of(&max_error, intervals),
+        worst_fault_deviation_diff_m: MedianInterval::of(&deviation, intervals),
+        recovery_diff_s: MedianInterval::of(&recovery, intervals),
     }
 }
 
@@ -472,7 +725,11 @@ pub fn score_scenario(cells: &[&MethodCell]) -> Vec<CampaignScore> {
         .map(|criterion| {
             let values: Vec<Option<Estimate>> =
                 cells.iter().map(|c| (criterion.value)(c)).collect();
-            let present = values.iter().flatten().map(|e| e.value);
+            let present = values
+                .iter()
+                .flatten()
+                .map(|e| e.value)
+                .filter(|v| v.is_finite());
             let (lo, hi) = present.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
                 (lo.min(v), hi.max(v))
             });
@@ -484,6 +741,7 @@ pub fn score_scenario(cells: &[&MethodCell]) -> Vec<CampaignScore> {
                 .iter()
                 .map(|v| match v {
                     None => 0,
+                    Some(e) if !e.value.is_finite() => 1,
                     Some(_) if (best - worst).abs() <= 1e-12 * best.abs().max(1e-300) => 3,
                     Some(e) => (1.0 + 2.0 * (e.value - worst) / (best - worst)).round() as u32,
                 })
@@ -493,6 +751,7 @@ pub fn score_scenario(cells: &[&MethodCell]) -> Vec<CampaignScore> {
                     criterion: criterion.key,
                     value: values[i],
                     points: points[i],
+                    single_world: cells[i].single_world() && values[i].is_some(),
                     ties_with: match values[i] {
                         None => Vec::new(),
                         Some(e) => (0..cells.len())
@@ -624,18 +883,51 @@ pub fn compare_campaigns(rows: &Rows, reference: Method) -> CampaignComparison {
 
 // ---- Rendering ----
 
-fn rate(r: &Option<Rate>) -> String {
-    r.map_or("—".to_string(), |r| {
-        format!(
+fn rate(r: &Option<CellRate>) -> String {
+    r.map_or("—".to_string(), |r| match r.ci95 {
+        Some([lo, hi]) => format!(
             "{:.1} % [{:.1}, {:.1}]",
             100.0 * r.rate,
-            100.0 * r.ci95[0],
-            100.0 * r.ci95[1]
-        )
+            100.0 * lo,
+            100.0 * hi
+        ),
+        None => format!("{:.1} % (1 world)", 100.0 * r.rate),
     })
 }
 
-fn mean(m: &Option<MeanInterval>, scale: f64) -> String {
+/// A value that may be +∞ (crashed), with `scale`.
+fn num(x: f64, scale: f64) -> String {
+    if x.is_infinite() && x > 0.0 {
+        "∞".to_string()
+    } else {
+        sig(x * scale)
+    }
+}
+
+/// `median [95 % CI]`, with `; p90 x` when `p90`; the value alone, marked `(1 world)` or
+/// `(n = 1)`, without an interval.
+fn median(m: &Option<MedianInterval>, scale: f64, p90: bool) -> String {
+    let Some(m) = m else {
+        return "—".to_string();
+    };
+    let tail = if p90 && m.n > 1 {
+        format!("; p90 {}", num(m.p90, scale))
+    } else {
+        String::new()
+    };
+    match m.ci95 {
+        Some([lo, hi]) => format!(
+            "{} [{}, {}]{tail}",
+            num(m.median, scale),
+            num(lo, scale),
+            num(hi, scale)
+        ),
+        None if m.n == 1 => format!("{} (n = 1)", num(m.median, scale)),
+        None => format!("{} (1 world)", num(m.median, scale)),
+    }
+}
+
+fn mean(m: &Option<MeanEstimate>, scale: f64) -> String {
     match m {
         None => "—".to_string(),
         Some(m) => match m.ci95 {
@@ -645,8 +937,22 @@ fn mean(m: &Option<MeanInterval>, scale: f64) -> String {
                 sig(lo * scale),
                 sig(hi * scale)
             ),
-            None => format!("{} (n = 1)", sig(m.mean * scale)),
+            None => format!("{} (1 world)", sig(m.mean * scale)),
         },
+    }
+}
+
+/// The flights column: the distinct worlds, and the rows flown when more.
+fn worlds(cell: &MethodCell) -> String {
+    let n = if cell.flights == 1 {
+        "1 world".to_string()
+    } else {
+        cell.flights.to_string()
+    };
+    if cell.flights_flown > cell.flights {
+        format!("{n} ({} flown)", cell.flights_flown)
+    } else {
+        n
     }
 }
 
@@ -655,7 +961,7 @@ pub fn campaign_method_table(c: &CampaignComparison, scenarios: &[String]) -> St
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "| scenario | method | profile | flights | survived (95 % CI) | kept track, ≤ {TRACK_BOUND_M} m | max error, survivors (m) | worst fault deviation, survivors (m) | recovery, survivors (s) | detected | isolated correctly | detection delay (ms) | false alarms per hour |"
+        "| scenario | method | profile | distinct worlds | survived (95 % CI) | kept track, ≤ {TRACK_BOUND_M} m | max error, crash = ∞ (m) | worst fault deviation, crash = ∞ (m) | recovery, crash = ∞ (s) | detected | isolated correctly | detection delay, median (ms) | false alarms per hour, mean |"
     );
     let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for cell in c.cells.iter().filter(|x| scenarios.contains(&x.scenario)) {
@@ -665,15 +971,15 @@ pub fn campaign_method_table(c: &CampaignComparison, scenarios: &[String]) -> St
             cell.scenario,
             cell.method,
             cell.profile,
-            cell.flights,
+            worlds(cell),
             rate(&cell.survival),
             rate(&cell.kept_track),
-            mean(&cell.max_error_m, 1.0),
-            mean(&cell.worst_fault_deviation_m, 1.0),
-            mean(&cell.recovery_s, 1.0),
+            median(&cell.max_error_m, 1.0, true),
+            median(&cell.worst_fault_deviation_m, 1.0, true),
+            median(&cell.recovery_s, 1.0, true),
             rate(&cell.detection),
             rate(&cell.isolation),
-            mean(&cell.detection_delay_s, 1000.0),
+            median(&cell.detection_delay_s, 1000.0, false),
             mean(&cell.false_alarms_per_h, 1.0),
         );
     }
@@ -686,7 +992,7 @@ pub fn campaign_paired_table(c: &CampaignComparison, scenarios: &[String]) -> St
     let r = c.reference;
     let _ = writeln!(
         t,
-        "| scenario | method − {r} | profile | paired worlds | both survived | only the method / only {r} survived (McNemar p) | Δ max error (m) | Δ worst fault deviation (m) | Δ recovery (s) |"
+        "| scenario | method − {r} | profile | paired distinct worlds | both survived | only the method / only {r} survived (McNemar p) | median Δ max error, both survived (m) | median Δ worst fault deviation (m) | median Δ recovery (s) |"
     );
     let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|");
     for p in c.paired.iter().filter(|x| scenarios.contains(&x.scenario)) {
@@ -706,16 +1012,18 @@ pub fn campaign_paired_table(c: &CampaignComparison, scenarios: &[String]) -> St
             p.only_method_survived,
             p.only_reference_survived,
             p_value(p.survival_mcnemar_p),
-            mean(&p.max_error_diff_m, 1.0),
-            mean(&p.worst_fault_deviation_diff_m, 1.0),
-            mean(&p.recovery_diff_s, 1.0),
+            median(&p.max_error_diff_m, 1.0, false),
+            median(&p.worst_fault_deviation_diff_m, 1.0, false),
+            median(&p.recovery_diff_s, 1.0, false),
         );
     }
     t
 }
 
 fn points_cell(s: &CriterionScore) -> String {
-    if s.ties_with.is_empty() {
+    if s.single_world {
+        format!("{} (1 world)", s.points)
+    } else if s.ties_with.is_empty() {
         s.points.to_string()
     } else {
         let names: Vec<&str> = s.ties_with.iter().map(|m| m.name()).collect();
@@ -768,7 +1076,7 @@ pub fn campaign_score_table(c: &CampaignComparison, scenario: &str) -> String {
 /// How the campaign Table III is scored, in one paragraph (the tables quote it).
 pub fn rule_note(c: &CampaignComparison) -> String {
     format!(
-        "Scored on the means over the campaign's worlds (rule in `{CAMPAIGN_RULE_SOURCE}`): on each criterion 3 is the best method, 1 the worst, 2 the middle third, 0 no value (no survivor, or no FDD: the total without the FDD criteria leaves detection, isolation and false alarms out); crashed flights count in survival and kept track only. \"tie: m\" means the 95 % interval overlaps that of m although m scored differently: that rank is not statistically supported. Paired differences are method − {} on the same worlds (equal `world_digest`), over the worlds both survived.\n",
+        "Rule (in `{CAMPAIGN_RULE_SOURCE}`): every statistic counts each distinct world once (flights with equal `world_digest` and trajectory are one flight; a scenario of one distinct world is one flight, shown without interval and scored \"1 world\"), and a crashed flight counts as the worst value (+∞ deviation, error and recovery, shown ∞), so deviation and recovery are scored on the crash-inclusive median with a 95 % percentile bootstrap interval (2000 resamples, fixed seed). On each criterion 3 is the best method, 1 the worst or an infinite median, 2 the middle third, 0 no value (no FDD: the total without the FDD criteria leaves detection, isolation and false alarms out); \"tie: m\" means the 95 % interval overlaps that of m although m scored differently: that rank is not statistically supported. Paired differences are medians of method − {} on the same distinct worlds (equal `world_digest`), over the worlds both survived.\n",
         c.reference
     )
 }
@@ -776,7 +1084,7 @@ pub fn rule_note(c: &CampaignComparison) -> String {
 /// Every table: the method table, the paired differences, Table III per scenario.
 pub fn campaign_markdown(c: &CampaignComparison) -> String {
     let mut md = format!(
-        "### Every method, every scenario, over the campaign worlds (mean [95 % CI])\n\n{}\n### Paired differences against {} on the same worlds\n\n{}\n",
+        "### Every method, every scenario, over the distinct campaign worlds (rate or median [95 % CI]; p90)\n\n{}\n### Paired differences against {} on the same worlds\n\n{}\n",
         campaign_method_table(c, &c.scenarios),
         c.reference,
         campaign_paired_table(c, &c.scenarios),
@@ -954,8 +1262,8 @@ mod tests {
         assert_eq!(recovery_of(&f, &[&c]), None);
     }
 
-    /// Crashed flights are out of the means and in survival; scores follow the means, and a
-    /// difference whose intervals overlap is flagged as a tie.
+    /// A crashed flight counts as the worst value (+∞) in the medians and is in survival;
+    /// scores follow the medians, and a difference whose intervals overlap is flagged as a tie.
     #[test]
     fn cells_scores_and_ties_follow_the_rule() {
         let mut rows = Rows::default();
@@ -986,7 +1294,11 @@ mod tests {
         assert_eq!((pid.flights, pid.crashed), (4, 1));
         assert_eq!(pid.survival.unwrap().successes, 3);
         let d = pid.worst_fault_deviation_m.unwrap();
-        assert_eq!((d.n, d.mean), (3, 2.0));
+        // Sorted 1, 2, 3, +∞: the type-7 median is 2.5, the crash included.
+        assert_eq!((d.n, d.crashed, d.median), (4, 1, 2.5));
+        assert_eq!(d.p90, f64::INFINITY);
+        let [lo, hi] = d.ci95.unwrap();
+        assert!(lo >= 1.0 && hi == f64::INFINITY, "{d:?}");
         let score = |m: Method, key: &str| -> CriterionScore {
             c.score("ideal", "total-loss", m)
                 .unwrap()
@@ -996,14 +1308,15 @@ mod tests {
                 .unwrap()
                 .clone()
         };
-        // Deviation: hybrid best (3); sta worst (mean 2.6, 1); pid 2.0 → 1 + 2·0.6/2.59 ≈ 1.46 → 1.
+        // Deviation: hybrid best (median 0.0115, 3); sta worst (2.6, 1); pid 2.5 → 1.08 → 1.
         assert_eq!(score(Method::Hybrid, "deviation").points, 3);
         assert_eq!(score(Method::Sta, "deviation").points, 1);
         assert_eq!(score(Method::Pid, "deviation").points, 1);
-        // Only three survivors for pid: its t-interval is wide and reaches hybrid's, so hybrid's
-        // 3 against pid's 1 is not supported; against sta's it is.
-        assert_eq!(score(Method::Hybrid, "deviation").ties_with, [Method::Pid]);
+        // pid's bootstrap interval starts at its smallest value (1), far above hybrid's: the
+        // 3 against 1 is supported; pid and sta overlap but score alike.
+        assert!(score(Method::Hybrid, "deviation").ties_with.is_empty());
         assert!(score(Method::Sta, "deviation").ties_with.is_empty());
+        assert!(!score(Method::Hybrid, "deviation").single_world);
         // Survival: sta and hybrid 4/4 (3), pid 3/4 (1): the Wilson intervals overlap.
         assert_eq!(score(Method::Pid, "survival").points, 1);
         assert_eq!(
@@ -1024,8 +1337,8 @@ mod tests {
         assert_eq!((p.worlds, p.both_survived), (4, 3));
         assert_eq!((p.only_method_survived, p.only_reference_survived), (0, 1));
         let d = p.worst_fault_deviation_diff_m.unwrap();
-        assert!((d.mean + 0.1).abs() < 1e-12, "{d:?}");
-        assert_eq!(p.recovery_diff_s.unwrap().mean, 0.0);
+        assert!((d.median + 0.1).abs() < 1e-12, "{d:?}");
+        assert_eq!(p.recovery_diff_s.unwrap().median, 0.0);
         assert!(c.paired.iter().all(|p| p.method != Method::Sta));
         let md = campaign_markdown(&c);
         assert!(
@@ -1075,13 +1388,56 @@ mod tests {
             ]
         );
         let crashed = c.cell("realistic", "total-loss", Method::Hybrid).unwrap();
-        assert!(crashed.worst_fault_deviation_m.is_none());
+        // Every world crashed: the crash-inclusive median is +∞, the worst there is.
+        assert_eq!(
+            crashed.worst_fault_deviation_m.unwrap().median,
+            f64::INFINITY
+        );
         let s = c.score("realistic", "total-loss", Method::Hybrid).unwrap();
-        assert_eq!(s.criteria[2].points, 0, "no survivor, no deviation score");
+        assert_eq!(
+            s.criteria[2].points, 1,
+            "all crashed: the worst deviation score"
+        );
         let md = campaign_headline_markdown(&c);
         assert!(
-            md.contains("| worst fault deviation (less) | realistic | 3 | 0 |"),
+            md.contains(
+                "| worst fault deviation, median with crashes (less) | realistic | 3 | 1 |"
+            ),
             "{md}"
         );
+    }
+
+    /// The same world flown again to the same result counts once: an ideal campaign that
+    /// draws one world five times is one flight, with no interval, scored "1 world"; two
+    /// distinct worlds of five flights are two.
+    #[test]
+    fn identical_worlds_count_once_and_one_world_has_no_interval() {
+        let mut rows = Rows::default();
+        for k in 0..5 {
+            let mut a = flight("ideal", Method::Sta, k, 0.2, false);
+            a.world_digest = "ideal-w0".into();
+            a.trajectory_digest = "same".into();
+            rows.flights.push(a);
+            let mut b = flight("ideal", Method::Pid, k, 0.3 + 0.1 * (k % 2) as f64, false);
+            b.world_digest = format!("ideal-w{}", k % 2);
+            b.trajectory_digest = format!("t{}", k % 2);
+            rows.flights.push(b);
+        }
+        let c = compare_campaigns(&rows, Method::Sta);
+        let sta = c.cell("ideal", "total-loss", Method::Sta).unwrap();
+        assert_eq!((sta.flights, sta.flights_flown), (1, 5));
+        assert!(sta.single_world());
+        assert!(sta.survival.unwrap().ci95.is_none());
+        assert!(sta.max_error_m.unwrap().ci95.is_none());
+        let pid = c.cell("ideal", "total-loss", Method::Pid).unwrap();
+        assert_eq!((pid.flights, pid.flights_flown), (2, 5));
+        assert!(pid.survival.unwrap().ci95.is_some());
+        let score = c.score("ideal", "total-loss", Method::Sta).unwrap();
+        let survival = score
+            .criteria
+            .iter()
+            .find(|s| s.criterion == "survival")
+            .unwrap();
+        assert!(survival.single_world && survival.ties_with.is_empty());
     }
 }

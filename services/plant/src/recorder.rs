@@ -13,8 +13,7 @@ use shared_types::flight::Flight;
 use shared_types::messages::{FaultEstimate, VirtualInput};
 use shared_types::metrics::{
     ComputeCost, Detection, FrameRecord, MetricsRecorder, Summary, TOUCHDOWNS_LISTED, Touchdown,
-    TrajectoryDigest,
-    attribute_detections,
+    TrajectoryDigest, attribute_detections,
 };
 use shared_types::scenario::{Fault, Method, Scenario};
 

@@ -751,7 +751,12 @@ fn the_recorder_reports_each_touchdown_with_its_speeds_and_tilt() {
                 break;
             }
             let cut = [0.0; ROTOR_COUNT];
-            recorder.record(&plant, &VirtualInput::default(), &FaultEstimate::default(), &cut);
+            recorder.record(
+                &plant,
+                &VirtualInput::default(),
+                &FaultEstimate::default(),
+                &cut,
+            );
             plant.step(&cut);
         }
         let s = recorder
@@ -775,9 +780,16 @@ fn the_recorder_reports_each_touchdown_with_its_speeds_and_tilt() {
     let hover = [params().hover_rotor_speed_rad_s(ROTOR_COUNT); ROTOR_COUNT];
     for _ in 0..2000 {
         assert!(recorder.begin_frame(&plant));
-        recorder.record(&plant, &VirtualInput::default(), &FaultEstimate::default(), &hover);
+        recorder.record(
+            &plant,
+            &VirtualInput::default(),
+            &FaultEstimate::default(),
+            &hover,
+        );
         plant.step(&hover);
     }
-    let s = recorder.finish(&f, Method::Sta, &plant, Default::default()).summary;
+    let s = recorder
+        .finish(&f, Method::Sta, &plant, Default::default())
+        .summary;
     assert!(s.touchdowns.is_empty(), "{:?}", s.touchdowns);
 }
