@@ -1,6 +1,7 @@
 //! The realistic world's actuators are not driven rail to rail: on held-out fault-free flights
 //! of the paper's helix, every method keeps its motor commands off the speed range's ends in
-//! almost every frame and asks no motor for more torque than it has.
+//! almost every frame, keeps its ESCs off their torque limit in most, and asks no motor for
+//! more torque than it has.
 //!
 //! Figures printed with `cargo test --release -p octo-tests --test actuation -- --nocapture`.
 
@@ -18,14 +19,17 @@ const WORLDS: u64 = 3;
 const DURATION_S: f64 = 40.0;
 /// Largest share of frames with some motor command at 0 or at the top of the speed range.
 const RAIL_FRACTION_MAX: f64 = 0.05;
+/// Largest share of frames with some motor at its torque limit: about twice the largest
+/// measured, 0.082 (sta and hybrid, world 1; 0.007–0.082 over all fifteen flights). Before the
+/// yaw loop compensated the rotors' reaction it was 0.77–0.97 for every method.
+const TORQUE_LIMITED_FRACTION_MAX: f64 = 0.15;
 
 /// Proves no method chatters rail to rail in the realistic world without faults: on
 /// [`WORLDS`] held-out worlds each, every method's rail fraction stays at most
-/// [`RAIL_FRACTION_MAX`] and its largest motor torque within the drawn motors' limit. (With the
-/// rotor inertia behind an unlimited torque, some motor sat on a rail in 62–100 % of the
-/// frames for every method.) What this does not show: the motors' *torque* is at its limit in
-/// most frames (the printed torque-limited share, 0.67–0.94 median in the campaigns): the speed
-/// rails are clear, the ESCs are not; `docs/campaigns.md` says so.
+/// [`RAIL_FRACTION_MAX`], its torque-limited share at most [`TORQUE_LIMITED_FRACTION_MAX`] and
+/// its largest motor torque within the drawn motors' limit. (With the rotor inertia behind an
+/// unlimited torque, some motor sat on a rail in 62–100 % of the frames for every method; with
+/// the torque limit but no reaction compensation, some ESC sat at its limit in 77–97 %.)
 #[test]
 fn fault_free_realistic_flights_keep_the_motors_off_the_rails() {
     let s = Scenario::load(&workspace_root().join("launch/campaigns/realistic-fault-free.toml"))
@@ -62,6 +66,7 @@ fn fault_free_realistic_flights_keep_the_motors_off_the_rails() {
         );
         if summary.crashed
             || a.rail_fraction > RAIL_FRACTION_MAX
+            || a.torque_limited_fraction > TORQUE_LIMITED_FRACTION_MAX
             || a.max_motor_torque_n_m > q_max * (1.0 + 1e-9)
         {
             failures.push(format!(
