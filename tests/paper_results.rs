@@ -205,8 +205,8 @@ fn sta_perturbation_rates(scenario: &Scenario, r: &octo::sim::SimResult) -> Vec<
 /// The bound on |ρ̇| per inner axis (z, φ, θ, ψ) outside the first 0.5 s after a total loss:
 /// 2× the measured 10.7 m/s³, 105.4, 106.7 and 24.2 rad/s³ (octo sim, total-loss, sta, seed 1,
 /// every frame from 5 s, the shipped regularised GSTA). `services/controller/src/gains.rs`
-/// documents the largest β Levant's condition allows for the shipped γ₁, γ₂ (0.063 m/s³,
-/// 0.34 rad/s³): far below these.
+/// documents the largest β Levant's condition allows for the shipped γ₁, γ₂ (0.11 m/s³,
+/// 0.57 rad/s³): far below these.
 const STA_BETA: [f64; 4] = [21.4, 211.0, 213.0, 48.4];
 
 /// Measures the perturbation rate the STA's γ₂ condition of `docs/paper-errata.md` §3 is

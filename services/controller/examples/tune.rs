@@ -2,7 +2,11 @@
 //!
 //! ```text
 //! CARGO_TARGET_DIR=… cargo run --release -p octo-controller --example tune
+//! CARGO_TARGET_DIR=… cargo run --release -p octo-controller --example tune -- sta 8 18
 //! ```
+//!
+//! The second form scores one setting (ω_z, ω_att in rad/s) on the same training flights
+//! and prints its line of the table (the guarded objective needs the grid, so it is "—").
 //!
 //! One rule, one budget, one objective for every inner loop (`docs/controller.md`):
 //! - **Rule:** each inner loop is placed by its linearisation, one pole ω for z and one for
@@ -118,12 +122,33 @@ fn score(
 }
 
 fn main() -> anyhow::Result<()> {
-    let methods: Vec<Method> = match std::env::args().nth(1).as_deref() {
+    const USAGE: &str = "usage: tune [all|sta|pid|pd] [ω_z ω_att]";
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let methods: Vec<Method> = match args.first().map(String::as_str) {
         None | Some("all") => vec![Method::Sta, Method::Pid, Method::AftcOnline],
         Some("sta") => vec![Method::Sta],
         Some("pid") => vec![Method::Pid],
         Some("pd") => vec![Method::AftcOnline],
-        Some(other) => anyhow::bail!("usage: tune [all|sta|pid|pd], not {other}"),
+        Some(other) => anyhow::bail!("{USAGE}, not {other}"),
+    };
+    // One setting instead of the grid: `tune sta 8 18` scores ω_z = 8, ω_att = 18 rad/s.
+    let one: Option<[f64; 2]> = match &args[..] {
+        [_, wz, wa] => {
+            let pole = |v: &str| -> anyhow::Result<f64> {
+                match v.parse::<f64>() {
+                    Ok(p) if p.is_finite() && p > 0.0 => Ok(p),
+                    _ => {
+                        anyhow::bail!("{USAGE}: a pole must be a positive number of rad/s, not {v}")
+                    }
+                }
+            };
+            if methods.len() != 1 {
+                anyhow::bail!("{USAGE}: one setting needs one method");
+            }
+            Some([pole(wz)?, pole(wa)?])
+        }
+        [] | [_] => None,
+        _ => anyhow::bail!("{USAGE}"),
     };
     let realistic_scenario = Scenario::from_toml_str(REALISTIC)?.with_duration_s(REALISTIC_S)?;
     let realistic: Vec<Flight> = (0..REALISTIC_FLIGHTS)
@@ -149,6 +174,16 @@ fn main() -> anyhow::Result<()> {
         println!(
             "== {method}: objective  guarded  crashes  realistic mean max error (m)  2-6-4-8 max error (m)  rail fraction  ω_z  ω_att"
         );
+        if let Some(poles) = one {
+            let (j, crashes, mean, loss, rail) =
+                score(method, gains_for(method, poles), &realistic, &total_loss)?;
+            let [wz, wa] = poles;
+            println!(
+                "{j:10.4}  {:>8}  {crashes:7}  {mean:28.4}  {loss:21.4}  {rail:13.4}  {wz:4}  {wa:4}",
+                "—"
+            );
+            continue;
+        }
         let settings: Vec<[f64; 2]> = OMEGA_Z
             .iter()
             .flat_map(|&wz| OMEGA_ATTITUDE.iter().map(move |&wa| [wz, wa]))

@@ -427,15 +427,12 @@ fn skipped_frames_raise_no_false_alarm() {
     assert_eq!(fly_with_gaps(12_000, None, seen, true), None);
 }
 
-/// Proves a fault after skipped frames, or beginning inside a long gap, is isolated on the
-/// right arm, after the fault and after the gap. Measured: motor 6 after the gaps at frame
-/// 3075 (75 after the loss); motors 1, 4, 6, 7 failing inside the gap at frames 3154–3156
-/// (54–56 after it ends); bounds 2× the delays. **Known wrong partners:** after the long gap,
-/// motors 4 and 6 are declared as their coaxial partners 3 and 5 (without the gap all four are
-/// isolated correctly, at frame 3075): the upper/lower decision, from the weak and early-biased
-/// yaw evidence, is what the gap upsets (`docs/fdd.md`, "Limits"). The arm is asserted for
-/// every motor, the exact motor for 1 and 7 where it is right; 4 and 6 are asserted to be the
-/// partner, so a fix shows up here as a failing test to update.
+/// Proves a fault after skipped frames, or beginning inside a long gap, is isolated — the
+/// right motor — after the fault and after the gap. Measured: motor 6 after the gaps at frame
+/// 3076 (76 after the loss); motors 1, 4, 6, 7 failing inside the gap at frame 3155 (55 after
+/// it ends); bounds 2× the delays. (Before the yaw loop compensated the rotors' reaction and
+/// the integrators held on saturation, motors 4 and 6 were declared as their coaxial partners
+/// after the gap: the upper/lower decision rests on the yaw evidence, which the gap upset.)
 #[test]
 fn a_fault_after_skipped_frames_is_still_isolated() {
     let skipped =
@@ -450,12 +447,7 @@ fn a_fault_after_skipped_frames_is_still_isolated() {
         let skipped = |k: u64| (2950..3100).contains(&k);
         let (mask, frame) = fly_with_gaps(12_000, Some((motor, 3.0)), |k| !skipped(k), false)
             .unwrap_or_else(|| panic!("motor {motor} not detected"));
-        let declared = if motor == 4 || motor == 6 {
-            shared_types::metrics::recorder::coaxial_partner(motor)
-        } else {
-            motor
-        };
-        assert_eq!(mask, 1 << (declared - 1), "motor {motor}");
+        assert_eq!(mask, 1 << (motor - 1), "motor {motor}");
         assert!(frame >= 3100, "{frame}");
         assert!(frame < 3100 + 112, "motor {motor}: {frame}");
     }

@@ -322,7 +322,8 @@ mod tests {
         // Layout changes must bump the `type_name` version; this pins the current sizes.
         assert_eq!(core::mem::size_of::<Header>(), 32);
         assert_eq!(core::mem::size_of::<StateSample>(), 32 + 8 * 23);
-        assert_eq!(core::mem::size_of::<MotorCommand>(), 32 + 8 * 8);
+        // Eight speeds, thrust, three torques, and the saturation mask padded to 8 bytes.
+        assert_eq!(core::mem::size_of::<MotorCommand>(), 32 + 8 * 8 + 8 * 4 + 8);
         assert_eq!(core::mem::size_of::<Event>(), 48 + EVENT_TEXT_BYTES);
     }
 }
