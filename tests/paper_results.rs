@@ -21,23 +21,23 @@ fn run(name: &str, method: Method) -> Summary {
 fn sta_tracks_the_fault_free_helix_within_3_7_mm() {
     let s = run("fault-free", Method::Sta);
     assert!(!s.crashed);
-    // measured 1.804 mm (octo sim, fault-free, sta, seed 1); bound 2×.
+    // measured 1.829 mm (octo sim, fault-free, sta, seed 1); bound 2×.
     assert!(s.tracking.max_error_m < 0.0037, "{:?}", s.tracking);
 }
 
 /// Proves the STA survives the four successive total losses (motors 1, 5, 3, 7), deviating
-/// less than 9.7 cm after each and returning into the recovery band within 8.4 s every time.
-/// (The gains the motors' torque limit allows are softer than the earlier ones: those
-/// deviated about 20 mm here.)
+/// less than 4.3 cm after each and returning into the recovery band within 8.4 s every time.
+/// (With the anti-windup and the yaw reaction compensator the poles could be stiffer again
+/// (`docs/controller.md`): the previous gains deviated about 48 mm here.)
 #[test]
 fn sta_survives_four_successive_total_losses() {
     let s = run("total-loss", Method::Sta);
     assert!(!s.crashed, "crashed at {:?}", s.crash_t_s);
     assert_eq!(s.faults.len(), 4);
     for f in &s.faults {
-        // measured 47.32, 48.46, 47.70, 48.27 mm (octo sim, total-loss, sta, seed 1); bound 2×.
-        assert!(f.max_deviation_m < 0.097, "{f:?}");
-        // measured 4.186, 4.161, 4.144, 4.153 s (the band relative to each loss's own peak);
+        // measured 20.80, 20.89, 21.11, 21.31 mm (octo sim, total-loss, sta, seed 1); bound 2×.
+        assert!(f.max_deviation_m < 0.043, "{f:?}");
+        // measured 4.225, 4.229, 4.183, 4.187 s (the band relative to each loss's own peak);
         // bound 2×.
         let recovery = f
             .recovery_s
@@ -45,31 +45,31 @@ fn sta_survives_four_successive_total_losses() {
         assert!(recovery < 8.4, "{f:?}");
     }
     // The faults really happened: the deviations are well above fault-free tracking
-    // (1.8 mm at most, at the take-off transient); bound half the measured 47.3 mm.
+    // (1.8 mm at most, at the take-off transient); bound half the measured 20.8 mm.
     assert!(
-        s.faults.iter().all(|f| f.max_deviation_m > 0.0236),
+        s.faults.iter().all(|f| f.max_deviation_m > 0.0104),
         "{:?}",
         s.faults
     );
 }
 
-/// Proves the STA stays within 6 cm through the partial losses and, once the motor turns
-/// noisy, within 2.5 mm.
+/// Proves the STA stays within 2.7 cm through the partial losses and, once the motor turns
+/// noisy, within 1.3 mm.
 #[test]
-fn sta_stays_within_6_cm_under_partial_loss_and_2_5_mm_under_motor_noise() {
-    // measured 30.01 mm (partial-loss, the whole flight from 5 s) and 1.23 mm (motor-noise,
+fn sta_stays_within_2_7_cm_under_partial_loss_and_1_3_mm_under_motor_noise() {
+    // measured 13.29 mm (partial-loss, the whole flight from 5 s) and 0.63 mm (motor-noise,
     // from the noise's start) (octo sim, sta, seed 1); bounds 2×.
     let partial = run("partial-loss", Method::Sta);
     assert!(!partial.crashed);
     assert!(
-        partial.tracking.max_error_m < 0.060,
+        partial.tracking.max_error_m < 0.027,
         "{:?}",
         partial.tracking
     );
     let noise = run("motor-noise", Method::Sta);
     assert!(!noise.crashed);
     assert!(
-        noise.faults[0].max_deviation_m < 0.0025,
+        noise.faults[0].max_deviation_m < 0.0013,
         "{:?}",
         noise.faults
     );
