@@ -236,17 +236,18 @@ fn held_out_realistic_fault_free_flights_raise_few_false_alarms() {
 }
 
 // Bounds of the held-out tests. Measured (40 worlds per scenario and method, seed 9, the
-// shipped calibration, the world with motor torque limits, rotor drag and wind torques): total
-// losses isolated 18/40 by aftc-online and 19/40 by hybrid — every wrong isolation (22 and 21)
-// the coaxial partner, and 22 and 20 of those flights crash — fault-to-isolation p95 0.130 s
-// for both; partial 40–80 % losses isolated 24/40 and 27/40, median |ε̂ − ε| 0.097 and 0.156;
-// 0 false alarms in 10 fault-free 400 s flights per FDD method. In the earlier world (no
-// torque limit, wind at the centre of mass only) the same test measured 40/40 and 35–37/40:
-// the upper/lower decision does not survive the honest world (`docs/fdd.md`, "Limits").
+// shipped calibration, the world with motor torque limits, rotor drag and wind torques, the
+// controllers with the yaw reaction compensator and the anti-windup): total losses isolated
+// 24/40 by aftc-online and 18/40 by hybrid — every wrong isolation (16 and 20) the coaxial
+// partner, and 16 and 23 of those flights crash — fault-to-isolation p95 0.131 and 0.129 s;
+// partial 40–80 % losses isolated 19/40 and 20/40, median |ε̂ − ε| 0.092 and 0.200; 0 false
+// alarms in 10 fault-free 400 s flights per FDD method. In the earlier world (no torque
+// limit, wind at the centre of mass only) the same test measured 40/40 and 35–37/40: the
+// upper/lower decision does not survive the honest world (`docs/fdd.md`, "Limits").
 // Bounds: the isolated shares about two binomial standard deviations (≈ 15 points) below the
-// measured ones, the p95 and the median error 2×.
+// smaller measured ones, the p95 and the median error 2×.
 const TOTAL_ISOLATED_PERCENT_MIN: u32 = 30;
 const TOTAL_P95_MAX_S: f64 = 0.26;
-const PARTIAL_ISOLATED_PERCENT_MIN: u32 = 45;
-const PARTIAL_MEDIAN_ERROR_MAX: f64 = 0.31;
+const PARTIAL_ISOLATED_PERCENT_MIN: u32 = 32;
+const PARTIAL_MEDIAN_ERROR_MAX: f64 = 0.40;
 const FALSE_ALARMS_MAX: u32 = 2;
