@@ -72,13 +72,28 @@ fn campaign(dir: &Path, profile: &str) -> PathBuf {
 }
 
 fn f(v: &Value) -> f64 {
-    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+    match v.as_str() {
+        Some("inf") => f64::INFINITY,
+        _ => v.as_f64().unwrap_or_else(|| panic!("not a number: {v}")),
+    }
+}
+
+/// The median of `v` (type 7: the middle value, or the mean of the two middle ones).
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
 }
 
 /// The campaign comparison reproduces, cell by cell, what the rows of flights.csv say
-/// (survival, the mean worst deviation over the survivors, worlds paired against the
-/// reference), scores the methods by their means, flags ties symmetrically, and writes its
-/// tables between the markers of the results and README files, leaving the rest untouched.
+/// (distinct worlds counted once, survival, the crash-inclusive median worst deviation,
+/// worlds paired against the reference), scores the methods, flags ties symmetrically, and
+/// writes its tables between the markers of the results and README files, leaving the rest
+/// untouched.
 #[test]
 fn campaigns_are_compared_side_by_side_from_their_rows() {
     let dir = scratch("compare-campaign");
@@ -128,6 +143,11 @@ fn campaigns_are_compared_side_by_side_from_their_rows() {
     for d in [&realistic, &ideal] {
         rows.extend(read_csv_file::<FlightRow>(&d.join("flights.csv"), &FLIGHT_COLUMNS).unwrap());
     }
+    // The distinct worlds of each profile, as the rows say (a method's flights with equal
+    // trajectories are one): the realistic campaign draws a world per flight; the ideal one,
+    // with fixed faults and no noise, flies one world three times (its world digests differ:
+    // draws the ideal world never uses).
+    let mut distinct_per_profile: std::collections::BTreeMap<&str, usize> = Default::default();
     let cells = json["cells"].as_array().unwrap();
     assert_eq!(cells.len(), 2 * METHODS.len());
     for cell in cells {
@@ -137,37 +157,58 @@ fn campaigns_are_compared_side_by_side_from_their_rows() {
             .filter(|r| r.profile == profile && Some(r.method.name()) == method)
             .collect();
         assert_eq!(mine.len() as u64, FLIGHTS, "{cell}");
-        assert_eq!(cell["flights"], FLIGHTS);
-        let survivors: Vec<&&FlightRow> = mine.iter().filter(|r| !r.crashed).collect();
-        assert_eq!(
-            cell["survival"]["successes"],
-            survivors.len() as u64,
-            "{cell}"
-        );
-        let devs: Vec<f64> = survivors
+        assert_eq!(cell["flights_flown"], FLIGHTS);
+        let mut seen = std::collections::BTreeSet::new();
+        let distinct: Vec<&FlightRow> = mine
             .iter()
-            .filter_map(|r| r.worst_fault_deviation_m)
+            .copied()
+            .filter(|r| seen.insert(r.trajectory_digest.clone()))
+            .collect();
+        distinct_per_profile.insert(profile, distinct.len());
+        assert_eq!(cell["flights"], distinct.len() as u64, "{cell}");
+        let survivors = distinct.iter().filter(|r| !r.crashed).count();
+        assert_eq!(cell["survival"]["successes"], survivors as u64, "{cell}");
+        // Crash-inclusive: a crashed flight is the worst deviation, +∞.
+        let devs: Vec<f64> = distinct
+            .iter()
+            .filter(|r| r.worst_fault_deviation_m.is_some() || r.crashed)
+            .map(|r| {
+                if r.crashed {
+                    f64::INFINITY
+                } else {
+                    r.worst_fault_deviation_m.unwrap()
+                }
+            })
             .collect();
         if devs.is_empty() {
             assert!(cell["worst_fault_deviation_m"].is_null(), "{cell}");
         } else {
-            let mean = devs.iter().sum::<f64>() / devs.len() as f64;
-            let got = f(&cell["worst_fault_deviation_m"]["mean"]);
+            let want = median(devs.clone());
+            let got = f(&cell["worst_fault_deviation_m"]["median"]);
             assert!(
-                (got - mean).abs() <= 1e-12 * mean.abs().max(1.0),
-                "{got} vs {mean}"
+                got == want || (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                "{got} vs {want}"
             );
             assert_eq!(cell["worst_fault_deviation_m"]["n"], devs.len() as u64);
+            // One distinct world is one flight: no interval.
+            assert_eq!(
+                cell["worst_fault_deviation_m"]["ci95"].is_null(),
+                distinct.len() == 1,
+                "{cell}"
+            );
         }
     }
-    // Every method but the reference paired with it on the same three worlds, per profile.
+    assert_eq!(distinct_per_profile["realistic"], FLIGHTS as usize);
+    assert_eq!(distinct_per_profile["ideal"], 1);
+    // Every method but the reference paired with it on the same distinct worlds, per profile.
     let paired = json["paired"].as_array().unwrap();
     assert_eq!(paired.len(), 2 * (METHODS.len() - 1));
     for p in paired {
         assert_ne!(p["method"], "sta");
+        let worlds = if p["profile"] == "ideal" { 1 } else { FLIGHTS };
         assert_eq!(
             (p["worlds"].as_u64(), p["unpaired_worlds"].as_u64()),
-            (Some(FLIGHTS), Some(0)),
+            (Some(worlds), Some(0)),
             "{p}"
         );
     }
@@ -235,8 +276,9 @@ fn campaigns_are_compared_side_by_side_from_their_rows() {
     );
     assert!(text.contains("| survival (more) | ideal |"), "{text}");
     assert!(text.contains("| survival (more) | realistic |"), "{text}");
+    // The ideal campaign's one world flown three times is reported as one, without interval.
     assert!(
-        text.contains("| total-loss | hybrid | ideal | 3 |"),
+        text.contains("| total-loss | hybrid | ideal | 1 world (3 flown) | 100.0 % (1 world) |"),
         "{text}"
     );
     assert!(

@@ -7,9 +7,9 @@
 //! (`realistic-total-loss` and `ideal-total-loss` are both `total-loss`; [`paper_scenario`]);
 //! its profile is the `profile` column of `flights.csv`. For every (profile, scenario, method)
 //! a [`MethodCell`] holds, over the campaign's **distinct worlds**:
-//! - **distinct worlds** ([`distinct_worlds`]): flights with the same `world_digest` and the
-//!   same `trajectory_digest` are one flight flown again (the ideal campaigns with fixed faults
-//!   draw the same world every time) and count once: `flights` is the number of distinct
+//! - **distinct worlds** ([`distinct_worlds`]): a method's flights with the same
+//!   `trajectory_digest` (every frame equal) are one flight flown again (the ideal campaigns
+//!   with fixed faults and no noise fly the same world every time) and count once: `flights` is the number of distinct
 //!   worlds (`flights_flown` the rows read), and every rate and statistic below is over them.
 //!   A cell of one distinct world is one flight: its values carry no interval and its
 //!   scores are marked "1 world";
@@ -33,7 +33,7 @@
 //!
 //! Every method flies the same worlds of a campaign, so each method is also compared with a
 //! reference method world by world ([`PairedCell`]): worlds matched by flight index and equal
-//! `world_digest`, a world counted once however often it was flown; survival by the exact
+//! `world_digest`, a world counted once however often it was flown (both trajectories equal); survival by the exact
 //! McNemar test on the discordant worlds; max error, deviation and recovery by the median of
 //! the per-world difference and its bootstrap interval, over the worlds both survived (the
 //! crashes are in the McNemar counts).
@@ -522,16 +522,18 @@ fn hours(f: &FlightRow) -> f64 {
     f.steps as f64 * FRAME_PERIOD_S / 3600.0
 }
 
-/// The flights of distinct worlds, in flight order: of the flights with the same
-/// `world_digest` and `trajectory_digest` (the same world flown again to the same result), the
-/// first only.
+/// The flights of distinct worlds, in flight order: of the flights of one method with the same
+/// `trajectory_digest` (every frame's state equal: the same world flown again to the same
+/// result), the first only. The trajectory, not the `world_digest`, decides: an ideal-world
+/// flight draws values its world never uses (the direction of a wind of 0 m/s, gusts of zero
+/// amplitude), so its `world_digest` differs from flight to flight while the flights are one.
 pub fn distinct_worlds<'a>(flights: &[&'a FlightRow]) -> Vec<&'a FlightRow> {
     let mut sorted: Vec<&'a FlightRow> = flights.to_vec();
     sorted.sort_by_key(|f| f.flight);
-    let mut seen: BTreeSet<(&'a str, &'a str)> = BTreeSet::new();
+    let mut seen: BTreeSet<&'a str> = BTreeSet::new();
     sorted
         .into_iter()
-        .filter(|f| seen.insert((f.world_digest.as_str(), f.trajectory_digest.as_str())))
+        .filter(|f| seen.insert(f.trajectory_digest.as_str()))
         .collect()
 }
 
@@ -659,7 +661,7 @@ pub fn paired_cell(
     fn faults_of<'a>(rows: &[&'a FaultRow], k: u64) -> Vec<&'a FaultRow> {
         rows.iter().copied().filter(|r| r.flight == k).collect()
     }
-    let mut seen: BTreeSet<(&str, &str, &str)> = BTreeSet::new();
+    let mut seen: BTreeSet<(&str, &str)> = BTreeSet::new();
     let (mut worlds, mut unpaired, mut both) = (0, 0, 0);
     let (mut only_method, mut only_reference) = (0, 0);
     let (mut max_error, mut deviation, mut recovery) = (Vec::new(), Vec::new(), Vec::new());
@@ -671,11 +673,7 @@ pub fn paired_cell(
             unpaired += 1;
             continue;
         }
-        let key = (
-            ra.world_digest.as_str(),
-            ra.trajectory_digest.as_str(),
-            rb.trajectory_digest.as_str(),
-        );
+        let key = (ra.trajectory_digest.as_str(), rb.trajectory_digest.as_str());
         if !seen.insert(key) {
             continue;
         }
@@ -1076,7 +1074,7 @@ pub fn campaign_score_table(c: &CampaignComparison, scenario: &str) -> String {
 /// How the campaign Table III is scored, in one paragraph (the tables quote it).
 pub fn rule_note(c: &CampaignComparison) -> String {
     format!(
-        "Rule (in `{CAMPAIGN_RULE_SOURCE}`): every statistic counts each distinct world once (flights with equal `world_digest` and trajectory are one flight; a scenario of one distinct world is one flight, shown without interval and scored \"1 world\"), and a crashed flight counts as the worst value (+∞ deviation, error and recovery, shown ∞), so deviation and recovery are scored on the crash-inclusive median with a 95 % percentile bootstrap interval (2000 resamples, fixed seed). On each criterion 3 is the best method, 1 the worst or an infinite median, 2 the middle third, 0 no value (no FDD: the total without the FDD criteria leaves detection, isolation and false alarms out); \"tie: m\" means the 95 % interval overlaps that of m although m scored differently: that rank is not statistically supported. Paired differences are medians of method − {} on the same distinct worlds (equal `world_digest`), over the worlds both survived.\n",
+        "Rule (in `{CAMPAIGN_RULE_SOURCE}`): every statistic counts each distinct world once (a method's flights with equal trajectories are one flight; a scenario of one distinct world is one flight, shown without interval and scored \"1 world\"), and a crashed flight counts as the worst value (+∞ deviation, error and recovery, shown ∞), so deviation and recovery are scored on the crash-inclusive median with a 95 % percentile bootstrap interval (2000 resamples, fixed seed). On each criterion 3 is the best method, 1 the worst or an infinite median, 2 the middle third, 0 no value (no FDD: the total without the FDD criteria leaves detection, isolation and false alarms out); \"tie: m\" means the 95 % interval overlaps that of m although m scored differently: that rank is not statistically supported. Paired differences are medians of method − {} on the same distinct worlds (equal `world_digest`), over the worlds both survived.\n",
         c.reference
     )
 }
@@ -1196,7 +1194,8 @@ mod tests {
             faults_isolated: 0,
             false_alarms: 0,
             worst_fault_deviation_m: Some(dev),
-            trajectory_digest: String::new(),
+            // Every flight its own trajectory unless a test says otherwise.
+            trajectory_digest: format!("{profile}-{method}-w{k}-{dev}-{crashed}"),
             profile: profile.into(),
             detectable_faults: 1,
             crash_t_s: crashed.then_some(50.0),
@@ -1415,11 +1414,13 @@ mod tests {
         let mut rows = Rows::default();
         for k in 0..5 {
             let mut a = flight("ideal", Method::Sta, k, 0.2, false);
-            a.world_digest = "ideal-w0".into();
+            // As in a real ideal campaign: every flight's world digest differs (draws its
+            // world never uses), its trajectory does not.
+            a.world_digest = format!("ideal-w{k}");
             a.trajectory_digest = "same".into();
             rows.flights.push(a);
             let mut b = flight("ideal", Method::Pid, k, 0.3 + 0.1 * (k % 2) as f64, false);
-            b.world_digest = format!("ideal-w{}", k % 2);
+            b.world_digest = format!("ideal-w{k}");
             b.trajectory_digest = format!("t{}", k % 2);
             rows.flights.push(b);
         }
@@ -1439,5 +1440,12 @@ mod tests {
             .find(|s| s.criterion == "survival")
             .unwrap();
         assert!(survival.single_world && survival.ties_with.is_empty());
+        // Paired: the five flight indices hold two distinct (pid, sta) pairs of trajectories.
+        let paired = c
+            .paired
+            .iter()
+            .find(|p| p.profile == "ideal" && p.method == Method::Pid)
+            .unwrap();
+        assert_eq!((paired.worlds, paired.unpaired_worlds), (2, 0));
     }
 }
