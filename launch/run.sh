@@ -6,15 +6,32 @@
 #
 #   launch/run.sh                  # lockstep: as fast as the chain allows, = `octo sim` bit for bit
 #   launch/run.sh --realtime       # against the wall clock at 1 kHz (400 s)
-#   launch/run.sh --method sta     # other arguments pass through to `octo run`
+#   launch/run.sh --method sta     # other arguments pass through to `octo run`; a --method,
+#                                  # --mode or --scenario of yours replaces the default
+#
+# The first build compiles every crate (several minutes on two cores); cargo shows its progress.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-cargo build --release --quiet --bins
+if [ ! -x "$root/target/release/octo" ]; then
+  echo "run.sh: building octoftc in release (first build: several minutes)" >&2
+fi
+cargo build --release --bins
 args=()
 mode=lockstep
+user_mode=no
+method=(--method hybrid)
+scenario=(--scenario "$root/launch/scenarios/total-loss.toml")
 for a in "$@"; do
-  if [ "$a" = "--realtime" ]; then mode=realtime; else args+=("$a"); fi
+  case "$a" in
+    --realtime) mode=realtime ;;
+    -m | --method | --method=*) method=(); args+=("$a") ;;
+    -s | --scenario | --scenario=*) scenario=(); args+=("$a") ;;
+    --mode | --mode=*) user_mode=yes; args+=("$a") ;;
+    *) args+=("$a") ;;
+  esac
 done
-exec "$root/target/release/octo" run --scenario "$root/launch/scenarios/total-loss.toml" \
-  --method hybrid --mode "$mode" ${args[@]+"${args[@]}"}
+modes=(--mode "$mode")
+if [ "$user_mode" = yes ]; then modes=(); fi
+exec "$root/target/release/octo" run ${scenario[@]+"${scenario[@]}"} \
+  ${method[@]+"${method[@]}"} ${modes[@]+"${modes[@]}"} ${args[@]+"${args[@]}"}

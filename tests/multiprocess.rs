@@ -575,3 +575,69 @@ fn octo_run_refuses_bad_input() {
     let out = octo(&["run", "-s", "/nonexistent.toml"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// Runs `launch/run.sh` with `args` (after the binaries are built) and parses its JSON.
+fn launch_script(args: &[&str]) -> serde_json::Value {
+    let _built = bin("octo");
+    let out = Command::new(octo_tests::workspace_root().join("launch/run.sh"))
+        .args(args)
+        .output()
+        .expect("launch/run.sh can be started");
+    assert!(
+        out.status.success(),
+        "launch/run.sh {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is the summary JSON")
+}
+
+/// Proves the README's `launch/run.sh --method sta` works: a `--method`, `--scenario` or
+/// `--mode` of the user's replaces the script's default instead of being refused as repeated,
+/// and the other defaults stay.
+#[test]
+fn the_launch_script_takes_the_users_method_scenario_and_mode() {
+    let _serial = one_run_at_a_time();
+    let dir = scratch("launch-script");
+    let (a, b, c) = (dir.join("a"), dir.join("b"), dir.join("c"));
+    let s = launch_script(&[
+        "--method",
+        "sta",
+        "--duration-s",
+        "2",
+        "--json",
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        (&s["method"], &s["scenario"], &s["timing"]["mode"]),
+        (&"sta".into(), &"total-loss".into(), &"lockstep".into())
+    );
+    let fault_free = scenario("fault-free");
+    let s = launch_script(&[
+        "-s",
+        fault_free.to_str().unwrap(),
+        "--duration-s",
+        "1",
+        "--json",
+        "--out",
+        b.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        (&s["method"], &s["scenario"]),
+        (&"hybrid".into(), &"fault-free".into())
+    );
+    let s = launch_script(&[
+        "--mode=realtime",
+        "-m",
+        "pid",
+        "--duration-s",
+        "0.5",
+        "--json",
+        "--out",
+        c.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        (&s["method"], &s["timing"]["mode"]),
+        (&"pid".into(), &"realtime".into())
+    );
+}
