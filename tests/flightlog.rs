@@ -192,6 +192,58 @@ fn every_stage_of_a_lockstep_log_replays_with_no_difference() {
     assert_every_stage_replays_exactly(&r.lockstep, &r.lockstep_summary);
 }
 
+/// Proves what replay says of a real-time log (the first 4 s of the flight, normal
+/// scheduling): the plant is exact (report `exact: true`, no difference, exit 0); the
+/// allocator, the controller and the FDD report `exact: false`, exit 0 whatever they found (a
+/// note on stderr when they differ), and with `--strict` exit 1 exactly when they differ.
+#[test]
+fn a_real_time_log_says_which_stages_replay_exactly() {
+    let dir = scratch("flightlog-realtime");
+    let run_dir = dir.join("rt");
+    let r = runs();
+    let summary = {
+        let _serial = one_run_at_a_time();
+        json_of(&octo(&[
+            "run",
+            "-s",
+            r.scenario.to_str().unwrap(),
+            "--mode",
+            "realtime",
+            "--sched-other",
+            "--duration-s",
+            "4",
+            "--json",
+            "--out",
+            run_dir.to_str().unwrap(),
+        ]))
+    };
+    assert_eq!(summary["steps"], 4000);
+    let log = run_dir.join("flight.mcap");
+    let report = replay_json(&log, "plant", &[]);
+    assert_eq!(report["exact"], true, "{report}");
+    assert_eq!(report["differing_frames"], 0, "{report}");
+    for stage in ["allocator", "controller", "fdd"] {
+        let report = replay_json(&log, stage, &[]);
+        assert_eq!(report["exact"], false, "{stage}: {report}");
+        let differs = report["differing_frames"].as_u64().unwrap() > 0;
+        let plain = replay(&log, stage, &[]);
+        assert_eq!(plain.status.code(), Some(0), "{stage}: {}", stderr(&plain));
+        assert_eq!(
+            stderr(&plain).contains("note:") && stderr(&plain).contains("--strict"),
+            differs,
+            "{stage}: {}",
+            stderr(&plain)
+        );
+        let strict = replay(&log, stage, &["--strict"]);
+        assert_eq!(
+            strict.status.code(),
+            Some(if differs { 1 } else { 0 }),
+            "{stage}: {}",
+            stderr(&strict)
+        );
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Replay with other parameters.
 

@@ -48,8 +48,15 @@ fn write_scenario(dir: &Path, name: &str, toml: &str) -> PathBuf {
 
 /// Flies `scenario` in lockstep (no flight log) into `dir/name`; the summary.
 fn lockstep(dir: &Path, name: &str, scenario: &Path) -> Value {
+    lockstep_with(dir, name, scenario, &[])
+}
+
+/// [`lockstep`] with more flags of `octo run`.
+fn lockstep_with(dir: &Path, name: &str, scenario: &Path, extra: &[&str]) -> Value {
     let out = dir.join(name);
-    let child = spawn_run(scenario, &["--json", "--log", "none"], &out);
+    let mut args = vec!["--json", "--log", "none"];
+    args.extend_from_slice(extra);
+    let child = spawn_run(scenario, &args, &out);
     let output = child.wait_with_output().unwrap();
     assert!(output.status.success(), "{name}: the run failed");
     assert_namespace_gone(&out);
@@ -64,7 +71,7 @@ fn incidents(s: &Value) -> Vec<Value> {
 /// the faults, that an injected `exit` fires once (one incident, even though the restarted
 /// process reaches the same frame), the restart is warm from the checkpoint of the frame
 /// before, and the trajectory digest equals the run without the exit (also when a run folder is
-/// flown again); and that a cold restart of the FDD between the faults changes it (so the
+/// flown again, with `--force`); and that a cold restart of the FDD between the faults changes it (so the
 /// comparison can fail).
 #[test]
 fn an_exit_and_a_warm_restart_leave_a_lockstep_run_bit_for_bit_unchanged() {
@@ -89,9 +96,9 @@ fn an_exit_and_a_warm_restart_leave_a_lockstep_run_bit_for_bit_unchanged() {
             assert_eq!(s["trajectory_digest"], digest.as_str(), "{name}");
         }
     }
-    // The same run folder flown again: the first run's fired-fault marker does not hold the
-    // second run's exit back.
-    let again = lockstep(&dir, "fdd-30000", &dir.join("fdd-30000.toml"));
+    // The same run folder flown again (`--force`): the first run's fired-fault marker does
+    // not hold the second run's exit back.
+    let again = lockstep_with(&dir, "fdd-30000", &dir.join("fdd-30000.toml"), &["--force"]);
     assert_eq!(
         incidents(&again).len(),
         1,

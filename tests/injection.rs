@@ -21,14 +21,19 @@ fn plant_frame(run_id: &str) -> u64 {
     snap["vehicle"]["frame"].as_u64().unwrap()
 }
 
-/// Sends `octo inject --motor MOTOR --loss LOSS --at-s AT_S` to the run and returns the
+/// Sends `octo inject --motor MOTOR --loss LOSS [--at-s AT_S]` to the run and returns the
 /// plant's frame before it was sent and after `octo inject` returned.
-fn inject_between_snapshots(run_id: &str, motor: u8, loss: f64, at_s: f64) -> (u64, u64) {
+fn inject_between_snapshots(run_id: &str, motor: u8, loss: f64, at_s: Option<f64>) -> (u64, u64) {
     let before = plant_frame(run_id);
-    let (motor, loss, at_s) = (motor.to_string(), loss.to_string(), at_s.to_string());
-    let inject = octo(&[
-        "inject", "--motor", &motor, "--loss", &loss, "--at-s", &at_s, "--run", run_id,
-    ]);
+    let (motor, loss) = (motor.to_string(), loss.to_string());
+    let mut args = vec![
+        "inject", "--motor", &motor, "--loss", &loss, "--run", run_id,
+    ];
+    let at_s = at_s.map(|t| t.to_string());
+    if let Some(t) = &at_s {
+        args.extend(["--at-s", t]);
+    }
+    let inject = octo(&args);
     assert!(
         inject.status.success(),
         "{}",
@@ -97,7 +102,7 @@ fn an_injection_in_lockstep_equals_the_scenario_fault() {
     let child = spawn_run(&f, &["-m", "hybrid", "--json"], &out);
     wait_until_started(&out, "octo-plant");
     let spec = octo_runtime::spec::RunSpec::load(&out).unwrap();
-    let sent = inject_between_snapshots(&spec.run_id, 5, 1.0, 500.0);
+    let sent = inject_between_snapshots(&spec.run_id, 5, 1.0, Some(500.0));
     let output = child.wait_with_output().unwrap();
     assert!(output.status.success());
     assert_namespace_gone(&out);
@@ -136,12 +141,13 @@ fn an_injection_in_lockstep_equals_the_scenario_fault() {
     assert_eq!(s["faults"][0]["detected_s"], sim["faults"][0]["detected_s"]);
 }
 
-/// Proves, in real time, where the requested frame can be missed, that an injection is
-/// applied at the frame asked for when it is asked ahead, and otherwise at the first frame
-/// after the request arrives, reported as such: an 8 s `hybrid` hover receives a 10 % loss of
-/// motor 2 asked for at 0.2 s (already past when sent) and a total loss of motor 5 asked for
-/// at 6 s (ahead); each is checked against the plant frames seen before and after its request
-/// (see `assert_applied_as_asked`).
+/// Proves, in real time, where the requested frame can be missed, that an injection asked
+/// ahead is applied at the frame asked for, one asked for a time already past is refused with
+/// the run's time (exit 2, nothing sent), and one sent without `--at-s` is applied at the
+/// first frame after the request arrives, reported as such: an 8 s `hybrid` hover is asked
+/// for a 10 % loss of motor 2 at 0.2 s (past when sent: refused), then sent it with no time,
+/// and a total loss of motor 5 at 6 s (ahead); each sent one is checked against the plant
+/// frames seen before and after its request (see `assert_applied_as_asked`).
 #[test]
 fn in_real_time_an_injection_is_applied_at_the_frame_asked_or_the_first_after_it_arrives() {
     let _serial = one_run_at_a_time();
@@ -151,15 +157,36 @@ fn in_real_time_an_injection_is_applied_at_the_frame_asked_or_the_first_after_it
     let child = spawn_run(&f, &["-m", "hybrid", "--mode", "realtime", "--json"], &out);
     wait_until_started(&out, "octo-plant");
     let id = octo_runtime::spec::RunSpec::load(&out).unwrap().run_id;
-    let past = inject_between_snapshots(&id, 2, 0.1, 0.2);
-    assert!(past.0 > 200, "frame 200 is past when asked for: {past:?}");
-    let ahead = inject_between_snapshots(&id, 5, 1.0, 6.0);
+    while plant_frame(&id) <= 200 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let refused = octo(&[
+        "inject", "--motor", "2", "--loss", "0.1", "--at-s", "0.2", "--run", &id,
+    ]);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("0.2 is past")
+            && stderr.contains("the run is at t = ")
+            && stderr.contains("nothing was injected"),
+        "{stderr}"
+    );
+    let now = inject_between_snapshots(&id, 2, 0.1, None);
+    let ahead = inject_between_snapshots(&id, 5, 1.0, Some(6.0));
     let output = child.wait_with_output().unwrap();
     assert!(output.status.success());
     assert_namespace_gone(&out);
     let s: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
-    assert_eq!(s["injections"].as_array().map(Vec::len), Some(2), "{s}");
-    assert_applied_as_asked(&s, 2, 200, past);
+    assert_eq!(
+        s["injections"].as_array().map(Vec::len),
+        Some(2),
+        "the refused one was never sent: {s}"
+    );
+    let applied = injection_of(&s, 2)["applied_frame"].as_u64().unwrap();
+    assert!(
+        (now.0..=now.1 + 1).contains(&applied),
+        "sent with no time while the plant was between frames {now:?}, applied at {applied}"
+    );
     assert_applied_as_asked(&s, 5, 6000, ahead);
     assert_eq!(injection_of(&s, 2)["value"], 0.1);
     assert_eq!(injection_of(&s, 5)["value"], 1.0);

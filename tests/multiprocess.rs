@@ -574,6 +574,73 @@ fn octo_run_refuses_bad_input() {
     assert_eq!(out.status.code(), Some(2));
     let out = octo(&["run", "-s", "/nonexistent.toml"]);
     assert_eq!(out.status.code(), Some(2));
+    let dir = scratch("run-bad-input");
+    // A --bin-dir without the services: refused naming the binary, no run folder made.
+    let run_dir = dir.join("run");
+    let empty = dir.join("no-services");
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = octo(&[
+        "run",
+        "-s",
+        scenario("fault-free").to_str().unwrap(),
+        "--bin-dir",
+        empty.to_str().unwrap(),
+        "--out",
+        run_dir.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("not found") && stderr.contains("--bin-dir"),
+        "{stderr}"
+    );
+    assert!(!run_dir.exists(), "a run folder was made: {stderr}");
+    // An --out that holds another run's files: refused, the files untouched.
+    std::fs::create_dir_all(&run_dir).unwrap();
+    std::fs::write(run_dir.join("summary.json"), "earlier").unwrap();
+    let out = octo(&[
+        "run",
+        "-s",
+        scenario("fault-free").to_str().unwrap(),
+        "--out",
+        run_dir.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("already exists") && stderr.contains("--force"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(run_dir.join("summary.json")).unwrap(),
+        "earlier"
+    );
+}
+
+/// Proves that log lines off a terminal carry no colour codes, the services' as well as
+/// `octo`'s own: a 1 s lockstep hover with `RUST_LOG=info` and stderr on a pipe.
+#[test]
+fn logs_off_a_terminal_have_no_colour_codes() {
+    let _serial = one_run_at_a_time();
+    let dir = scratch("no-colour");
+    let f = octo_tests::hover_scenario(&dir, "hover", 1.0, "");
+    let out = Command::new(bin("octo"))
+        .args(["run", "-s", f.to_str().unwrap(), "--log", "none", "--out"])
+        .arg(dir.join("run"))
+        .env("RUST_LOG", "info")
+        .env_remove("NO_COLOR")
+        .output()
+        .expect("octo run can be started");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("running multi-process") && stderr.contains("service=\"octo-plant\""),
+        "octo's and the plant's lines are there: {stderr}"
+    );
+    assert!(
+        !stderr.contains('\u{1b}'),
+        "colour codes on a pipe: {stderr}"
+    );
 }
 
 /// Runs `launch/run.sh` with `args` (after the binaries are built) and parses its JSON.

@@ -2,8 +2,9 @@
 
 use octo_tests::{octo, octo_json, scenario, scratch};
 
-/// Proves that `--json` prints exactly the summary, with the stable field names of the
-/// interface, and that the run folder holds the same summary and a time series.
+/// Proves that `--json` prints the summary, with the stable field names of the interface, and
+/// the run folder's path (`run_folder`), and that the run folder holds the same summary and a
+/// time series.
 #[test]
 fn sim_json_prints_the_summary_and_writes_the_run_folder() {
     let dir = scratch("sim-json");
@@ -61,6 +62,12 @@ fn sim_json_prints_the_summary_and_writes_the_run_folder() {
     for key in ["thrust_n_s", "roll_n_m_s", "pitch_n_m_s", "yaw_n_m_s"] {
         assert!(s["effort"][key].as_f64().unwrap() > 0.0);
     }
+    // stdout names the run folder; summary.json is the same summary without it.
+    let mut s = s;
+    assert_eq!(
+        s.as_object_mut().unwrap().remove("run_folder"),
+        Some(serde_json::Value::String(out.display().to_string()))
+    );
     let stored: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(stored, s);
@@ -236,4 +243,207 @@ fn the_progress_line_is_drawn_on_a_terminal_only() {
     };
     assert_eq!(digest(&pipe), digest(&tty), "the line changed the flight");
     assert_eq!(digest(&pipe), digest(&quiet));
+}
+
+/// Proves that an `--out` folder holding files is refused (exit 2, nothing flown, the files
+/// untouched), and that `--force` replaces the earlier run's files and keeps the user's own.
+#[test]
+fn an_out_folder_with_files_is_refused_unless_forced() {
+    let dir = scratch("out-exists");
+    let out = dir.join("run");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("summary.json"), "earlier").unwrap();
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let scenario = scenario("fault-free");
+    let (scenario, out_arg) = (scenario.to_str().unwrap(), out.to_str().unwrap());
+    let args = |force: bool| {
+        let mut a = vec![
+            "sim",
+            "-s",
+            scenario,
+            "--duration-s",
+            "2",
+            "--log",
+            "none",
+            "--out",
+            out_arg,
+        ];
+        if force {
+            a.push("--force");
+        }
+        a
+    };
+    let refused = octo(&args(false));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--out")
+            && stderr.contains("already exists")
+            && stderr.contains("notes.txt, summary.json"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("summary.json")).unwrap(),
+        "earlier"
+    );
+    let forced = octo(&args(true));
+    assert!(
+        forced.status.success(),
+        "{}",
+        String::from_utf8_lossy(&forced.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["steps"], 2000);
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine"
+    );
+}
+
+/// Proves that a negative number given to a flag reaches the check that names the field
+/// (exit 2, nothing written) instead of a parse error about an unexpected argument.
+#[test]
+fn negative_numbers_are_refused_naming_the_field() {
+    let dir = scratch("negative");
+    let fault_free = scenario("fault-free");
+    let fault_free = fault_free.to_str().unwrap();
+    let out = dir.join("run");
+    let out = out.to_str().unwrap();
+    for (args, expected) in [
+        (
+            vec!["sim", "-s", fault_free, "--duration-s", "-5", "--out", out],
+            "duration_s",
+        ),
+        (
+            vec!["run", "-s", fault_free, "--duration-s", "-5", "--out", out],
+            "duration_s",
+        ),
+        (
+            vec!["compare", "--duration-s", "-5", "--out", out],
+            "duration_s",
+        ),
+        (
+            vec![
+                "campaign",
+                "--scenario",
+                fault_free,
+                "--method",
+                "sta",
+                "--flights",
+                "1",
+                "--duration-s",
+                "-5",
+                "--out",
+                out,
+            ],
+            "duration_s",
+        ),
+        (vec!["inject", "--motor", "2", "--loss", "-1"], "0..=1"),
+        (
+            vec!["inject", "--motor", "2", "--loss", "1", "--at-s", "-2"],
+            "--at-s must be >= 0",
+        ),
+        (
+            vec!["calibrate-fdd", "--factor", "-1", "--out", out],
+            "--factor",
+        ),
+    ] {
+        let o = octo(&args);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(expected) && !stderr.contains("unexpected argument"),
+            "{args:?}: `{expected}` not in: {stderr}"
+        );
+        assert!(!dir.join("run").exists(), "{args:?} wrote {out}");
+    }
+}
+
+/// Proves the shipped files are found from a working directory outside the repository: the
+/// stored allocation table is checked and the paper's scenarios load (`octo compare` then
+/// refuses only the bad duration).
+#[test]
+fn shipped_files_are_found_from_another_working_directory() {
+    let elsewhere = scratch("elsewhere");
+    let run = |args: &[&str]| {
+        std::process::Command::new(octo_tests::bin("octo"))
+            .args(args)
+            .current_dir(&elsewhere)
+            .output()
+            .expect("octo can be started")
+    };
+    let check = run(&["alloc-table", "--check"]);
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    assert!(String::from_utf8_lossy(&check.stdout).contains("is current"));
+    let compare = run(&["compare", "--duration-s", "0"]);
+    let stderr = String::from_utf8_lossy(&compare.stderr);
+    assert_eq!(compare.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("duration_s") && !stderr.contains("cannot read"),
+        "{stderr}"
+    );
+    assert!(!elsewhere.join("runs").exists(), "nothing was written");
+}
+
+/// Proves `octo calibrate-fdd` leaves the shipped files alone unless told: with no output
+/// flag it writes the thresholds and the report into a fresh folder under runs/ of the working
+/// directory (here outside the repository, whose scenarios it still finds); an `--out` that
+/// holds files is refused before anything is flown; `--out` with `--write-shipped` conflict.
+/// One calibration world and one held-out world, `hybrid` only, one ROC factor.
+#[test]
+fn calibration_writes_its_own_folder_unless_asked_to_replace_the_shipped_files() {
+    let root = octo_tests::workspace_root();
+    let shipped = [
+        root.join("services/fdd/calibration.toml"),
+        root.join("docs/fdd-calibration.md"),
+    ];
+    let before: Vec<Vec<u8>> = shipped.iter().map(|p| std::fs::read(p).unwrap()).collect();
+    let elsewhere = scratch("calibrate-elsewhere");
+    let run = |args: &[&str]| {
+        std::process::Command::new(octo_tests::bin("octo"))
+            .arg("calibrate-fdd")
+            .args(args)
+            .current_dir(&elsewhere)
+            .output()
+            .expect("octo can be started")
+    };
+    let small = [
+        "--flights",
+        "1",
+        "--holdout-flights",
+        "1",
+        "--method",
+        "hybrid",
+        "--roc",
+        "1.5",
+    ];
+    let out = run(&small);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let folders: Vec<_> = std::fs::read_dir(elsewhere.join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(folders.len(), 1, "{folders:?}");
+    let toml = std::fs::read_to_string(folders[0].join("calibration.toml")).unwrap();
+    assert!(toml.contains("threshold_rad"), "{toml}");
+    assert!(folders[0].join("fdd-calibration.md").is_file());
+    let after: Vec<Vec<u8>> = shipped.iter().map(|p| std::fs::read(p).unwrap()).collect();
+    assert_eq!(before, after, "the shipped files were not touched");
+    // The same folder again: refused, nothing flown.
+    let again = run(&[&small[..], &["--out", folders[0].to_str().unwrap()]].concat());
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(again.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("not empty"), "{stderr}");
+    let both = run(&["--out", "x", "--write-shipped"]);
+    assert_eq!(both.status.code(), Some(2));
+    assert!(!elsewhere.join("x").exists());
 }

@@ -20,6 +20,8 @@
 //!   text and JSON (`text`), the TUI (`tui`, ratatui) and the attach loops (`attach`).
 //! - [`flight_log`]: `flight.mcap` of in-process runs (through `octo-flightlog`).
 //! - [`replay`]: `octo replay`: a stage fed its logged inputs, its outputs compared bit for bit.
+//! - [`paths`]: where the shipped scenarios and data files are found from any working
+//!   directory.
 //! - [`output`]: run folders (through `shared_types::run_folder::RunFolder`), the readable
 //!   summary, the difference of two trajectories.
 //!
@@ -41,6 +43,7 @@ pub mod figures;
 pub mod flight_log;
 pub mod monitor;
 pub mod output;
+pub mod paths;
 pub mod progress;
 pub mod replay;
 pub mod sim;

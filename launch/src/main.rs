@@ -9,6 +9,7 @@ fn main() {
             EnvFilter::try_from_default_env().unwrap_or_else(|_| EnvFilter::new("warn")),
         )
         .with_writer(std::io::stderr)
+        .with_ansi(octo_runtime::logging::stderr_colour())
         .init();
     let cli = octo::cli::Cli::parse();
     std::process::exit(octo::cli::run(cli));

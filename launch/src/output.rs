@@ -34,6 +34,21 @@ pub fn write_run_folder(
     Ok(())
 }
 
+/// What `--json` prints: the summary with one more field, `run_folder` (the folder it was
+/// written to, as given), first. `summary.json` itself has no such field (a folder can move).
+pub fn summary_json(summary: &Summary, run_folder: &Path) -> serde_json::Result<String> {
+    #[derive(serde::Serialize)]
+    struct WithFolder<'a> {
+        run_folder: String,
+        #[serde(flatten)]
+        summary: &'a Summary,
+    }
+    serde_json::to_string_pretty(&WithFolder {
+        run_folder: run_folder.display().to_string(),
+        summary,
+    })
+}
+
 fn opt_s(v: Option<f64>) -> String {
     v.map_or_else(|| "never".to_string(), |s| format!("{s:.3} s"))
 }

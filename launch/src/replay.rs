@@ -80,6 +80,9 @@ pub struct ReplayReport {
     pub unlogged_frames: Vec<u64>,
     /// How many.
     pub unlogged_count: usize,
+    /// Whether this stage replays exactly from a log of this mode ([`replays_exactly`]):
+    /// when false, differences are expected and are not a fault of the stage.
+    pub exact: bool,
     /// FDD only: its decisions in the log and in the replay.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub decisions: Option<(Vec<Decision>, Vec<Decision>)>,
@@ -463,8 +466,18 @@ pub fn replay(
         first_difference: tally.first,
         unlogged_count: tally.unlogged.len(),
         unlogged_frames: tally.unlogged.iter().take(10).copied().collect(),
+        exact: replays_exactly(&log.info.mode, stage),
         decisions: fdd_decisions,
     })
+}
+
+/// Whether `stage` replays bit for bit from a log written in `mode`: always in-process and in
+/// lockstep; in real time only the plant. There the other stages take the newest input and
+/// skip others, and the log holds only the newest sample the plant had received at each frame:
+/// the controller and the FDD answered states the log does not show, and the allocator may
+/// have paired a frame's virtual input with an earlier estimate than the one logged.
+pub fn replays_exactly(mode: &str, stage: Stage) -> bool {
+    mode != "realtime" || stage == Stage::Plant
 }
 
 /// The frames of a log that carry every input and output of `stage`.
@@ -484,6 +497,19 @@ pub fn frames_with(log: &FlightLog, stage: Stage) -> usize {
 
 #[cfg(test)]
 mod tests {
+    /// Proves the rule of docs/flightlog.md, "Where replay is exact".
+    #[test]
+    fn of_a_real_time_log_only_the_plant_is_exact() {
+        use super::replays_exactly;
+        use shared_types::messages::Stage;
+        for stage in Stage::ALL {
+            assert!(replays_exactly("lockstep", stage), "{stage}");
+            assert!(replays_exactly("in-process", stage), "{stage}");
+            let exact = replays_exactly("realtime", stage);
+            assert_eq!(exact, stage == Stage::Plant, "{stage}");
+        }
+    }
+
     use super::*;
 
     /// Proves a difference is reported at the first differing element, NaN compared by bits.

@@ -13,7 +13,11 @@
 //!   deadline-misses.csv   frame,stage of every deadline miss (real-time runs)
 //!   figure.svg            the run's figure (`octo compare`, `octo sim` with figures)
 //!   logs/<binary>.jsonl   each process's structured log
+//!   fired/<stage>-<n>     markers of the faults a stage injected (multi-process runs)
 //! ```
+//!
+//! A run never writes into a folder that holds files already unless told to replace them
+//! ([`RunFolder::prepare_new`]): two runs' files are never mixed.
 //!
 //! Writing never fails silently: every error names the file and keeps its source.
 
@@ -44,6 +48,14 @@ pub enum RunFolderError {
         #[source]
         source: serde_json::Error,
     },
+    /// The folder already holds files and replacing them was not asked for (`--force`).
+    #[error(
+        "{path} already exists and is not empty (it holds {held}); nothing is overwritten: give a new or empty folder, or --force to replace the run's files in it"
+    )]
+    Occupied { path: PathBuf, held: String },
+    /// The path exists and is not a folder.
+    #[error("{path} exists and is not a folder")]
+    NotAFolder { path: PathBuf },
     /// Writing the time series failed.
     #[error("cannot write {path}")]
     Timeseries {
@@ -102,6 +114,22 @@ impl RunFolder {
     pub const FIGURE: &'static str = "figure.svg";
     /// The folder of the processes' logs.
     pub const LOGS: &'static str = "logs";
+    /// The folder of the fired-fault markers.
+    pub const FIRED: &'static str = "fired";
+    /// Every file and folder a run writes: what [`RunFolder::prepare_new`] replaces.
+    pub const RUN_FILES: [&'static str; 11] = [
+        Self::RUN_SPEC,
+        Self::FLIGHT,
+        Self::PLANT_RECORD,
+        Self::SUMMARY,
+        Self::FAILURE,
+        Self::TIMESERIES,
+        Self::FLIGHT_LOG,
+        Self::DEADLINE_MISSES,
+        Self::FIGURE,
+        Self::LOGS,
+        Self::FIRED,
+    ];
 
     /// The run folder at `dir` (nothing is touched).
     pub fn at(dir: impl Into<PathBuf>) -> Self {
@@ -116,6 +144,67 @@ impl RunFolder {
             path: folder.dir.clone(),
             source,
         })?;
+        Ok(folder)
+    }
+
+    /// Checks that `dir` can take a new run before anything is flown: absent or empty is
+    /// fine; a folder that holds files is refused ([`RunFolderError::Occupied`], naming up to
+    /// five of them) unless `replace`, which removes the files and folders of
+    /// [`RunFolder::RUN_FILES`] from it and leaves anything else (a user's own notes) alone.
+    /// Nothing is created.
+    pub fn prepare_new(dir: impl Into<PathBuf>, replace: bool) -> Result<Self, RunFolderError> {
+        let folder = Self::at(dir);
+        let io = |action, source| RunFolderError::Io {
+            action,
+            path: folder.dir.clone(),
+            source,
+        };
+        let mut names: Vec<String> = match std::fs::read_dir(&folder.dir) {
+            Ok(entries) => entries
+                .filter_map(Result::ok)
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect(),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(folder),
+            Err(_) if folder.dir.exists() && !folder.dir.is_dir() => {
+                return Err(RunFolderError::NotAFolder {
+                    path: folder.dir.clone(),
+                });
+            }
+            Err(e) => return Err(io("read the run folder", e)),
+        };
+        if names.is_empty() {
+            return Ok(folder);
+        }
+        if !replace {
+            names.sort();
+            let more = names.len().saturating_sub(5);
+            let mut held = names.iter().take(5).cloned().collect::<Vec<_>>().join(", ");
+            if more > 0 {
+                held.push_str(&format!(" and {more} more"));
+            }
+            return Err(RunFolderError::Occupied {
+                path: folder.dir.clone(),
+                held,
+            });
+        }
+        for name in Self::RUN_FILES {
+            let path = folder.file(name);
+            let removed = if path.is_dir() {
+                std::fs::remove_dir_all(&path)
+            } else {
+                std::fs::remove_file(&path)
+            };
+            match removed {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                    return Err(RunFolderError::Io {
+                        action: "remove the earlier run's",
+                        path,
+                        source: e,
+                    });
+                }
+                _ => {}
+            }
+        }
         Ok(folder)
     }
 
@@ -276,6 +365,48 @@ mod tests {
             Err(RunFolderError::Io { .. })
         ));
         let _ = std::fs::remove_file(&dir);
+    }
+
+    /// Proves that an absent or empty folder is taken, a folder with files is refused naming
+    /// them (and left as it was), and `replace` removes only the run's own files.
+    #[test]
+    fn a_folder_with_files_is_refused_unless_replaced_and_then_only_run_files_go() {
+        let dir = scratch("prepare-new");
+        assert!(RunFolder::prepare_new(&dir, false).is_ok(), "absent");
+        assert!(!dir.exists(), "nothing is created");
+        std::fs::create_dir_all(dir.join(RunFolder::LOGS)).unwrap();
+        std::fs::remove_dir(dir.join(RunFolder::LOGS)).unwrap();
+        assert!(RunFolder::prepare_new(&dir, false).is_ok(), "empty");
+        std::fs::write(dir.join(RunFolder::SUMMARY), "{}").unwrap();
+        std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+        std::fs::create_dir_all(dir.join(RunFolder::FIRED)).unwrap();
+        std::fs::write(dir.join(RunFolder::FIRED).join("plant-0"), "").unwrap();
+        let err = RunFolder::prepare_new(&dir, false).unwrap_err();
+        let text = err.to_string();
+        assert!(matches!(err, RunFolderError::Occupied { .. }), "{text}");
+        assert!(
+            text.contains("fired, notes.txt, summary.json") && text.contains("--force"),
+            "{text}"
+        );
+        assert!(
+            dir.join(RunFolder::SUMMARY).exists(),
+            "a refusal loses nothing"
+        );
+        RunFolder::prepare_new(&dir, true).unwrap();
+        assert!(!dir.join(RunFolder::SUMMARY).exists());
+        assert!(!dir.join(RunFolder::FIRED).exists());
+        assert_eq!(
+            std::fs::read_to_string(dir.join("notes.txt")).unwrap(),
+            "mine"
+        );
+        let file = scratch("prepare-new-file");
+        std::fs::write(&file, "x").unwrap();
+        assert!(matches!(
+            RunFolder::prepare_new(&file, true),
+            Err(RunFolderError::NotAFolder { .. })
+        ));
+        let _ = std::fs::remove_dir_all(&dir);
+        let _ = std::fs::remove_file(&file);
     }
 }
 

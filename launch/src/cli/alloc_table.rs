@@ -7,13 +7,10 @@ use super::{CliError, OrCli};
 /// Arguments of `octo alloc-table`.
 #[derive(Debug, clap::Args)]
 pub struct AllocTableArgs {
-    /// File to write.
-    #[arg(
-        long,
-        value_name = "FILE",
-        default_value = "services/allocator/data/allocation-table.json"
-    )]
-    pub out: PathBuf,
+    /// File to write (default: the repository's
+    /// services/allocator/data/allocation-table.json).
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
     /// Do not write: exit 1 if the file differs from a fresh build.
     #[arg(long)]
     pub check: bool,
@@ -27,10 +24,13 @@ pub fn run_alloc_table(args: AllocTableArgs) -> Result<(), CliError> {
     );
     let text = table.to_file_text();
     let controllable = table.entries.iter().filter(|e| e.controllable).count();
-    let path = args.out.display();
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| crate::paths::shipped("services/allocator/data/allocation-table.json"));
+    let path = out.display();
     if args.check {
-        let stored =
-            std::fs::read_to_string(&args.out).or_bad_input(format!("cannot read {path}"))?;
+        let stored = std::fs::read_to_string(&out).or_bad_input(format!("cannot read {path}"))?;
         if stored != text {
             return Err(CliError::failure(format!(
                 "{path} differs from a fresh build; run `octo alloc-table`"
@@ -39,7 +39,7 @@ pub fn run_alloc_table(args: AllocTableArgs) -> Result<(), CliError> {
         println!("{path} is current ({controllable} of 256 subsets controllable)");
         return Ok(());
     }
-    std::fs::write(&args.out, text).or_failure(format!("cannot write {path}"))?;
+    std::fs::write(&out, text).or_failure(format!("cannot write {path}"))?;
     println!("wrote {path} ({controllable} of 256 subsets controllable)");
     Ok(())
 }

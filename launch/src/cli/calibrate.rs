@@ -1,5 +1,6 @@
 //! `octo calibrate-fdd`: chooses the FDD thresholds on calibration flights, judges them on
-//! held-out ones, writes `services/fdd/calibration.toml` and `docs/fdd-calibration.md`
+//! held-out ones, writes the thresholds and the report into a folder of its own — or, with
+//! `--write-shipped`, over `services/fdd/calibration.toml` and `docs/fdd-calibration.md`
 //! (the procedure: [`crate::calibrate`]).
 
 use std::path::PathBuf;
@@ -14,11 +15,13 @@ use super::{CliError, OrCli};
 #[derive(Debug, clap::Args)]
 pub struct CalibrateArgs {
     /// Fault-free scenarios the thresholds are chosen on (and false alarms counted on, in
-    /// held-out worlds).
-    #[arg(long, value_name = "FILE", num_args = 1.., default_values = ["launch/campaigns/realistic-fault-free.toml", "launch/campaigns/realistic-motor-noise.toml"])]
+    /// held-out worlds). Default: the repository's launch/campaigns/realistic-fault-free.toml
+    /// and launch/campaigns/realistic-motor-noise.toml.
+    #[arg(long, value_name = "FILE", num_args = 1..)]
     pub quiet: Vec<PathBuf>,
     /// Scenarios with a drawn single loss: the held-out detection delay and isolation rate.
-    #[arg(long, value_name = "FILE", num_args = 1.., default_values = ["launch/campaigns/calibration-single-loss.toml"])]
+    /// Default: the repository's launch/campaigns/calibration-single-loss.toml.
+    #[arg(long, value_name = "FILE", num_args = 1..)]
     pub faulty: Vec<PathBuf>,
     /// FDD methods flown (default: every method with an FDD).
     #[arg(long, value_enum, value_name = "M", num_args = 1..)]
@@ -36,27 +39,40 @@ pub struct CalibrateArgs {
     #[arg(long, value_name = "S", default_value_t = 1002)]
     pub holdout_seed: u64,
     /// Margin: thresholds = factor × the largest persistent residual peak of the calibration.
-    #[arg(long, value_name = "F", default_value_t = 1.5)]
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 1.5,
+        allow_negative_numbers = true
+    )]
     pub factor: f64,
     /// Factors of the ROC on the held-out flights.
-    #[arg(long, value_name = "F", num_args = 1.., default_values_t = [0.75, 1.0, 1.25, 1.5, 2.0, 3.0])]
+    #[arg(long, value_name = "F", num_args = 1.., default_values_t = [0.75, 1.0, 1.25, 1.5, 2.0, 3.0], allow_negative_numbers = true)]
     pub roc: Vec<f64>,
     /// Consecutive frames above threshold that make a detection.
     #[arg(long, value_name = "N", default_value_t = 10)]
     pub persistence_frames: u32,
-    /// The calibration file to write.
-    #[arg(
-        long,
-        value_name = "FILE",
-        default_value = "services/fdd/calibration.toml"
-    )]
-    pub out: PathBuf,
-    /// The Markdown report to write.
-    #[arg(long, value_name = "FILE", default_value = "docs/fdd-calibration.md")]
-    pub report: PathBuf,
+    /// Folder to write the calibration into: calibration.toml (the thresholds) and
+    /// fdd-calibration.md (the report). Default: runs/calibrate-fdd-<UTC time>/. Refused if it
+    /// holds files (exit 2, nothing flown).
+    #[arg(long, value_name = "DIR", conflicts_with = "write_shipped")]
+    pub out: Option<PathBuf>,
+    /// Replace the shipped files instead: services/fdd/calibration.toml (compiled into the
+    /// FDD: rebuild to use it) and docs/fdd-calibration.md of the repository (the working
+    /// directory's, or the one the executable was built in).
+    #[arg(long)]
+    pub write_shipped: bool,
 }
 
-fn load(paths: &[PathBuf]) -> Result<Vec<(String, Scenario)>, CliError> {
+/// The scenarios of `paths`, or of the shipped `defaults` when none was given.
+fn load(paths: &[PathBuf], defaults: &[&str]) -> Result<Vec<(String, Scenario)>, CliError> {
+    let shipped: Vec<PathBuf>;
+    let paths = if paths.is_empty() {
+        shipped = defaults.iter().map(crate::paths::shipped).collect();
+        &shipped
+    } else {
+        paths
+    };
     paths
         .iter()
         .map(|p| {
@@ -89,18 +105,33 @@ pub fn run_calibrate(args: CalibrateArgs) -> Result<(), CliError> {
             "--flights, --holdout-flights and --persistence-frames must be at least 1",
         ));
     }
+    let (toml_path, report_path) = targets(&args)?;
     let command = format!(
-        "octo calibrate-fdd --flights {} --holdout-flights {} --seed {} --holdout-seed {} --factor {} --persistence-frames {}",
+        "octo calibrate-fdd --flights {} --holdout-flights {} --seed {} --holdout-seed {} --factor {} --persistence-frames {}{}",
         args.flights,
         args.holdout_flights,
         args.seed,
         args.holdout_seed,
         args.factor,
-        args.persistence_frames
+        args.persistence_frames,
+        if args.write_shipped {
+            " --write-shipped"
+        } else {
+            ""
+        }
     );
     let plan = CalibrationPlan {
-        quiet: load(&args.quiet)?,
-        faulty: load(&args.faulty)?,
+        quiet: load(
+            &args.quiet,
+            &[
+                "launch/campaigns/realistic-fault-free.toml",
+                "launch/campaigns/realistic-motor-noise.toml",
+            ],
+        )?,
+        faulty: load(
+            &args.faulty,
+            &["launch/campaigns/calibration-single-loss.toml"],
+        )?,
         methods: if args.method.is_empty() {
             Method::ALL.into_iter().filter(|m| m.has_fdd()).collect()
         } else {
@@ -116,12 +147,43 @@ pub fn run_calibrate(args: CalibrateArgs) -> Result<(), CliError> {
         command,
     };
     let c = calibrate::calibrate(&plan).or_failure("calibration")?;
-    calibrate::write(&c, &args.out, &args.report).or_failure("")?;
+    calibrate::write(&c, &toml_path, &report_path).or_failure("")?;
     print!("{}", calibrate::report(&c));
     println!(
         "\nwritten: {} and {}",
-        args.out.display(),
-        args.report.display()
+        toml_path.display(),
+        report_path.display()
     );
     Ok(())
+}
+
+/// Where the two files go, checked before anything is flown: the shipped paths with
+/// `--write-shipped` (which must exist: the working directory is the repository), else
+/// `--out` or a fresh folder under runs/, which must be absent or empty.
+fn targets(args: &CalibrateArgs) -> Result<(PathBuf, PathBuf), CliError> {
+    if args.write_shipped {
+        let (toml_path, report_path) = calibrate::default_paths();
+        let (toml_path, report_path) = (
+            crate::paths::shipped(toml_path),
+            crate::paths::shipped(report_path),
+        );
+        if !toml_path.is_file() {
+            return Err(CliError::bad_input(format!(
+                "--write-shipped: {} not found (no repository here or beside the executable)",
+                toml_path.display()
+            )));
+        }
+        return Ok((toml_path, report_path));
+    }
+    let dir = args.out.clone().unwrap_or_else(|| {
+        let stamp = jiff::Timestamp::now()
+            .strftime("%Y%m%dT%H%M%SZ")
+            .to_string();
+        PathBuf::from("runs").join(format!("calibrate-fdd-{stamp}"))
+    });
+    crate::campaign::folder::check_out(&dir).map_err(CliError::bad_input)?;
+    Ok((
+        dir.join(calibrate::TOML_NAME),
+        dir.join(calibrate::REPORT_NAME),
+    ))
 }

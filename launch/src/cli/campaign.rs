@@ -81,7 +81,7 @@ pub struct FlyArgs {
     #[arg(long, value_name = "K/N", value_parser = parse_shard)]
     pub shard: Option<Shard>,
     /// Override every scenario's duration, s (faults after it are dropped).
-    #[arg(long, value_name = "D")]
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
     pub duration_s: Option<f64>,
     /// Also write each flight's time series, as flights/SCENARIO-METHOD-K/timeseries.csv (K:
     /// the flight index).

@@ -24,9 +24,10 @@ pub struct CompareArgs {
     /// Folder for the comparison and the run folders (default: runs/compare-all-<UTC time>/).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Folder holding fault-free.toml, partial-loss.toml, total-loss.toml, motor-noise.toml.
-    #[arg(long, value_name = "DIR", default_value = "launch/scenarios")]
-    pub scenarios: PathBuf,
+    /// Folder holding fault-free.toml, partial-loss.toml, total-loss.toml, motor-noise.toml
+    /// (default: the repository's launch/scenarios).
+    #[arg(long, value_name = "DIR")]
+    pub scenarios: Option<PathBuf>,
     /// Also replace the README's generated headline block (between its `octo compare
     /// headline` markers): the total-loss rows of the every-method table and the isolation
     /// campaign. E.g. README.md.
@@ -38,7 +39,12 @@ pub struct CompareArgs {
     #[arg(long, value_name = "FILE")]
     pub results: Option<PathBuf>,
     /// Override every scenario's duration, s (faults after it are dropped).
-    #[arg(long, value_name = "S", conflicts_with = "campaign")]
+    #[arg(
+        long,
+        value_name = "S",
+        conflicts_with = "campaign",
+        allow_negative_numbers = true
+    )]
     pub duration_s: Option<f64>,
     /// Fly nothing: compare from these finished campaign folders (written by `octo campaign`
     /// or `octo campaign merge`), e.g. docs/campaign (realistic) and an ideal-profile campaign
@@ -63,7 +69,13 @@ pub fn run_compare(args: CompareArgs) -> Result<(), CliError> {
     if !args.campaign.is_empty() {
         return run_compare_campaigns(&args);
     }
-    let mut scenarios = compare::load_paper_scenarios(&args.scenarios).or_bad_input("")?;
+    let mut scenarios = compare::load_paper_scenarios(
+        &args
+            .scenarios
+            .clone()
+            .unwrap_or_else(|| crate::paths::shipped("launch/scenarios")),
+    )
+    .or_bad_input("")?;
     if let Some(d) = args.duration_s {
         scenarios = scenarios
             .into_iter()

@@ -43,9 +43,11 @@ pub use sim::SimArgs;
 
 /// octoftc: fault-tolerant flight control for a coaxial octorotor.
 ///
-/// Runs the seed paper's scenarios (fault-free, partial-loss, total-loss, motor-noise; see
-/// launch/scenarios/) with the passive super-twisting controller or the PID baseline, and
-/// writes a run folder with summary.json and timeseries.csv.
+/// Flies scenarios (the seed paper's four in launch/scenarios/, Monte Carlo campaigns in
+/// launch/campaigns/) with one of five methods — pid, sta (passive super-twisting),
+/// aftc-online and aftc-offline (FDD and reallocation), hybrid — in-process (`sim`) or as
+/// separate processes over shared memory (`run`), and writes a run folder: summary.json,
+/// timeseries.csv and the flight log flight.mcap. docs/cli.md is the reference.
 #[derive(Debug, Parser)]
 #[command(name = "octo", version, propagate_version = true)]
 pub struct Cli {
@@ -59,7 +61,8 @@ pub enum Command {
     /// Run a scenario in-process (one process, as fast as possible: the reference result).
     Sim(SimArgs),
     /// Choose the FDD thresholds on calibration flights of the realistic world and judge them
-    /// on held-out worlds (a ROC over the threshold factor); writes
+    /// on held-out worlds (a ROC over the threshold factor); writes calibration.toml and
+    /// fdd-calibration.md into a folder under runs/, or with --write-shipped over
     /// services/fdd/calibration.toml (compiled into the FDD) and docs/fdd-calibration.md.
     CalibrateFdd(CalibrateArgs),
     /// Run a scenario multi-process: plant, controller, FDD and allocator as separate
@@ -92,7 +95,9 @@ pub enum Command {
     ///
     /// Exit codes: 0 no difference (or the --with-params report made), 1 differences (the
     /// first differing frame and field are printed), 2 bad input (a truncated or foreign file,
-    /// a log of another build or message version).
+    /// a log of another build or message version). Of a real-time log only the plant replays
+    /// exactly (the other stages skip inputs the log does not show): their differences are
+    /// noted and exit 0, unless --strict.
     Replay(ReplayArgs),
     /// Remove what dead runs left behind: the namespaces (folder under the namespace root and
     /// /dev/shm segments) of runs whose supervisor died without removing them.
@@ -126,11 +131,17 @@ pub struct ScenarioArgs {
     /// Print only the summary JSON on stdout (logs stay on stderr).
     #[arg(long)]
     pub json: bool,
-    /// Run folder to write (default: runs/<scenario>-<method>-<UTC time>/).
+    /// Run folder to write (default: runs/<scenario>-<method>-<UTC time>/). A folder that
+    /// holds files already is refused (exit 2, nothing flown) unless --force.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Write into an --out folder that holds files: the files of an earlier run there
+    /// (summary.json, timeseries.csv, flight.mcap, logs/, …) are removed first, anything
+    /// else is left alone.
+    #[arg(long)]
+    pub force: bool,
     /// Override the scenario's duration, s (faults after it are dropped).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub duration_s: Option<f64>,
     /// What the run folder gets: `full` adds flight.mcap (every frame of every stream, for
     /// Foxglove, PlotJuggler and `octo replay`) to `summary` (summary.json and
@@ -157,11 +168,17 @@ impl ScenarioArgs {
         Ok(scenario)
     }
 
-    /// The run folder: `--out`, or `runs/<scenario>-<method>-<UTC time>/`.
-    pub fn run_dir(&self, scenario: &Scenario) -> PathBuf {
-        self.out.clone().unwrap_or_else(|| {
+    /// The run folder: `--out`, or `runs/<scenario>-<method>-<UTC time>/`, checked before
+    /// anything is flown: one that holds files is refused unless `--force`, which removes
+    /// the earlier run's files ([`RunFolder::prepare_new`]).
+    ///
+    /// [`RunFolder::prepare_new`]: shared_types::run_folder::RunFolder::prepare_new
+    pub fn run_dir(&self, scenario: &Scenario) -> Result<PathBuf, CliError> {
+        let dir = self.out.clone().unwrap_or_else(|| {
             crate::output::default_run_dir(&scenario.name, scenario.method.name())
-        })
+        });
+        shared_types::run_folder::RunFolder::prepare_new(&dir, self.force).or_bad_input("--out")?;
+        Ok(dir)
     }
 }
 

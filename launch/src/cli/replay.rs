@@ -55,10 +55,15 @@ pub struct ReplayArgs {
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Exit 1 on differences even where the replay is not exact by design (the controller, the
+    /// FDD or the allocator of a real-time log: they skip inputs the log does not show).
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// Replays the stage; exit 0 when its outputs equal the logged ones (or, with
-/// `--with-params`, when the report is made), 1 when they differ, 2 for bad input.
+/// `--with-params`, when the report is made, or the stage does not replay exactly from this
+/// log and `--strict` is not given: a note says so), 1 when they differ, 2 for bad input.
 pub fn run_replay(args: ReplayArgs) -> Result<(), CliError> {
     let overrides = match &args.with_params {
         None => Overrides(None),
@@ -87,10 +92,17 @@ pub fn run_replay(args: ReplayArgs) -> Result<(), CliError> {
     // A reader that went away (`octo replay … | head`) is no failure of the replay.
     let _ = writeln!(std::io::stdout().lock(), "{text}");
     if report.differing_frames > 0 && overrides.0.is_none() {
-        return Err(CliError::failure(format!(
+        let differs = format!(
             "the {} replayed differs from the log in {} of {} frames",
             report.stage, report.differing_frames, report.frames
-        )));
+        );
+        if report.exact || args.strict {
+            return Err(CliError::failure(differs));
+        }
+        eprintln!(
+            "note: {differs}, as expected: the {} of a real-time log does not replay exactly (in real time it takes the newest inputs and skips others, and the log holds only what the plant saw); --strict makes this exit 1",
+            report.stage
+        );
     }
     Ok(())
 }

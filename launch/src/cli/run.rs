@@ -32,7 +32,8 @@ pub struct RunArgs {
     /// priority (e.g. on a shared machine).
     #[arg(long, conflicts_with = "sched_fifo")]
     pub sched_other: bool,
-    /// Folder of the service binaries (default: next to this executable).
+    /// Folder of the service binaries (default: next to this executable). One that lacks a
+    /// service is refused (exit 2) before the run folder is made.
     #[arg(long, value_name = "DIR")]
     pub bin_dir: Option<PathBuf>,
 }
@@ -72,7 +73,7 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
     let mode = args.mode;
     let show_progress = progress::wanted(args.common.quiet);
     let request = RunRequest {
-        out_dir: args.common.run_dir(&scenario),
+        out_dir: args.common.run_dir(&scenario)?,
         scenario,
         mode,
         bin_dir: args.bin_dir,
@@ -99,8 +100,11 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
     let outcome = match result {
         Ok(outcome) => outcome,
         Err(e @ SupervisorError::Interrupted { .. }) => return Err(CliError::interrupted(e)),
-        // An unsafe namespace root: refused before anything was started or written.
-        Err(e @ SupervisorError::RunsRoot(_)) => return Err(e).or_bad_input(""),
+        // An unsafe namespace root or a missing service binary (a bad --bin-dir): refused
+        // before anything was started or written.
+        Err(e @ (SupervisorError::RunsRoot(_) | SupervisorError::MissingBinary { .. })) => {
+            return Err(e).or_bad_input("");
+        }
         Err(e) => return Err(e).or_failure(""),
     };
     if !outcome.leftovers.is_empty() {
@@ -118,7 +122,7 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
         eprintln!("scheduling: {}", sc.describe());
     }
     if args.common.json {
-        let json = serde_json::to_string_pretty(&outcome.summary)
+        let json = output::summary_json(&outcome.summary, &outcome.run_dir)
             .or_failure("cannot render the summary as JSON")?;
         println!("{json}");
     } else {

@@ -25,7 +25,7 @@ pub fn run_sim(args: SimArgs) -> Result<(), CliError> {
     let scenario = args.load_scenario()?;
     let method = scenario.method;
     tracing::info!(scenario = %scenario.name, %method, frames = scenario.frames(), "simulating in-process");
-    let dir = args.run_dir(&scenario);
+    let dir = args.run_dir(&scenario)?;
     let flight = Flight::of(&scenario);
     let mut progress = Progress::new(scenario.frames(), progress::wanted(args.quiet));
     let trajectory = Trajectory::new(scenario.trajectory);
@@ -72,7 +72,7 @@ pub fn run_sim(args: SimArgs) -> Result<(), CliError> {
     output::write_run_folder(&dir, &result.summary, &result.timeseries, args.log).or_failure("")?;
     tracing::info!(run_folder = %dir.display(), "wrote run folder");
     if args.json {
-        let json = serde_json::to_string_pretty(&result.summary)
+        let json = output::summary_json(&result.summary, &dir)
             .or_failure("cannot render the summary as JSON")?;
         println!("{json}");
     } else {

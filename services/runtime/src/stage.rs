@@ -34,7 +34,7 @@ pub const INJECTED_EXIT_CODE: i32 = 3;
 pub const JOIN_WAIT_NS: u64 = 500_000;
 
 /// The run folder's sub-folder of fired-fault markers (see [`Injections`]).
-pub const FIRED_DIR: &str = "fired";
+pub const FIRED_DIR: &str = shared_types::run_folder::RunFolder::FIRED;
 
 /// Removes the fired-fault markers an earlier run left in `run_dir` (a run folder used again):
 /// the supervisor calls it before it starts the services.

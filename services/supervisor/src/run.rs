@@ -69,13 +69,7 @@ pub fn run(
 ) -> Result<RunOutcome, SupervisorError> {
     let root = runs_root::prepare()?;
     clean_dead_runs(&root, false).log();
-    let out_dir = &request.out_dir;
-    let run_dir_error = |source| SupervisorError::RunDir {
-        path: out_dir.display().to_string(),
-        source,
-    };
-    std::fs::create_dir_all(out_dir).map_err(run_dir_error)?;
-    let out_dir = out_dir.canonicalize().map_err(run_dir_error)?;
+    // The binaries first: a missing one is refused before the run folder is made.
     let bin_dir = match &request.bin_dir {
         Some(d) => d.clone(),
         None => std::env::current_exe()
@@ -87,6 +81,13 @@ pub fn run(
         .iter()
         .map(|s| binary_path(&bin_dir, *s).map(|p| (*s, p)))
         .collect::<Result<_, _>>()?;
+    let out_dir = &request.out_dir;
+    let run_dir_error = |source| SupervisorError::RunDir {
+        path: out_dir.display().to_string(),
+        source,
+    };
+    std::fs::create_dir_all(out_dir).map_err(run_dir_error)?;
+    let out_dir = out_dir.canonicalize().map_err(run_dir_error)?;
 
     let (run_id, namespace) = Namespace::fresh(&root);
     let spec = RunSpec {
