@@ -660,7 +660,7 @@ fn launch_script(args: &[&str]) -> serde_json::Value {
 
 /// Proves the README's `launch/run.sh --method sta` works: a `--method`, `--scenario` or
 /// `--mode` of the user's replaces the script's default instead of being refused as repeated,
-/// and the other defaults stay.
+/// and the other defaults stay; and that the run folder it names holds the run's figure.
 #[test]
 fn the_launch_script_takes_the_users_method_scenario_and_mode() {
     let _serial = one_run_at_a_time();
@@ -679,6 +679,10 @@ fn the_launch_script_takes_the_users_method_scenario_and_mode() {
         (&s["method"], &s["scenario"], &s["timing"]["mode"]),
         (&"sta".into(), &"total-loss".into(), &"lockstep".into())
     );
+    // The run leaves a picture: the figure drawn from the plant's time series.
+    let folder = PathBuf::from(s["run_folder"].as_str().unwrap());
+    let svg = std::fs::read_to_string(folder.join("figure.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("total-loss — sta"));
     let fault_free = scenario("fault-free");
     let s = launch_script(&[
         "-s",

@@ -447,3 +447,68 @@ fn calibration_writes_its_own_folder_unless_asked_to_replace_the_shipped_files()
     assert_eq!(both.status.code(), Some(2));
     assert!(!elsewhere.join("x").exists());
 }
+
+/// Proves every `octo sim` leaves a picture: figure.svg in the run folder, named on the
+/// summary's last line; `octo plot` draws the same bytes again from the folder's files;
+/// `--figure none` and `--log none` draw none, and `octo plot` on a folder without a time
+/// series is bad input naming the file.
+#[test]
+fn a_run_leaves_its_figure_and_octo_plot_draws_it_again() {
+    let dir = scratch("figure");
+    let total_loss = scenario("total-loss");
+    let sim = |name: &str, extra: &[&str]| {
+        let out = dir.join(name);
+        let mut args = vec![
+            "sim",
+            "-s",
+            total_loss.to_str().unwrap(),
+            "-m",
+            "hybrid",
+            "--duration-s",
+            "60",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = octo(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (out, String::from_utf8_lossy(&o.stdout).into_owned())
+    };
+    let (a, text) = sim("a", &["--log", "summary"]);
+    let figure = a.join("figure.svg");
+    assert_eq!(
+        text.lines().last().unwrap(),
+        format!("run folder {} · figure {}", a.display(), figure.display())
+    );
+    let drawn = std::fs::read(&figure).unwrap();
+    assert!(drawn.starts_with(b"<svg"));
+    let svg = String::from_utf8_lossy(&drawn);
+    assert!(
+        svg.contains("total-loss — hybrid") && svg.contains("residual"),
+        "the FDD panel is there"
+    );
+    std::fs::remove_file(&figure).unwrap();
+    let plot = octo(&["plot", a.to_str().unwrap()]);
+    assert!(
+        plot.status.success(),
+        "{}",
+        String::from_utf8_lossy(&plot.stderr)
+    );
+    assert_eq!(
+        std::fs::read(&figure).unwrap(),
+        drawn,
+        "the same figure from the files"
+    );
+    let (b, text) = sim("b", &["--figure", "none"]);
+    assert!(!b.join("figure.svg").exists());
+    assert_eq!(
+        text.lines().last().unwrap(),
+        format!("run folder {}", b.display())
+    );
+    let (c, _) = sim("c", &["--log", "none"]);
+    assert!(!c.join("figure.svg").exists());
+    let plot = octo(&["plot", c.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&plot.stderr);
+    assert_eq!(plot.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("timeseries.csv"), "{stderr}");
+}

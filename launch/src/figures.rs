@@ -271,3 +271,62 @@ pub fn write_run_figure(
     root.present().map_err(err(path))?;
     Ok(())
 }
+
+/// Why a run folder's figure could not be drawn from the folder.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotRunError {
+    /// summary.json or timeseries.csv is missing or unreadable.
+    #[error("cannot read {path}")]
+    Read {
+        path: String,
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// The time series has no row (e.g. the run was made with `--log none`).
+    #[error("{path} holds no row to draw")]
+    Empty { path: String },
+    /// Drawing failed.
+    #[error(transparent)]
+    Draw(#[from] FigureError),
+}
+
+/// The title of a run's figure.
+pub fn run_title(scenario: &str, method: &str) -> String {
+    format!("{scenario} — {method}")
+}
+
+/// Draws `dir/figure.svg` from the run folder's own files (`summary.json` for the title and
+/// whether the method has an FDD, `timeseries.csv` for the curves): what `octo plot` does, and
+/// what `octo run` does after the run. Returns the figure's path.
+pub fn plot_run_folder(dir: &Path) -> Result<std::path::PathBuf, PlotRunError> {
+    use shared_types::run_folder::RunFolder;
+    let folder = RunFolder::at(dir);
+    let summary = folder.read_summary().map_err(|e| PlotRunError::Read {
+        path: folder.file(RunFolder::SUMMARY).display().to_string(),
+        source: Box::new(e),
+    })?;
+    let csv_path = folder.file(RunFolder::TIMESERIES);
+    let read = |source: Box<dyn std::error::Error + Send + Sync>| PlotRunError::Read {
+        path: csv_path.display().to_string(),
+        source,
+    };
+    let file = std::fs::File::open(&csv_path).map_err(|e| read(Box::new(e)))?;
+    let timeseries =
+        Timeseries::read_csv(std::io::BufReader::new(file)).map_err(|e| read(Box::new(e)))?;
+    if timeseries.rows.is_empty() {
+        return Err(PlotRunError::Empty {
+            path: csv_path.display().to_string(),
+        });
+    }
+    let has_fdd = shared_types::scenario::Method::ALL
+        .iter()
+        .any(|m| m.name() == summary.method && m.has_fdd());
+    let path = folder.file(RunFolder::FIGURE);
+    write_run_figure(
+        &path,
+        &run_title(&summary.scenario, &summary.method),
+        &timeseries,
+        has_fdd,
+    )?;
+    Ok(path)
+}

@@ -11,7 +11,7 @@
 //!                         and the incidents
 //!   timeseries.csv        the time series
 //!   deadline-misses.csv   frame,stage of every deadline miss (real-time runs)
-//!   figure.svg            the run's figure (`octo compare`, `octo sim` with figures)
+//!   figure.svg            the run's figure (`octo sim`, `octo run`, `octo compare`, `octo plot`)
 //!   logs/<binary>.jsonl   each process's structured log
 //!   fired/<stage>-<n>     markers of the faults a stage injected (multi-process runs)
 //! ```

@@ -5,7 +5,8 @@
 //! # Layout
 //! One module per subcommand, each holding its `Args` and its `run_*`:
 //! [`sim`], [`mod@run`], [`compare`], [`campaign`], [`monitor`], [`inject`], [`clean`],
-//! [`diff`], [`alloc_table`]; [`error`] holds [`CliError`].
+//! [`diff`], [`plot`], [`replay`], [`calibrate`], [`alloc_table`]; [`error`] holds
+//! [`CliError`].
 
 pub mod alloc_table;
 pub mod calibrate;
@@ -16,6 +17,7 @@ pub mod diff;
 pub mod error;
 pub mod inject;
 pub mod monitor;
+pub mod plot;
 pub mod replay;
 pub mod run;
 pub mod sim;
@@ -37,6 +39,7 @@ pub use diff::DiffArgs;
 pub use error::{CliError, OrCli};
 pub use inject::InjectArgs;
 pub use monitor::MonitorArgs;
+pub use plot::PlotArgs;
 pub use replay::ReplayArgs;
 pub use run::RunArgs;
 pub use sim::SimArgs;
@@ -114,6 +117,10 @@ pub enum Command {
     /// Compare the trajectories of two run folders: largest position difference over the
     /// frames both recorded (e.g. a real-time run against its lockstep twin).
     Diff(DiffArgs),
+    /// Draw a run folder's figure.svg (trajectory against the reference, errors, rotor speeds
+    /// and commands, FDD residuals, torques) from its summary.json and timeseries.csv: what
+    /// `octo sim` and `octo run` draw after a run, again.
+    Plot(PlotArgs),
     /// Regenerate the offline allocation table (all 256 failed-motor subsets) for the
     /// reference vehicle, or check that the stored one is current.
     AllocTable(AllocTableArgs),
@@ -148,13 +155,41 @@ pub struct ScenarioArgs {
     /// timeseries.csv); `none` writes summary.json only.
     #[arg(long, value_enum, default_value = "full")]
     pub log: LogLevel,
+    /// `svg` draws figure.svg into the run folder after the run (trajectory against the
+    /// reference, errors, rotor speeds, FDD residuals, torques; from the time series, so not
+    /// with `--log none`); `none` skips it. `octo plot RUN_DIR` draws it again.
+    #[arg(long, value_enum, default_value = "svg")]
+    pub figure: FigureKind,
     /// No live progress line on stderr (it is drawn only when stderr is a terminal: time
     /// flown, frames/s, tracking error, motors declared, misses, restarts).
     #[arg(long)]
     pub quiet: bool,
 }
 
+/// Whether a run draws its figure (`--figure`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FigureKind {
+    /// figure.svg in the run folder.
+    Svg,
+    /// No figure.
+    None,
+}
+
 impl ScenarioArgs {
+    /// True when the run draws figure.svg: asked for, and the time series it is drawn from
+    /// is written.
+    pub fn draws_figure(&self) -> bool {
+        self.figure == FigureKind::Svg && self.log.writes_timeseries()
+    }
+
+    /// The readable summary's last line: the run folder, and the figure when one was drawn.
+    pub fn folder_line(dir: &std::path::Path, figure: Option<&std::path::Path>) -> String {
+        match figure {
+            Some(f) => format!("run folder {} · figure {}", dir.display(), f.display()),
+            None => format!("run folder {}", dir.display()),
+        }
+    }
+
     /// The scenario to fly: loaded and validated, `--duration-s` and `--method` applied (the
     /// method is resolved here, once: fly `scenario.method`).
     pub fn load_scenario(&self) -> Result<Scenario, CliError> {
@@ -193,6 +228,7 @@ pub fn run(cli: Cli) -> i32 {
         Command::AllocTable(args) => alloc_table::run_alloc_table(args),
         Command::CalibrateFdd(args) => calibrate::run_calibrate(args),
         Command::Diff(args) => diff::run_diff(args),
+        Command::Plot(args) => plot::run_plot(args),
         Command::Inject(args) => inject::run_inject(args),
         Command::Monitor(args) => monitor::run_monitor(args),
         Command::Replay(args) => replay::run_replay(args),

@@ -121,13 +121,28 @@ pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
     {
         eprintln!("scheduling: {}", sc.describe());
     }
+    // The figure from the time series the plant wrote; a run that flew is not failed by it.
+    let figure = if args.common.draws_figure() {
+        match crate::figures::plot_run_folder(&outcome.run_dir) {
+            Ok(path) => Some(path),
+            Err(e) => {
+                tracing::warn!(error = %e, "no figure drawn");
+                None
+            }
+        }
+    } else {
+        None
+    };
     if args.common.json {
         let json = output::summary_json(&outcome.summary, &outcome.run_dir)
             .or_failure("cannot render the summary as JSON")?;
         println!("{json}");
     } else {
         println!("{}", output::render_summary(&outcome.summary));
-        println!("run folder {}", outcome.run_dir.display());
+        println!(
+            "{}",
+            ScenarioArgs::folder_line(&outcome.run_dir, figure.as_deref())
+        );
     }
     Ok(())
 }

@@ -8,7 +8,8 @@ use shared_types::metrics::distance;
 
 use crate::progress::{self, Figures, Progress};
 use crate::sim::{Observation, SimConfig};
-use crate::{flight_log, output, sim};
+use crate::{figures, flight_log, output, sim};
+use shared_types::run_folder::RunFolder;
 
 use super::{CliError, OrCli, ScenarioArgs};
 
@@ -71,13 +72,26 @@ pub fn run_sim(args: SimArgs) -> Result<(), CliError> {
     progress.finish();
     output::write_run_folder(&dir, &result.summary, &result.timeseries, args.log).or_failure("")?;
     tracing::info!(run_folder = %dir.display(), "wrote run folder");
+    let figure = if args.draws_figure() {
+        let path = dir.join(RunFolder::FIGURE);
+        figures::write_run_figure(
+            &path,
+            &figures::run_title(&scenario.name, method.name()),
+            &result.timeseries,
+            method.has_fdd(),
+        )
+        .or_failure("")?;
+        Some(path)
+    } else {
+        None
+    };
     if args.json {
         let json = output::summary_json(&result.summary, &dir)
             .or_failure("cannot render the summary as JSON")?;
         println!("{json}");
     } else {
         println!("{}", output::render_summary(&result.summary));
-        println!("run folder {}", dir.display());
+        println!("{}", ScenarioArgs::folder_line(&dir, figure.as_deref()));
     }
     Ok(())
 }

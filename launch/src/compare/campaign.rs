@@ -176,7 +176,7 @@ pub fn run_all(
                 &result.timeseries,
                 shared_types::run_folder::LogLevel::Summary,
             )?;
-            let title = format!("{} — {}", scenario.name, method);
+            let title = figures::run_title(&scenario.name, method.name());
             figures::write_run_figure(
                 &folder.file(RunFolder::FIGURE),
                 &title,

@@ -177,6 +177,58 @@ impl Timeseries {
     pub fn write_csv<W: Write>(&self, out: W) -> csv::Result<()> {
         write_csv(out, self.rows.iter().copied())
     }
+
+    /// Reads what [`Timeseries::write_csv`] wrote (or the multi-process plant's
+    /// [`TimeseriesWriter`]): the same rows, every value bit for bit (the CSV holds each `f64`
+    /// in its shortest round-trip form).
+    pub fn read_csv<R: std::io::Read>(input: R) -> Result<Self, ReadTimeseriesError> {
+        let mut r = csv::Reader::from_reader(input);
+        let found: Vec<String> = r
+            .headers()
+            .map_err(ReadTimeseriesError::Csv)?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        if found != header() {
+            return Err(ReadTimeseriesError::Header {
+                columns: found.len(),
+            });
+        }
+        let mut rows = Vec::new();
+        for (i, record) in r.records().enumerate() {
+            let record = record.map_err(ReadTimeseriesError::Csv)?;
+            let mut row = [0.0; COLUMNS];
+            for (c, (value, field)) in row.iter_mut().zip(record.iter()).enumerate() {
+                *value = field.parse().map_err(|_| ReadTimeseriesError::Value {
+                    row: i + 1,
+                    column: header()[c].clone(),
+                    text: field.to_string(),
+                })?;
+            }
+            rows.push(TimeseriesRow(row));
+        }
+        Ok(Self { rows })
+    }
+}
+
+/// Why a time series could not be read ([`Timeseries::read_csv`]).
+#[derive(Debug, thiserror::Error)]
+pub enum ReadTimeseriesError {
+    /// The file is not readable CSV (or a row has another number of fields).
+    #[error("not a readable time series")]
+    Csv(#[source] csv::Error),
+    /// The header is not this build's.
+    #[error(
+        "the header is not this build's time series ({columns} columns; expected {COLUMNS}: t_s, x_m, …)"
+    )]
+    Header { columns: usize },
+    /// A value is not a number.
+    #[error("row {row}, column {column}: `{text}` is not a number")]
+    Value {
+        row: usize,
+        column: String,
+        text: String,
+    },
 }
 
 /// The CSV of `rows`: the header, then one line per row.
@@ -248,5 +300,49 @@ impl Drop for TimeseriesWriter {
             let _ = thread.join();
             let _ = std::fs::remove_file(&self.path);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Proves a written time series reads back bit for bit, and that a foreign header and a
+    /// bad value are named.
+    #[test]
+    fn a_written_time_series_reads_back_bit_for_bit() {
+        let mut ts = Timeseries::default();
+        for k in 0..3 {
+            let mut row = [0.0; COLUMNS];
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = (k * COLUMNS + c) as f64 / 7.0 - 1e-300 * c as f64 + f64::EPSILON;
+            }
+            ts.push(TimeseriesRow(row));
+        }
+        let mut bytes = Vec::new();
+        ts.write_csv(&mut bytes).unwrap();
+        let back = Timeseries::read_csv(bytes.as_slice()).unwrap();
+        assert_eq!(back.rows.len(), 3);
+        for (a, b) in ts.rows.iter().zip(&back.rows) {
+            assert!(
+                a.0.iter()
+                    .zip(&b.0)
+                    .all(|(x, y)| x.to_bits() == y.to_bits())
+            );
+        }
+        let err = Timeseries::read_csv("t_s,x_m\n0,1\n".as_bytes()).unwrap_err();
+        assert!(
+            matches!(err, ReadTimeseriesError::Header { columns: 2 }),
+            "{err}"
+        );
+        let text = String::from_utf8(bytes).unwrap();
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        lines[1] = lines[1].replacen(",", ",nope", 1);
+        let broken = lines.join("\n");
+        let err = Timeseries::read_csv(broken.as_bytes()).unwrap_err();
+        assert!(
+            err.to_string().contains("row 1, column x_m") && err.to_string().contains("nope"),
+            "{err}"
+        );
     }
 }
