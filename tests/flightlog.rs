@@ -777,6 +777,44 @@ fn assert_python_reader_agrees(run_dir: &Path, scenario: &Path, multi_process: b
     assert_eq!(list["/faults"].1, 2);
     assert_eq!(list["/fdd/fault_estimate"].0, "faultestimate.FaultEstimate");
     assert_eq!(list.len(), 15, "{list:?}");
+    // Both shipped layouts read only channels the log holds.
+    for layout in ["foxglove-layout.json", "foxglove-log-layout.json"] {
+        let missing: Vec<String> = layout_topics(layout)
+            .into_iter()
+            .filter(|t| !list.contains_key(t))
+            .collect();
+        assert!(
+            missing.is_empty(),
+            "{layout} reads {missing:?}, not in the log"
+        );
+    }
+}
+
+/// The topics a shipped Foxglove layout (docs/LAYOUT) reads: its plots' message paths (the
+/// part before the first `.`), its 3-D panel's topics and its raw-message panels' topic.
+fn layout_topics(layout: &str) -> std::collections::BTreeSet<String> {
+    let path = workspace_root().join("docs").join(layout);
+    let text = std::fs::read_to_string(&path).unwrap();
+    let l: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut topics = std::collections::BTreeSet::new();
+    for (id, panel) in l["configById"].as_object().unwrap() {
+        for p in panel["paths"].as_array().into_iter().flatten() {
+            let value = p["value"].as_str().unwrap();
+            topics.insert(value.split('.').next().unwrap().to_string());
+        }
+        if let Some(t) = panel["topics"].as_object() {
+            topics.extend(t.keys().cloned());
+        }
+        if let Some(t) = panel["topicPath"].as_str() {
+            topics.insert(t.to_string());
+        }
+        assert!(
+            id.starts_with("3D!") || id.starts_with("Plot!") || id.starts_with("RawMessages!"),
+            "{layout}: a panel {id} the test does not read"
+        );
+    }
+    assert!(topics.len() >= 5, "{layout}: {topics:?}");
+    topics
 }
 
 /// Proves the independent Python reader (the `mcap` package and its protobuf decoder, nothing
@@ -974,6 +1012,25 @@ fn the_live_view_serves_the_channels_to_a_foxglove_client() {
     for needle in [" /scene ", " /tf ", "/measurement frames "] {
         assert!(stdout(&client).contains(needle), "{}", stdout(&client));
     }
+    // The live layout reads only channels served live: the advertised ones, as listed by
+    // the client (`  ID /topic schema`).
+    let advertised: std::collections::BTreeSet<String> = stdout(&client)
+        .lines()
+        .filter_map(|l| {
+            let mut f = l.split_whitespace();
+            let id = f.next()?;
+            let topic = f.next()?;
+            (id.parse::<u64>().is_ok() && topic.starts_with('/')).then(|| topic.to_string())
+        })
+        .collect();
+    let missing: Vec<String> = layout_topics("foxglove-layout.json")
+        .into_iter()
+        .filter(|t| !advertised.contains(t))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "the live layout reads {missing:?}, not served (served: {advertised:?})"
+    );
     assert_eq!(
         status.code(),
         Some(0),

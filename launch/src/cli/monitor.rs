@@ -27,7 +27,7 @@ pub struct MonitorArgs {
     /// Serve the run to Foxglove instead: the flight log's channels (measurement, reference,
     /// virtual input, fault estimate, motor command, events, 3-D transform and scene) over the
     /// Foxglove WebSocket protocol on 127.0.0.1 (open ws://127.0.0.1:PORT in Foxglove; the
-    /// layout docs/foxglove-layout.json shows them). Prints `foxglove ws://127.0.0.1:PORT run
+    /// layout docs/foxglove-layout.json reads only these). Prints `foxglove ws://127.0.0.1:PORT run
     /// ID` once listening; ends with the run or on SIGINT. A port in use is exit 2.
     #[arg(long, conflicts_with_all = ["once", "follow", "json"])]
     pub foxglove: bool,
