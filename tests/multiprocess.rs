@@ -712,3 +712,51 @@ fn the_launch_script_takes_the_users_method_scenario_and_mode() {
         (&"pid".into(), &"realtime".into())
     );
 }
+
+/// Proves a scenario's stage settings reach the stage processes: with a lower position gain and
+/// doubled FDD thresholds a lockstep run equals the in-process run bit for bit (and differs
+/// from the shipped settings' run), its summary records the keys, and its flight log holds
+/// the settings the processes flew (what `octo replay` rebuilds them from).
+#[test]
+fn stage_settings_of_the_scenario_fly_the_same_in_lockstep() {
+    let _serial = one_run_at_a_time();
+    let dir = scratch("stage-settings-lockstep");
+    let base = "name = \"settings\"\nduration_s = 20.0\nmethod = \"hybrid\"\n[trajectory]\nkind = \"helix\"\n[[faults]]\nt_s = 10.0\nmotor = 3\nloss = 1.0\n";
+    let tuned = write_scenario(
+        &dir,
+        "tuned",
+        &format!(
+            "{base}[controller.position]\nkp = 4.0\n[fdd]\nthreshold_rad = [0.04, 0.04, 0.013]\n"
+        ),
+    );
+    let shipped = write_scenario(&dir, "shipped", base);
+    let flown = |cmd: &str, file: &Path, name: &str| {
+        octo_json(&[
+            cmd,
+            "-s",
+            file.to_str().unwrap(),
+            "--json",
+            "--out",
+            dir.join(name).to_str().unwrap(),
+        ])
+    };
+    let sim = flown("sim", &tuned, "sim");
+    let run = flown("run", &tuned, "run");
+    let plain = flown("sim", &shipped, "plain");
+    assert_eq!(run["trajectory_digest"], sim["trajectory_digest"]);
+    assert_ne!(sim["trajectory_digest"], plain["trajectory_digest"]);
+    assert_eq!(run["settings"], sim["settings"]);
+    assert_eq!(run["settings"]["controller"]["position"]["kp"], 4.0);
+    let replay = octo(&[
+        "replay",
+        dir.join("run/flight.mcap").to_str().unwrap(),
+        "--stage",
+        "fdd",
+    ]);
+    assert!(
+        replay.status.success(),
+        "the FDD replays with the settings it flew: {}{}",
+        String::from_utf8_lossy(&replay.stdout),
+        String::from_utf8_lossy(&replay.stderr)
+    );
+}

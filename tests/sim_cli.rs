@@ -512,3 +512,109 @@ fn a_run_leaves_its_figure_and_octo_plot_draws_it_again() {
     assert_eq!(plot.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("timeseries.csv"), "{stderr}");
 }
+
+/// Proves a scenario's `[controller]` and `[fdd]` keys are flown and recorded: with a lower
+/// position gain and doubled FDD thresholds the trajectory differs from the shipped settings,
+/// the summary's `settings` holds the keys as given, `--print-config` shows them among the
+/// shipped values (and writes nothing); a key the stage does not have, a value of the wrong
+/// type or a non-finite number is refused (exit 2) naming the section and the key.
+#[test]
+fn stage_settings_of_the_scenario_are_flown_recorded_and_checked() {
+    let dir = scratch("stage-settings");
+    let base = "name = \"settings\"\nduration_s = 30.0\nmethod = \"hybrid\"\n[trajectory]\nkind = \"helix\"\n[[faults]]\nt_s = 15.0\nmotor = 3\nloss = 1.0\n";
+    let set = "[controller.position]\nkp = 4.0\n[fdd]\nthreshold_rad = [0.04, 0.04, 0.013]\n";
+    let shipped = dir.join("shipped.toml");
+    let tuned = dir.join("tuned.toml");
+    std::fs::write(&shipped, base).unwrap();
+    std::fs::write(&tuned, format!("{base}{set}")).unwrap();
+    let fly = |file: &std::path::Path, name: &str| {
+        octo_json(&[
+            "sim",
+            "-s",
+            file.to_str().unwrap(),
+            "--json",
+            "--log",
+            "none",
+            "--out",
+            dir.join(name).to_str().unwrap(),
+        ])
+    };
+    let a = fly(&shipped, "a");
+    let b = fly(&tuned, "b");
+    assert!(
+        a.get("settings").is_none(),
+        "shipped settings: none recorded"
+    );
+    assert_ne!(a["trajectory_digest"], b["trajectory_digest"]);
+    assert_eq!(b["settings"]["controller"]["position"]["kp"], 4.0);
+    assert_eq!(b["settings"]["fdd"]["threshold_rad"][0], 0.04);
+    let detected = |s: &serde_json::Value| s["faults"][0]["detected_s"].as_f64().unwrap();
+    assert!(
+        detected(&b) >= detected(&a),
+        "higher thresholds detect no earlier: {} against {}",
+        detected(&b),
+        detected(&a)
+    );
+    let printed_dir = dir.join("printed");
+    let printed = octo(&[
+        "sim",
+        "-s",
+        tuned.to_str().unwrap(),
+        "--print-config",
+        "--out",
+        printed_dir.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&printed.stdout);
+    assert!(
+        printed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&printed.stderr)
+    );
+    let resolved: toml::Table = toml::from_str(&text).unwrap();
+    assert_eq!(
+        resolved["controller"]["position"]["kp"].as_float(),
+        Some(4.0)
+    );
+    assert_eq!(
+        resolved["controller"]["position"]["kd"].as_float(),
+        Some(4.5),
+        "shipped kd"
+    );
+    assert_eq!(resolved["fdd"]["threshold_rad"][1].as_float(), Some(0.04));
+    assert!(
+        !printed_dir.exists(),
+        "--print-config flies and writes nothing"
+    );
+    for (text, needles) in [
+        (
+            "[controller.position]\nkpp = 4.0\n",
+            ["[controller]", "kpp"],
+        ),
+        (
+            "[fdd]\npersistence_frames = \"ten\"\n",
+            ["[fdd]", "persistence_frames"],
+        ),
+        (
+            "[controller.position]\nkp = nan\n",
+            ["[controller]", "position.kp"],
+        ),
+    ] {
+        let file = dir.join("bad.toml");
+        std::fs::write(&file, format!("{base}{text}")).unwrap();
+        let out_dir = dir.join("bad-run");
+        let o = octo(&[
+            "sim",
+            "-s",
+            file.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{text}: {stderr}");
+        assert!(
+            needles.iter().all(|n| stderr.contains(n)),
+            "{text}: {stderr}"
+        );
+        assert!(!out_dir.exists(), "{text}: nothing is written");
+    }
+}

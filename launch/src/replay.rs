@@ -246,22 +246,10 @@ fn settings<T: serde::de::DeserializeOwned>(
                 detail: e.to_string(),
             });
     };
-    merge(&mut base, table);
+    shared_types::settings::merge(&mut base, table);
     toml::Value::Table(base)
         .try_into()
         .map_err(|e: toml::de::Error| ReplayError::Params(format!("--with-params: {e}")))
-}
-
-/// Overlays `over` onto `base`, key by key (nested tables merged).
-fn merge(base: &mut toml::Table, over: &toml::Table) {
-    for (k, v) in over {
-        match (base.get_mut(k), v) {
-            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
-            _ => {
-                base.insert(k.clone(), v.clone());
-            }
-        }
-    }
 }
 
 /// The frames at which the stage's scenario poisons its output (`stage_faults`, kind `nan`).

@@ -17,6 +17,7 @@ use shared_types::flight::Flight;
 use shared_types::messages::{FaultEstimate, MotorCommand, StateSample, VirtualInput};
 use shared_types::metrics::{ComputeCost, Detection, Summary};
 use shared_types::scenario::{Method, Scenario};
+use shared_types::settings::{SettingsError, overlay};
 
 /// Why a simulation could not start.
 #[derive(Debug, thiserror::Error)]
@@ -27,6 +28,9 @@ pub enum SimError {
     /// The allocator could not be built for these vehicle parameters.
     #[error("allocator: {0}")]
     Allocator(#[from] AllocatorError),
+    /// The scenario's stage settings do not apply.
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
 }
 
 /// Everything a run produces.
@@ -38,21 +42,40 @@ pub struct SimResult {
     pub detections: Vec<Detection>,
 }
 
-/// Settings of a run besides the scenario (defaults: the shipped gains and FDD settings).
+/// The stage settings a run flies with ([`SimConfig::of`] a scenario; default: the shipped
+/// gains and FDD settings).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SimConfig {
     pub gains: Gains,
     pub fdd: DetectorConfig,
 }
 
-/// Runs `scenario` with `method` to the end (or to a crash), in the flight of its own seed.
-pub fn simulate(scenario: &Scenario, method: Method) -> Result<SimResult, SimError> {
-    simulate_with(scenario, method, &SimConfig::default())
+impl SimConfig {
+    /// The settings `scenario` flies with: the shipped gains and detector settings with its
+    /// `[controller]` and `[fdd]` keys over them ([`overlay`]); a key they do not have is
+    /// refused, naming it.
+    pub fn of(scenario: &Scenario) -> Result<Self, SettingsError> {
+        Ok(Self {
+            gains: overlay(
+                "controller",
+                &Gains::default(),
+                scenario.controller.as_ref(),
+            )?,
+            fdd: overlay("fdd", &DetectorConfig::default(), scenario.fdd.as_ref())?,
+        })
+    }
 }
 
-/// Flies `flight` with `method` (a campaign's flight; [`simulate`] flies [`Flight::of`]).
+/// Runs `scenario` with `method` to the end (or to a crash), in the flight of its own seed,
+/// with the scenario's settings ([`SimConfig::of`]).
+pub fn simulate(scenario: &Scenario, method: Method) -> Result<SimResult, SimError> {
+    simulate_with(scenario, method, &SimConfig::of(scenario)?)
+}
+
+/// Flies `flight` with `method` (a campaign's flight; [`simulate`] flies [`Flight::of`]),
+/// with its scenario's settings.
 pub fn simulate_flight(flight: &Flight, method: Method) -> Result<SimResult, SimError> {
-    simulate_flight_with(flight, method, &SimConfig::default())
+    simulate_flight_with(flight, method, &SimConfig::of(&flight.scenario)?)
 }
 
 /// [`simulate`] with explicit controller gains.
@@ -66,7 +89,7 @@ pub fn simulate_with_gains(
         method,
         &SimConfig {
             gains,
-            ..SimConfig::default()
+            ..SimConfig::of(scenario)?
         },
     )
 }

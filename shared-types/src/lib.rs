@@ -30,3 +30,4 @@ pub mod messages;
 pub mod metrics;
 pub mod run_folder;
 pub mod scenario;
+pub mod settings;

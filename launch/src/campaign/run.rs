@@ -86,14 +86,13 @@ pub fn run_campaign(
                     .as_ref()
                     .map(|dir| dir.join(format!("{name}-{}-{}", p.method, p.k)));
                 let result = match folder.as_ref().filter(|_| spec.flight_logs) {
-                    Some(folder) => flight_log::simulate_logged(
-                        &flight,
-                        p.method,
-                        &SimConfig::default(),
-                        folder,
-                    )
-                    .map(|(result, _)| result)
-                    .map_err(anyhow::Error::from),
+                    Some(folder) => SimConfig::of(&flight.scenario)
+                        .map_err(anyhow::Error::from)
+                        .and_then(|config| {
+                            flight_log::simulate_logged(&flight, p.method, &config, folder)
+                                .map(|(result, _)| result)
+                                .map_err(anyhow::Error::from)
+                        }),
                     None => sim::simulate_flight(&flight, p.method).map_err(anyhow::Error::from),
                 }
                 .with_context(|| format!("{name} flight {} with {}", p.k, p.method))?;

@@ -88,6 +88,8 @@ impl ScenarioSource {
                 .with_duration_s(d)
                 .map_err(|e| SpecError(format!("--duration-s {d} for {}: {e}", path.display())))?;
         }
+        crate::sim::SimConfig::of(&scenario)
+            .map_err(|e| SpecError(format!("in {}: {e}", path.display())))?;
         Ok(Self {
             path: path.to_path_buf(),
             file_blake3: blake3::hash(&bytes).to_hex().to_string(),

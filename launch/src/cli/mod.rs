@@ -160,6 +160,11 @@ pub struct ScenarioArgs {
     /// with `--log none`); `none` skips it. `octo plot RUN_DIR` draws it again.
     #[arg(long, value_enum, default_value = "svg")]
     pub figure: FigureKind,
+    /// Print the stage settings the scenario flies with — the controller's gains and the
+    /// FDD's detector settings, shipped values with the scenario's [controller] and [fdd]
+    /// keys over them — as TOML, and exit: nothing is flown or written.
+    #[arg(long)]
+    pub print_config: bool,
     /// No live progress line on stderr (it is drawn only when stderr is a terminal: time
     /// flown, frames/s, tracking error, motors declared, misses, restarts).
     #[arg(long)]
@@ -200,7 +205,34 @@ impl ScenarioArgs {
         if let Some(method) = self.method {
             scenario.method = method;
         }
+        crate::sim::SimConfig::of(&scenario)
+            .or_bad_input(format!("invalid scenario {}", self.scenario.display()))?;
         Ok(scenario)
+    }
+
+    /// With `--print-config`: prints the stage settings `scenario` flies with (TOML, the
+    /// shipped values with the scenario's keys over them) and returns true: the caller flies
+    /// nothing and writes nothing.
+    pub fn print_config(&self, scenario: &Scenario) -> Result<bool, CliError> {
+        if !self.print_config {
+            return Ok(false);
+        }
+        let config = crate::sim::SimConfig::of(scenario).or_bad_input("")?;
+        #[derive(serde::Serialize)]
+        struct Resolved<'a> {
+            controller: &'a octo_controller::gains::Gains,
+            fdd: &'a octo_fdd::DetectorConfig,
+        }
+        let text = toml::to_string(&Resolved {
+            controller: &config.gains,
+            fdd: &config.fdd,
+        })
+        .or_failure("cannot render the settings as TOML")?;
+        println!(
+            "# The stage settings of {} flown by {}: the shipped values, with the scenario's\n# [controller] and [fdd] keys over them (docs/scenarios.md, \"Stage settings\").\n{text}",
+            scenario.name, scenario.method
+        );
+        Ok(true)
     }
 
     /// The run folder: `--out`, or `runs/<scenario>-<method>-<UTC time>/`, checked before

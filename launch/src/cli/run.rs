@@ -62,6 +62,9 @@ pub fn fifo_priority(
 /// it, then prints the summary.
 pub fn run_multi(args: RunArgs) -> Result<(), CliError> {
     let scenario = args.common.load_scenario()?;
+    if args.common.print_config(&scenario)? {
+        return Ok(());
+    }
     if let Some(p) = args.sched_fifo
         && !(1..=99).contains(&p)
     {

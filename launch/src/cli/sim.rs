@@ -24,6 +24,10 @@ pub struct SimArgs {
 pub fn run_sim(args: SimArgs) -> Result<(), CliError> {
     let args = args.common;
     let scenario = args.load_scenario()?;
+    if args.print_config(&scenario)? {
+        return Ok(());
+    }
+    let config = SimConfig::of(&scenario).or_bad_input("")?;
     let method = scenario.method;
     tracing::info!(scenario = %scenario.name, %method, frames = scenario.frames(), "simulating in-process");
     let dir = args.run_dir(&scenario)?;
@@ -50,14 +54,9 @@ pub fn run_sim(args: SimArgs) -> Result<(), CliError> {
         }
     };
     let result = if args.log.writes_mcap() {
-        let (result, stats) = flight_log::simulate_logged_observing(
-            &flight,
-            method,
-            &SimConfig::default(),
-            &dir,
-            &mut observe,
-        )
-        .or_failure("simulation could not run")?;
+        let (result, stats) =
+            flight_log::simulate_logged_observing(&flight, method, &config, &dir, &mut observe)
+                .or_failure("simulation could not run")?;
         tracing::info!(
             frames = stats.frames,
             messages = stats.messages,
@@ -66,7 +65,7 @@ pub fn run_sim(args: SimArgs) -> Result<(), CliError> {
         );
         result
     } else {
-        sim::simulate_flight_observing(&flight, method, &SimConfig::default(), &mut observe)
+        sim::simulate_flight_observing(&flight, method, &config, &mut observe)
             .or_failure("simulation could not start")?
     };
     progress.finish();

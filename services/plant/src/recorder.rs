@@ -255,6 +255,7 @@ impl FlightRecorder {
             method: method.name().to_string(),
             seed: flight.seed,
             world: shared_types::metrics::WorldSummary::of(flight),
+            settings: shared_types::settings::StageSettings::of(scenario),
             duration_s: scenario.duration_s,
             steps,
             crashed: self.crash_t_s.is_some(),

@@ -164,6 +164,13 @@ pub struct StageBrief {
     /// Faults injected into the runtime's stages (tests only).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stage_faults: Vec<StageFaultSpec>,
+    /// The scenario's controller settings over the shipped gains
+    /// (`shared_types::settings::overlay`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<toml::Table>,
+    /// The scenario's FDD settings over the shipped detector settings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fdd: Option<toml::Table>,
 }
 
 impl StageBrief {
@@ -179,7 +186,25 @@ impl StageBrief {
             deadlines: scenario.deadlines,
             supervision: scenario.supervision,
             stage_faults: scenario.stage_faults.clone(),
+            controller: scenario.controller.clone(),
+            fdd: scenario.fdd.clone(),
         }
+    }
+
+    /// The controller's gains: the shipped ones with the scenario's keys over them.
+    pub fn gains<T>(&self, shipped: &T) -> Result<T, shared_types::settings::SettingsError>
+    where
+        T: serde::Serialize + serde::de::DeserializeOwned + Clone,
+    {
+        shared_types::settings::overlay("controller", shipped, self.controller.as_ref())
+    }
+
+    /// The FDD's detector settings: the shipped ones with the scenario's keys over them.
+    pub fn fdd_settings<T>(&self, shipped: &T) -> Result<T, shared_types::settings::SettingsError>
+    where
+        T: serde::Serialize + serde::de::DeserializeOwned + Clone,
+    {
+        shared_types::settings::overlay("fdd", shipped, self.fdd.as_ref())
     }
 
     /// Number of frames the run steps.

@@ -199,6 +199,10 @@ pub struct Summary {
     /// The world the flight was flown in.
     #[serde(default)]
     pub world: WorldSummary,
+    /// The stage settings the scenario set over the shipped ones, as given (absent: the
+    /// shipped settings).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settings: Option<crate::settings::StageSettings>,
     pub duration_s: f64,
     /// Frames simulated (fewer than duration / 1 ms when the vehicle crashed).
     pub steps: u64,

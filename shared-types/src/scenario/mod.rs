@@ -66,6 +66,13 @@ pub struct Scenario {
     /// Faults injected into the multi-process runtime's stages (tests only).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stage_faults: Vec<StageFaultSpec>,
+    /// Controller settings over the shipped gains, key by key (`docs/scenarios.md`, "Stage
+    /// settings"); checked when the flight is built.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<toml::Table>,
+    /// FDD settings over the shipped detector settings, key by key.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fdd: Option<toml::Table>,
 }
 
 fn is_ideal(w: &WorldSpec) -> bool {

@@ -3,6 +3,7 @@
 //! report). Started by the supervisor with `--run <run folder>`.
 
 use octo_controller::FlightController;
+use octo_controller::gains::Gains;
 use octo_model::FrameGap;
 use octo_runtime::service::{ServiceContext, ServiceError, main_of};
 use octo_runtime::stage::{Fed, Transform, run_transform_fed};
@@ -50,9 +51,21 @@ impl Checkpointed for Task {
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let s = &ctx.spec;
+    let gains = s
+        .brief
+        .gains(&Gains::default())
+        .map_err(|e| ServiceError::Build {
+            stage: Stage::Controller,
+            source: Box::new(e),
+        })?;
     let mut task = Task {
-        controller: FlightController::new(s.brief.method, s.brief.vehicle, s.brief.trajectory)
-            .with_rotor_inertia(s.brief.rotor_inertia_kg_m2),
+        controller: FlightController::with_gains(
+            s.brief.method,
+            s.brief.vehicle,
+            s.brief.trajectory,
+            gains,
+        )
+        .with_rotor_inertia(s.brief.rotor_inertia_kg_m2),
         gap: FrameGap::default(),
     };
     run_transform_fed(

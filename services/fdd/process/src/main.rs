@@ -39,11 +39,18 @@ impl Checkpointed for Task {
 
 fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
     let s = &ctx.spec;
+    let config = s
+        .brief
+        .fdd_settings(&DetectorConfig::default())
+        .map_err(|e| ServiceError::Build {
+            stage: Stage::Fdd,
+            source: Box::new(e),
+        })?;
     let mut task = Task(
         s.brief
             .method
             .has_fdd()
-            .then(|| FaultDetector::new(s.brief.vehicle, DetectorConfig::default())),
+            .then(|| FaultDetector::new(s.brief.vehicle, config)),
     );
     run_transform(ctx, topics::STATE, topics::FAULT_ESTIMATE, &mut task)
 }

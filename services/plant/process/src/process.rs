@@ -747,9 +747,22 @@ fn open_log(spec: &RunSpec, drawn: &Flight) -> Option<LogThread> {
         flight_json: serde_json::to_string(drawn).unwrap_or_default(),
         scenario: scenario.name.clone(),
         seed: scenario.seed,
-        // The settings the stage processes run with (their defaults).
-        fdd_toml: toml::to_string(&octo_fdd::DetectorConfig::default()).unwrap_or_default(),
-        gains_toml: toml::to_string(&octo_controller::gains::Gains::default()).unwrap_or_default(),
+        // The settings the stage processes run with: the shipped ones with the scenario's
+        // keys over them (checked before the run started; the defaults if they do not apply).
+        fdd_toml: toml::to_string(
+            &spec
+                .brief
+                .fdd_settings(&octo_fdd::DetectorConfig::default())
+                .unwrap_or_default(),
+        )
+        .unwrap_or_default(),
+        gains_toml: toml::to_string(
+            &spec
+                .brief
+                .gains(&octo_controller::gains::Gains::default())
+                .unwrap_or_default(),
+        )
+        .unwrap_or_default(),
     };
     let path = RunFolder::at(&spec.run_dir).file(RunFolder::FLIGHT_LOG);
     let realtime = spec.mode == Mode::Realtime;
