@@ -71,6 +71,8 @@ fn runs() -> &'static Runs {
             "-s",
             s,
             "--json",
+            "--log",
+            "full",
             "--out",
             in_process.to_str().unwrap(),
         ]));
@@ -83,6 +85,8 @@ fn runs() -> &'static Runs {
                 "--mode",
                 "lockstep",
                 "--json",
+                "--log",
+                "full",
                 "--out",
                 lockstep.to_str().unwrap(),
             ]))
@@ -212,6 +216,8 @@ fn a_real_time_log_says_which_stages_replay_exactly() {
             "--sched-other",
             "--duration-s",
             "4",
+            "--log",
+            "full",
             "--json",
             "--out",
             run_dir.to_str().unwrap(),
@@ -620,9 +626,9 @@ fn files_of(dir: &Path) -> Vec<String> {
     names
 }
 
-/// Proves `--log none` writes neither flight.mcap nor timeseries.csv (the summary only) and
-/// `--log summary` writes timeseries.csv but no flight.mcap, for `octo sim` and `octo run`,
-/// while the default (the fixture's runs) writes both.
+/// Proves `--log none` writes neither flight.mcap nor timeseries.csv (the summary only),
+/// `--log summary` — the default — writes timeseries.csv but no flight.mcap, for `octo sim`
+/// and `octo run`, while `--log full` (the fixture's runs) writes both.
 #[test]
 fn log_levels_choose_the_files_written() {
     let r = runs();
@@ -631,37 +637,39 @@ fn log_levels_choose_the_files_written() {
         assert!(
             files.contains(&"flight.mcap".to_string())
                 && files.contains(&"timeseries.csv".to_string()),
-            "default is full: {files:?}"
+            "--log full: {files:?}"
         );
     }
     let dir = scratch("flightlog-levels");
     let s = r.scenario.to_str().unwrap();
-    for (level, csv) in [("none", false), ("summary", true)] {
+    // "default": no --log (the default is `summary`).
+    for (level, csv) in [("none", false), ("summary", true), ("default", true)] {
+        let log_args: &[&str] = if level == "default" {
+            &[]
+        } else {
+            &["--log", level]
+        };
         let sim = dir.join(format!("sim-{level}"));
-        let out = octo(&[
-            "sim",
-            "-s",
-            s,
-            "--log",
-            level,
-            "--out",
-            sim.to_str().unwrap(),
-        ]);
+        let out = octo(&[&["sim", "-s", s, "--out", sim.to_str().unwrap()], log_args].concat());
         assert!(out.status.success(), "{}", stderr(&out));
         let run = dir.join(format!("run-{level}"));
         let out = {
             let _serial = one_run_at_a_time();
-            octo(&[
-                "run",
-                "-s",
-                s,
-                "--mode",
-                "lockstep",
-                "--log",
-                level,
-                "--out",
-                run.to_str().unwrap(),
-            ])
+            octo(
+                &[
+                    &[
+                        "run",
+                        "-s",
+                        s,
+                        "--mode",
+                        "lockstep",
+                        "--out",
+                        run.to_str().unwrap(),
+                    ],
+                    log_args,
+                ]
+                .concat(),
+            )
         };
         assert!(out.status.success(), "{}", stderr(&out));
         for d in [&sim, &run] {
@@ -897,7 +905,7 @@ fn start_live_run(dir: &Path) -> (Child, PathBuf, String) {
         .arg("run")
         .arg("-s")
         .arg(&scenario)
-        .args(["--mode", "realtime", "--out"])
+        .args(["--mode", "realtime", "--log", "full", "--out"])
         .arg(&out)
         .stdout(Stdio::null())
         .stderr(Stdio::null())

@@ -175,7 +175,11 @@ loss = 1.0
 "#;
     let scenario = write_scenario(&dir, "rt", toml);
     let out = dir.join("run");
-    let child = spawn_run(&scenario, &["--json", "--mode", "realtime"], &out);
+    let child = spawn_run(
+        &scenario,
+        &["--json", "--mode", "realtime", "--log", "full"],
+        &out,
+    );
     wait_until_started(&out, "octo-plant");
     // Isolation comes about 0.1 s after the fault at 1.5 s; the kill at about 4.5 s.
     std::thread::sleep(Duration::from_millis(4500));

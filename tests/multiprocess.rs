@@ -736,6 +736,8 @@ fn stage_settings_of_the_scenario_fly_the_same_in_lockstep() {
             "-s",
             file.to_str().unwrap(),
             "--json",
+            "--log",
+            "full",
             "--out",
             dir.join(name).to_str().unwrap(),
         ])

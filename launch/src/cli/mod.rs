@@ -150,10 +150,11 @@ pub struct ScenarioArgs {
     /// Override the scenario's duration, s (faults after it are dropped).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub duration_s: Option<f64>,
-    /// What the run folder gets: `full` adds flight.mcap (every frame of every stream, for
-    /// Foxglove, PlotJuggler and `octo replay`) to `summary` (summary.json and
-    /// timeseries.csv); `none` writes summary.json only.
-    #[arg(long, value_enum, default_value = "full")]
+    /// What the run folder gets: `summary` (the default: summary.json and timeseries.csv,
+    /// about 36 MB for the 400 s flight), `full` adds flight.mcap (every frame of every
+    /// stream, for Foxglove, PlotJuggler and `octo replay`; about 137 MB more for 400 s),
+    /// `none` writes summary.json only.
+    #[arg(long, value_enum, default_value = "summary")]
     pub log: LogLevel,
     /// `svg` draws figure.svg into the run folder after the run (trajectory against the
     /// reference, errors, rotor speeds, FDD residuals, torques; from the time series, so not
