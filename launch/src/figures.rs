@@ -318,9 +318,8 @@ pub fn plot_run_folder(dir: &Path) -> Result<std::path::PathBuf, PlotRunError> {
             path: csv_path.display().to_string(),
         });
     }
-    let has_fdd = shared_types::scenario::Method::ALL
-        .iter()
-        .any(|m| m.name() == summary.method && m.has_fdd());
+    let has_fdd = shared_types::scenario::Method::from_name(&summary.method)
+        .is_some_and(shared_types::scenario::Method::has_fdd);
     let path = folder.file(RunFolder::FIGURE);
     write_run_figure(
         &path,

@@ -219,13 +219,10 @@ fn flight_of(log: &FlightLog) -> Result<Flight, ReplayError> {
 }
 
 fn method_of(log: &FlightLog) -> Result<Method, ReplayError> {
-    Method::ALL
-        .into_iter()
-        .find(|m| m.name() == log.info.method)
-        .ok_or_else(|| ReplayError::Metadata {
-            what: "method",
-            detail: format!("unknown method `{}`", log.info.method),
-        })
+    Method::from_name(&log.info.method).ok_or_else(|| ReplayError::Metadata {
+        what: "method",
+        detail: format!("unknown method `{}`", log.info.method),
+    })
 }
 
 /// The run's settings of type `T` (TOML in the log), with `overrides` applied.

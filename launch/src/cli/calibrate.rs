@@ -175,12 +175,10 @@ fn targets(args: &CalibrateArgs) -> Result<(PathBuf, PathBuf), CliError> {
         }
         return Ok((toml_path, report_path));
     }
-    let dir = args.out.clone().unwrap_or_else(|| {
-        let stamp = jiff::Timestamp::now()
-            .strftime("%Y%m%dT%H%M%SZ")
-            .to_string();
-        PathBuf::from("runs").join(format!("calibrate-fdd-{stamp}"))
-    });
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| crate::output::default_run_dir("calibrate", "fdd"));
     crate::campaign::folder::check_out(&dir).map_err(CliError::bad_input)?;
     Ok((
         dir.join(calibrate::TOML_NAME),

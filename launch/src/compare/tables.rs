@@ -97,9 +97,7 @@ pub fn markdown_table(entries: &[Entry]) -> String {
                     .fold(0.0, f64::max)
             )
         };
-        let fdd = Method::ALL
-            .iter()
-            .any(|m| m.name() == e.method && m.has_fdd());
+        let fdd = Method::from_name(&e.method).is_some_and(Method::has_fdd);
         let (delay, isolated) = if fdd && !losses.is_empty() {
             let delays: Vec<f64> = losses.iter().filter_map(|f| f.detection_delay_s).collect();
             let correct = losses

@@ -45,6 +45,11 @@ impl Method {
         }
     }
 
+    /// The method called `name` ([`Method::name`]), if any.
+    pub fn from_name(name: &str) -> Option<Method> {
+        Self::ALL.into_iter().find(|m| m.name() == name)
+    }
+
     /// True for the methods that run the FDD observer.
     pub fn has_fdd(self) -> bool {
         matches!(
