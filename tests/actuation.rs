@@ -1,7 +1,8 @@
 //! The realistic world's actuators are not driven rail to rail: on held-out fault-free flights
 //! of the paper's helix, every method keeps its motor commands off the speed range's ends in
 //! almost every frame, keeps its ESCs off their torque limit in most, and asks no motor for
-//! more torque than it has.
+//! more torque than it has. And the take-off from the gear is clean: every method leaves the
+//! ground once, without tipping back onto a foot or an alarm.
 //!
 //! Figures printed with `cargo test --release -p octo-tests --test actuation -- --nocapture`.
 
@@ -75,5 +76,72 @@ fn fault_free_realistic_flights_keep_the_motors_off_the_rails() {
             ));
         }
     }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// Worlds of the take-off test per method.
+const TAKEOFF_WORLDS: u64 = 20;
+/// Seconds of the take-off test: lift-off comes at about 0.6 s, full horizontal authority
+/// (0.25 m up) at about 2.5 s.
+const TAKEOFF_S: f64 = 6.0;
+
+/// Largest tilt while the vehicle is within [`NEAR_GROUND_M`] of the ground, rad: about twice
+/// the 0.019 rad measured with the take-off phase over the 100 flights; flown with the helix's
+/// tilt reference from the first frame, the vehicle pivoted on a foot to 0.14–0.23 rad.
+const TILT_NEAR_GROUND_MAX_RAD: f64 = 0.035;
+/// Height of the centre of mass within which the gear is near the ground, m.
+const NEAR_GROUND_M: f64 = 0.03;
+
+/// Proves a flight that starts on its gear takes off cleanly: on [`TAKEOFF_WORLDS`] held-out
+/// realistic worlds, every method lifts off level (tilt at most [`TILT_NEAR_GROUND_MAX_RAD`]
+/// while near the ground), without a touchdown afterwards, a crash or a false alarm. (Flown
+/// with the helix's tilt reference from the first frame, the vehicle pivoted on a foot and
+/// `hybrid` crashed 6 of 200 campaign flights between 2.0 and 3.6 s; with a lift-off blended by
+/// time instead of height, a tilted foot struck the ground and the FDD declared a healthy
+/// motor.)
+#[test]
+fn a_flight_that_starts_on_its_gear_lifts_off_level_and_once_without_an_alarm() {
+    let s = Scenario::load(&workspace_root().join("launch/campaigns/realistic-fault-free.toml"))
+        .unwrap()
+        .with_duration_s(TAKEOFF_S)
+        .unwrap();
+    assert!(s.stage_world().starts_landed);
+    let header = octo_plant::timeseries::header();
+    let column = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (z, tilt) = (column("z_m"), column("tilt_rad"));
+    let flights: Vec<(Method, u64)> = Method::ALL
+        .iter()
+        .flat_map(|m| (0..TAKEOFF_WORLDS).map(move |k| (*m, k)))
+        .collect();
+    let results = octo_tests::map_on_two_threads(&flights, |&(method, k)| {
+        let f = Flight::draw(&s, flight_seed(HELD_OUT_SEED, "takeoff", k));
+        let r = simulate_flight(&f, method).unwrap();
+        let tilt_near_ground = r
+            .timeseries
+            .rows
+            .iter()
+            .filter(|row| row.0[z] < NEAR_GROUND_M)
+            .map(|row| row.0[tilt])
+            .fold(0.0, f64::max);
+        (method, k, tilt_near_ground, r.summary)
+    });
+    let worst = results.iter().map(|r| r.2).fold(0.0, f64::max);
+    println!("largest tilt within {NEAR_GROUND_M} m of the ground: {worst:.4} rad");
+    let failures: Vec<String> = results
+        .iter()
+        .filter(|(_, _, tilt, s)| {
+            s.crashed
+                || !s.touchdowns.is_empty()
+                || s.false_alarms > 0
+                || *tilt > TILT_NEAR_GROUND_MAX_RAD
+        })
+        .map(|(method, k, tilt, s)| {
+            format!(
+                "{method} world {k}: tilt near the ground {tilt:.3} rad, crashed {:?}, \
+                 touchdowns {:?}, false alarms {}",
+                s.crash_t_s, s.touchdowns, s.false_alarms
+            )
+        })
+        .collect();
     assert!(failures.is_empty(), "{failures:#?}");
 }

@@ -94,6 +94,7 @@ const KEYS: &[(&str, &str)] = &[
     ("world.aero", "rotor_drag_hover_1_s"),
     ("world.ground", "static_deflection_m"),
     ("world.ground", "touchdown_speed_max_m_s"),
+    ("world.ground", "strike_tilt_rad"),
     ("world.sensors", "position_correlation_s"),
     ("world.sensors", "position_sigma_m"),
     ("world.sensors", "attitude_bias_walk_rad_sqrt_s"),

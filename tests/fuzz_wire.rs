@@ -596,7 +596,7 @@ proptest! {
         let vehicle = s.vehicle;
         let mut plant = Plant::for_scenario(&s).unwrap();
         let mut controller = FlightController::new(method, vehicle, s.trajectory)
-            .with_rotor_inertia(s.world.resolve().rotor.inertia_kg_m2);
+            .with_world(s.stage_world());
         let mut detector = FaultDetector::new(vehicle, DetectorConfig::default());
         let mut allocator = AllocatorStage::for_method(method, &vehicle).unwrap();
         let mut gap = FrameGap::default();

@@ -86,7 +86,7 @@ fn main() {
             scenario.trajectory,
             octo::sim::SimConfig::default().gains,
         )
-        .with_rotor_inertia(scenario.world.resolve().rotor.inertia_kg_m2);
+        .with_world(scenario.stage_world());
         let t = Instant::now();
         for f in &frames {
             black_box(controller.step(&f.measured, FRAME_PERIOD_S));

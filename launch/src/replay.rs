@@ -312,7 +312,7 @@ pub fn replay(
             let gains: Gains = settings(&log.info.gains_toml, "gains", overrides)?;
             let mut controller =
                 FlightController::with_gains(method, nominal, flight.scenario.trajectory, gains)
-                    .with_rotor_inertia(flight.scenario.world.resolve().rotor.inertia_kg_m2);
+                    .with_world(flight.scenario.stage_world());
             let mut guard = Guard::<StateSample>::default();
             let mut applied_guard = Guard::<MotorCommand>::default();
             let mut gap = FrameGap::default();

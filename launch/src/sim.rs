@@ -159,7 +159,7 @@ pub fn simulate_flight_observing(
     let mut plant = Plant::for_flight(flight)?;
     let mut controller =
         FlightController::with_gains(method, params, scenario.trajectory, config.gains)
-            .with_rotor_inertia(scenario.world.resolve().rotor.inertia_kg_m2);
+            .with_world(scenario.stage_world());
     let mut fdd = method
         .has_fdd()
         .then(|| FaultDetector::new(params, config.fdd));

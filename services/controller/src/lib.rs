@@ -10,6 +10,8 @@
 //! - [`gains`]: every gain, documented with how it was chosen and what it satisfies.
 //! - [`sta`], [`pid`]: one axis of each inner-loop law, plain structs.
 //! - [`reaction`]: the yaw loop's compensator of the rotors' reaction torque.
+//! - [`takeoff`]: a flight that starts on its gear flies level, with every integrator held,
+//!   until it has lifted off ([`FlightController::with_takeoff`]).
 //! - [`windup`]: the inner integrators hold on an axis the allocator reports saturated
 //!   ([`FlightController::note_applied`], the previous frame's motor command).
 //! - [`FlightController`]: the cascade. A PID position loop (anti-windup: clamped integral,
@@ -28,18 +30,20 @@ pub mod gains;
 pub mod pid;
 pub mod reaction;
 pub mod sta;
+pub mod takeoff;
 pub mod windup;
 
 use octo_model::params::VehicleParams;
 use octo_model::trajectory::{Reference, Trajectory, TrajectorySpec};
 use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateReader, StateWriter};
 use shared_types::messages::{Header, MotorCommand, StateSample, VirtualInput};
-use shared_types::scenario::Method;
+use shared_types::scenario::{Method, StageWorld};
 
 use crate::gains::Gains;
 use crate::pid::Pid;
 use crate::reaction::ReactionCompensator;
 use crate::sta::SuperTwisting;
+use crate::takeoff::Takeoff;
 use crate::windup::AxisSaturation;
 
 /// Desired roll and pitch from a desired horizontal acceleration (small-angle inversion of
@@ -78,6 +82,7 @@ pub struct FlightController {
     yaw_reaction: ReactionCompensator,
     /// The allocator's saturation report of the last command it noted.
     saturated_mask: u8,
+    takeoff: Takeoff,
 }
 
 impl FlightController {
@@ -111,6 +116,7 @@ impl FlightController {
             inner,
             yaw_reaction: ReactionCompensator::new(&params, 0.0),
             saturated_mask: 0,
+            takeoff: Takeoff::Airborne,
         }
     }
 
@@ -121,12 +127,19 @@ impl FlightController {
         self.saturated_mask = applied.saturated_mask;
     }
 
-    /// The controller for rotors of inertia `rotor_inertia_kg_m2` each (the world's nominal
-    /// `rotor.inertia_kg_m2`; 0, the default, in the ideal world): the yaw torque is then
-    /// shaped by the [`reaction`] compensator.
-    pub fn with_rotor_inertia(mut self, rotor_inertia_kg_m2: f64) -> Self {
-        self.yaw_reaction = ReactionCompensator::new(&self.params, rotor_inertia_kg_m2);
+    /// The controller in the world a flight stack knows (`Scenario::stage_world`): with
+    /// rotor inertia (0, the default, in the ideal world) the yaw torque is shaped by the
+    /// [`reaction`] compensator; a flight that starts on its gear flies the [`takeoff`] phase
+    /// first.
+    pub fn with_world(mut self, world: StageWorld) -> Self {
+        self.yaw_reaction = ReactionCompensator::new(&self.params, world.rotor_inertia_kg_m2);
+        self.takeoff = Takeoff::starting(world.starts_landed);
         self
+    }
+
+    /// True while the vehicle is taken to stand on its gear ([`takeoff`]).
+    pub fn landed(&self) -> bool {
+        self.takeoff.is_landed()
     }
 
     /// The reference at the sample's time.
@@ -140,6 +153,8 @@ impl FlightController {
         let r = self.trajectory.at(state.header.sim_time_s);
         let [roll, pitch, yaw] = state.attitude_rad;
         let [roll_rate, pitch_rate, yaw_rate] = state.euler_rate_rad_s;
+        let authority = self.takeoff.authority(state.position_m[2]);
+        let landed = self.takeoff.is_landed();
 
         // Position loop: PID with the reference acceleration fed forward. Anti-windup: the
         // integral's contribution is clamped to ±integral_limit_m_s2, and it holds while the
@@ -149,15 +164,16 @@ impl FlightController {
         let mut error = [0.0; 2];
         for (k, a) in accel.iter_mut().enumerate() {
             error[k] = r.position_m[k] - state.position_m[k];
-            *a = r.acceleration_m_s2[k]
-                + pl.kp * error[k]
-                + pl.ki * self.position_integral[k]
-                + pl.kd * (r.velocity_m_s[k] - state.velocity_m_s[k]);
+            *a = authority
+                * (r.acceleration_m_s2[k]
+                    + pl.kp * error[k]
+                    + pl.ki * self.position_integral[k]
+                    + pl.kd * (r.velocity_m_s[k] - state.velocity_m_s[k]));
         }
         let (roll_ref, pitch_ref) =
             attitude_from_acceleration(accel[0], accel[1], yaw, p.gravity_m_s2, pl.max_tilt_rad);
         let tilt_limited = roll_ref.abs() >= pl.max_tilt_rad || pitch_ref.abs() >= pl.max_tilt_rad;
-        if pl.ki > 0.0 && !tilt_limited {
+        if pl.ki > 0.0 && !tilt_limited && authority >= 1.0 {
             let limit = pl.integral_limit_m_s2 / pl.ki;
             for (i, e) in self.position_integral.iter_mut().zip(error) {
                 if e.abs() <= pl.integral_band_m {
@@ -179,7 +195,14 @@ impl FlightController {
             (wrap_angle(r.yaw_rad - yaw), -yaw_rate, 0.0),
         ];
         let mut v = [0.0; 4];
-        let limit = |a: usize| AxisSaturation::of(self.saturated_mask, a);
+        let mask = self.saturated_mask;
+        let limit = |a: usize| {
+            if landed {
+                AxisSaturation::Held
+            } else {
+                AxisSaturation::of(mask, a)
+            }
+        };
         match &mut self.inner {
             InnerLoop::Sta(axes) => {
                 for (a, (axis, (e, e_dot, acc))) in axes.iter_mut().zip(errors).enumerate() {
@@ -218,7 +241,7 @@ impl FlightController {
 }
 
 /// The state: the position loop's two integrals, the inner loop's four, the yaw
-/// compensator's low-pass and the last saturation report (the gains, vehicle and reference
+/// compensator's low-pass, the last saturation report and the take-off phase (the gains, vehicle and reference
 /// are the run's and come from its spec).
 impl Checkpointed for FlightController {
     fn save(&self, w: &mut StateWriter<'_>) {
@@ -229,6 +252,10 @@ impl Checkpointed for FlightController {
         }
         w.f64(self.yaw_reaction.state_n_m());
         w.u64(u64::from(self.saturated_mask));
+        let (phase, start_z_m, authority) = self.takeoff.to_parts();
+        w.u64(phase);
+        w.f64(start_z_m);
+        w.f64(authority);
     }
 
     fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), CheckpointError> {
@@ -246,6 +273,9 @@ impl Checkpointed for FlightController {
         }
         self.yaw_reaction.set_state_n_m(r.f64()?);
         self.saturated_mask = u8::try_from(r.u64()?).unwrap_or(0);
+        let phase = r.u64()?;
+        let start_z_m = r.f64()?;
+        self.takeoff = Takeoff::from_parts(phase, start_z_m, r.f64()?);
         Ok(())
     }
 }

@@ -21,6 +21,9 @@ pub enum AxisSaturation {
     High,
     /// The commands made more than a demand below them.
     Low,
+    /// Hold whatever the direction: the vehicle still stands on its gear
+    /// ([`crate::takeoff`]), where an integrator would only learn the ground's push.
+    Held,
 }
 
 impl AxisSaturation {
@@ -42,6 +45,7 @@ impl AxisSaturation {
             Self::Clear => false,
             Self::High => increment > 0.0,
             Self::Low => increment < 0.0,
+            Self::Held => true,
         }
     }
 }
@@ -59,5 +63,6 @@ mod tests {
         assert!(AxisSaturation::High.holds(0.1) && !AxisSaturation::High.holds(-0.1));
         assert!(AxisSaturation::Low.holds(-0.1) && !AxisSaturation::Low.holds(0.1));
         assert!(!AxisSaturation::Clear.holds(1.0) && !AxisSaturation::Clear.holds(-1.0));
+        assert!(AxisSaturation::Held.holds(1.0) && AxisSaturation::Held.holds(-1.0));
     }
 }

@@ -316,16 +316,13 @@ impl Plant {
         Self::for_flight(&Flight::of(scenario))
     }
 
-    /// True when the vehicle has crashed: the crash rule of `shared_types::metrics` (tilt,
-    /// depth below the ground, a non-finite state) or, where the ground holds it up, a
-    /// touchdown faster than the gear survives.
+    /// True when the vehicle has crashed: the crash rule of `shared_types::metrics`, over a
+    /// ground that holds the vehicle up or one that does not ([`GroundContact::crashed`]).
     pub fn crashed(&self) -> bool {
         let s = self.state();
-        shared_types::metrics::is_crashed(s.position_m.z, s.tilt_rad())
-            || self
-                .world
-                .ground()
-                .hard_touchdown(&s.position_m, &s.velocity_m_s, &s.attitude)
+        self.world
+            .ground()
+            .crashed(&s.position_m, &s.velocity_m_s, &s.attitude, s.tilt_rad())
     }
 
     /// True when some foot of the gear is on the ground (never in a world without contact).

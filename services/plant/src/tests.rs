@@ -697,7 +697,7 @@ fn a_touchdown_faster_than_the_gear_survives_is_a_crash() {
         on_the_ground(&w, resting(h), 1.0, |s| {
             hard |= w
                 .ground()
-                .hard_touchdown(&s.position_m, &s.velocity_m_s, &s.attitude);
+                .crashed(&s.position_m, &s.velocity_m_s, &s.attitude, s.tilt_rad());
         });
         assert_eq!(hard, crash, "dropped from {h} m");
     }
@@ -705,6 +705,31 @@ fn a_touchdown_faster_than_the_gear_survives_is_a_crash() {
     let (_, open) = world_of("[world.ground]\ncontact = false\n");
     let s = on_the_ground(&open, resting(0.0), 0.5, |_| {});
     assert!(s.position_m.z < -1.0, "{}", s.position_m.z);
+}
+
+/// Over a ground that holds the vehicle up, the air allows any tilt short of upside down,
+/// the ground none past the strike tilt (a propeller meets it); where the ground holds
+/// nothing up the rule without a ground applies (60°).
+#[test]
+fn a_tilt_is_a_crash_past_90_degrees_in_the_air_and_past_the_strike_tilt_on_the_ground() {
+    let (_, w) = world_of("[world.ground]\ncontact = true\nstrike_tilt_rad = 0.5\n");
+    let g = w.ground();
+    let tilted = |a: f64| UnitQuaternion::from_euler_angles(a, 0.0, 0.0);
+    let still = Vector3::zeros();
+    let up = |z: f64| Vector3::new(0.0, 0.0, z);
+    let crashed = |z: f64, a: f64| g.crashed(&up(z), &still, &tilted(a), a);
+    assert!(!crashed(2.0, 1.2), "70° two metres up flies on");
+    assert!(crashed(2.0, 1.6), "past 90° in the air");
+    // Tilted on the ground: a foot 0.2 m out at the tilt touches the plane.
+    assert!(!crashed(0.0, 0.4));
+    assert!(crashed(0.0, 0.6), "past the strike tilt on the ground");
+    let (_, open) = world_of("[world.ground]\ncontact = false\n");
+    let og = open.ground();
+    assert!(
+        og.crashed(&up(2.0), &still, &tilted(1.1), 1.1),
+        "60° without a ground"
+    );
+    assert!(!og.crashed(&up(2.0), &still, &tilted(1.0), 1.0));
 }
 
 /// A vehicle sliding on its gear slows at μ·g (Coulomb friction): from 1 m/s it stops after

@@ -86,6 +86,8 @@ pub struct GroundContact {
     /// The feet, body frame, m.
     pub feet_m: [Vector3<f64>; 4],
     pub touchdown_speed_max_m_s: f64,
+    /// Largest tilt on the ground, rad.
+    pub strike_tilt_rad: f64,
 }
 
 impl GroundContact {
@@ -98,6 +100,7 @@ impl GroundContact {
             friction_coefficient: 0.0,
             feet_m: [Vector3::zeros(); 4],
             touchdown_speed_max_m_s: f64::INFINITY,
+            strike_tilt_rad: std::f64::consts::PI,
         }
     }
 
@@ -123,6 +126,7 @@ impl GroundContact {
             friction_coefficient: ground.friction_coefficient,
             feet_m,
             touchdown_speed_max_m_s: ground.touchdown_speed_max_m_s,
+            strike_tilt_rad: ground.strike_tilt_rad,
         }
     }
 
@@ -157,24 +161,46 @@ impl GroundContact {
         (force, torque)
     }
 
-    /// True when a foot touches the ground while the vehicle sinks faster than the gear
-    /// survives.
-    pub fn hard_touchdown(
+    /// The crash rule of `shared_types::metrics` over this ground: where it holds the vehicle
+    /// up, a tilt past 90° in the air, or a touch faster than `touchdown_speed_max_m_s` or
+    /// tilted past `strike_tilt_rad`; where it holds nothing up, the rule without a ground
+    /// (a tilt past 60°). Both: depth below the plane, a state no longer finite.
+    pub fn crashed(
         &self,
         position_m: &Vector3<f64>,
         velocity_m_s: &Vector3<f64>,
         q: &UnitQuaternion<f64>,
+        tilt_rad: f64,
     ) -> bool {
-        -velocity_m_s.z > self.touchdown_speed_max_m_s && self.touching(position_m, q)
+        use shared_types::metrics::{self, GroundContact as Contact};
+        let z = position_m.z;
+        if !self.contact {
+            return metrics::is_crashed(z, tilt_rad);
+        }
+        let contact = if self.touching(position_m, q) {
+            Contact::Touching {
+                sink_m_s: -velocity_m_s.z,
+            }
+        } else {
+            Contact::InAir
+        };
+        metrics::is_crashed_over_ground(
+            z,
+            tilt_rad,
+            contact,
+            self.touchdown_speed_max_m_s,
+            self.strike_tilt_rad,
+        )
     }
 
-    /// True when the ground holds the vehicle up and some foot is on (or in) it.
+    /// True when the ground holds the vehicle up and some foot is on (or in) it (a foot
+    /// exactly on the plane, as at the start of a flight on its gear, counts).
     pub fn touching(&self, position_m: &Vector3<f64>, q: &UnitQuaternion<f64>) -> bool {
         self.contact
             && self
                 .feet_m
                 .iter()
-                .any(|f| position_m.z + q.transform_vector(f).z < 0.0)
+                .any(|f| position_m.z + q.transform_vector(f).z <= 0.0)
     }
 }
 

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use shared_types::messages::Stage;
 use shared_types::run_folder::{LogLevel, RunFolder};
 use shared_types::scenario::{
-    DeadlinesConfig, Method, Scenario, ScenarioError, StageFaultSpec, SupervisionConfig,
+    DeadlinesConfig, Method, Scenario, ScenarioError, StageFaultSpec, StageWorld, SupervisionConfig,
 };
 
 /// Lockstep or real-time.
@@ -149,10 +149,9 @@ pub struct StageBrief {
     pub method: Method,
     /// The nominal vehicle.
     pub vehicle: VehicleParams,
-    /// Each rotor's nominal inertia, kg·m² (the world's `rotor.inertia_kg_m2`; 0 in the ideal
-    /// world): the controller's yaw compensator needs it.
+    /// What the stages know of the world: rotor inertia, whether the flight starts landed.
     #[serde(default)]
-    pub rotor_inertia_kg_m2: f64,
+    pub world: StageWorld,
     /// The reference to follow.
     pub trajectory: TrajectorySpec,
     /// Simulated duration, s.
@@ -180,7 +179,7 @@ impl StageBrief {
             name: scenario.name.clone(),
             method: scenario.method,
             vehicle: scenario.vehicle,
-            rotor_inertia_kg_m2: scenario.world.resolve().rotor.inertia_kg_m2,
+            world: scenario.stage_world(),
             trajectory: scenario.trajectory,
             duration_s: scenario.duration_s,
             deadlines: scenario.deadlines,

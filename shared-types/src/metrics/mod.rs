@@ -27,10 +27,13 @@
 //!   plant's truth; without rotor inertia the drag torque); `rms_speed_tracking_rad_s` the
 //!   RMS over rotors and frames of the command sent minus the true rotor speed;
 //!   `max_yaw_rate_rad_s` the largest |r| of the true body rate in frames with t ≥ `settle_s`.
-//! - **Crash**: tilt (angle between body z and world z) above 60°, or altitude below
-//!   −[`GROUND_TOLERANCE_M`] (the ground is z = 0), or, in a world whose ground holds the
-//!   vehicle up (`[world.ground] contact`), a foot touching it while the vehicle sinks faster
-//!   than `touchdown_speed_max_m_s` (the plant applies that part). A crashed run stops at the
+//! - **Crash**: a state that is no longer finite, or the altitude below
+//!   −[`GROUND_TOLERANCE_M`] (the ground is z = 0), or the tilt (angle between body z and
+//!   world z): where the ground holds nothing up (the ideal profile), a tilt above 60°
+//!   ([`is_crashed`]); where it holds the vehicle up (`[world.ground] contact`), a tilt past
+//!   90° in the air, or a foot touching the ground while the vehicle sinks faster than
+//!   `touchdown_speed_max_m_s` or is tilted past `strike_tilt_rad`
+//!   ([`is_crashed_over_ground`]; the plant knows which applies). A crashed run stops at the
 //!   crash frame.
 
 //!
@@ -56,16 +59,54 @@ pub use summary::{
     Smoothness, Summary, TOUCHDOWNS_LISTED, Touchdown, Tracking, WorldSummary,
 };
 
-/// Tilt beyond which the vehicle counts as crashed, rad (60°).
+/// Tilt beyond which the vehicle counts as crashed where the ground holds nothing up, rad
+/// (60°).
 pub const CRASH_TILT_RAD: f64 = std::f64::consts::FRAC_PI_3;
+/// Tilt beyond which a vehicle in the air counts as crashed where the ground holds it up,
+/// rad (90°: upside down, it can no longer hold its height).
+pub const CRASH_TILT_IN_AIR_RAD: f64 = std::f64::consts::FRAC_PI_2;
 /// How far below the ground plane z = 0 the vehicle may dip before it counts as crashed, m.
 pub const GROUND_TOLERANCE_M: f64 = 0.1;
 
-/// True when the vehicle has crashed (see the module doc).
+/// True when the vehicle has crashed in a world whose ground holds nothing up (see the
+/// module doc).
 pub fn is_crashed(altitude_m: f64, tilt_rad: f64) -> bool {
     !(altitude_m.is_finite() && tilt_rad.is_finite())
         || altitude_m < -GROUND_TOLERANCE_M
         || tilt_rad > CRASH_TILT_RAD
+}
+
+/// How the vehicle meets a ground that holds it up, for [`is_crashed_over_ground`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GroundContact {
+    /// No foot on the ground.
+    InAir,
+    /// Some foot on the ground while the vehicle sinks at `sink_m_s` (positive down).
+    Touching {
+        /// Vertical speed, positive downwards, m/s.
+        sink_m_s: f64,
+    },
+}
+
+/// True when the vehicle has crashed in a world whose ground holds it up (see the module
+/// doc): in the air only a tilt past [`CRASH_TILT_IN_AIR_RAD`]; on the ground a touch
+/// faster than `touchdown_speed_max_m_s` or tilted past `strike_tilt_rad`.
+pub fn is_crashed_over_ground(
+    altitude_m: f64,
+    tilt_rad: f64,
+    contact: GroundContact,
+    touchdown_speed_max_m_s: f64,
+    strike_tilt_rad: f64,
+) -> bool {
+    if !(altitude_m.is_finite() && tilt_rad.is_finite()) || altitude_m < -GROUND_TOLERANCE_M {
+        return true;
+    }
+    match contact {
+        GroundContact::InAir => tilt_rad > CRASH_TILT_IN_AIR_RAD,
+        GroundContact::Touching { sink_m_s } => {
+            sink_m_s.is_nan() || sink_m_s > touchdown_speed_max_m_s || tilt_rad > strike_tilt_rad
+        }
+    }
 }
 
 /// ‖a − b‖: the tracking error of a position against its reference, m.
@@ -259,6 +300,32 @@ mod tests {
         assert!(is_crashed(-0.2, 0.0));
         assert!(is_crashed(5.0, 1.1));
         assert!(is_crashed(f64::NAN, 0.0));
+    }
+
+    #[test]
+    fn over_a_ground_the_air_allows_more_tilt_than_the_ground() {
+        let crash = |tilt, contact| is_crashed_over_ground(1.0, tilt, contact, 2.0, 0.5);
+        let touching = |sink_m_s| GroundContact::Touching { sink_m_s };
+        assert!(!crash(1.2, GroundContact::InAir), "70° in the air flies on");
+        assert!(crash(1.6, GroundContact::InAir), "past 90° in the air");
+        assert!(!crash(0.4, touching(1.9)));
+        assert!(crash(0.6, touching(0.0)), "a tilted touch strikes");
+        assert!(crash(0.0, touching(2.1)), "a fast touch");
+        assert!(crash(0.0, touching(f64::NAN)));
+        assert!(is_crashed_over_ground(
+            -0.2,
+            0.0,
+            GroundContact::InAir,
+            2.0,
+            0.5
+        ));
+        assert!(is_crashed_over_ground(
+            f64::NAN,
+            0.0,
+            GroundContact::InAir,
+            2.0,
+            0.5
+        ));
     }
 
     #[test]

@@ -82,6 +82,8 @@ pub mod world {
     pub const FOOT_RADIUS_M: Bound = Bound::closed(0.01, 2.0, "m");
     /// Fastest survivable touchdown.
     pub const TOUCHDOWN_SPEED_MAX_M_S: Bound = Bound::closed(0.0, 20.0, "m/s");
+    /// Largest tilt on the ground (π/2: a vehicle on its side).
+    pub const STRIKE_TILT_RAD: Bound = Bound::closed(0.0, std::f64::consts::FRAC_PI_2, "rad");
     /// Position noise σ.
     pub const POSITION_SIGMA_M: Bound = Bound::closed(0.0, 10.0, "m");
     /// Velocity noise σ.
@@ -261,6 +263,7 @@ pub const LISTED: &[(&str, Result<Bound, &str>)] = &[
         "world.ground.touchdown_speed_max_m_s",
         Ok(world::TOUCHDOWN_SPEED_MAX_M_S),
     ),
+    ("world.ground.strike_tilt_rad", Ok(world::STRIKE_TILT_RAD)),
     (
         "world.sensors.position_sigma_m",
         Ok(world::POSITION_SIGMA_M),

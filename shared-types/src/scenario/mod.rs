@@ -8,7 +8,7 @@ use std::path::Path;
 
 use octo_model::frame_at_or_after;
 use octo_model::params::VehicleParams;
-use octo_model::trajectory::TrajectorySpec;
+use octo_model::trajectory::{Trajectory, TrajectorySpec};
 use serde::{Deserialize, Serialize};
 
 pub mod bounds;
@@ -23,6 +23,22 @@ pub use method::Method;
 pub use runtime::{DeadlinesConfig, StageFaultKind, StageFaultSpec, SupervisionConfig};
 pub use sections::{MetricsConfig, OutputConfig};
 pub use world::{Profile, WorldModel, WorldSpec};
+
+/// What a flight stack is configured with of the world it flies in, beyond the nominal
+/// vehicle: the controller needs both ([`Scenario::stage_world`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageWorld {
+    /// Each rotor's nominal inertia, kg·m² (the world's `rotor.inertia_kg_m2`; 0 in the ideal
+    /// world): the yaw loop's reaction compensator needs it.
+    #[serde(default)]
+    pub rotor_inertia_kg_m2: f64,
+    /// True when the flight starts standing on its landing gear: the ground holds the vehicle
+    /// up (`[world.ground] contact`) and the reference's first point is on it (z ≤ 0). The
+    /// controller then flies a take-off phase first.
+    #[serde(default)]
+    pub starts_landed: bool,
+}
 
 /// A complete scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -278,6 +294,16 @@ impl Scenario {
     /// Number of frames the run steps.
     pub fn frames(&self) -> u64 {
         frame_at_or_after(self.duration_s)
+    }
+
+    /// What the stages know of this scenario's world ([`StageWorld`]).
+    pub fn stage_world(&self) -> StageWorld {
+        let world = self.world.resolve();
+        StageWorld {
+            rotor_inertia_kg_m2: world.rotor.inertia_kg_m2,
+            starts_landed: world.ground.contact
+                && Trajectory::new(self.trajectory).at(0.0).position_m[2] <= 0.0,
+        }
     }
 }
 

@@ -187,6 +187,9 @@ section! {
         /// Fastest sink at which the gear may touch the ground, m/s: a faster touchdown is a
         /// crash.
         touchdown_speed_max_m_s: f64,
+        /// Largest tilt at which the vehicle may touch the ground, rad: on the ground past it
+        /// a propeller or an arm strikes (a crash); in the air only a tilt past 90° is one.
+        strike_tilt_rad: f64,
     }
 }
 
@@ -268,6 +271,11 @@ pub const W20_LIGHT_M_S: f64 = 15.0 * M_S_PER_KNOT;
 pub const DEFAULT_BATTERY_PACK_S: f64 = 900.0;
 /// Sea-level air density of the ICAO standard atmosphere, kg/m³.
 pub const AIR_DENSITY_SEA_LEVEL_KG_M3: f64 = 1.225;
+/// The default `[world.ground] strike_tilt_rad` (30°): with the gear 15 cm below the lower
+/// propellers, a propeller tip 0.40 m out (the 0.275 m arm and a 10-inch blade) meets the
+/// ground when the vehicle pivots on a foot (0.2 m out, between the arms) by
+/// atan(0.15 / (0.40 − 0.2·cos 45°)) ≈ 30°.
+pub const STRIKE_TILT_RAD: f64 = std::f64::consts::PI / 6.0;
 
 /// The world section of a scenario, as written: a profile and the keys it overrides.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -367,6 +375,7 @@ impl WorldModel {
             friction_coefficient: 0.5,
             foot_radius_m: 0.2,
             touchdown_speed_max_m_s: 2.0,
+            strike_tilt_rad: STRIKE_TILT_RAD,
         },
         sensors: Sensors {
             position_sigma_m: 0.0,
@@ -447,6 +456,7 @@ impl WorldModel {
             friction_coefficient: 0.5,
             foot_radius_m: 0.2,
             touchdown_speed_max_m_s: 2.0,
+            strike_tilt_rad: STRIKE_TILT_RAD,
         },
         sensors: Sensors {
             position_sigma_m: 0.02,
@@ -679,6 +689,7 @@ impl WorldModel {
                     gr.touchdown_speed_max_m_s,
                     b::TOUCHDOWN_SPEED_MAX_M_S,
                 ),
+                ("strike_tilt_rad", gr.strike_tilt_rad, b::STRIKE_TILT_RAD),
             ],
         )?;
         let s = &self.sensors;

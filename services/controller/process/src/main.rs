@@ -65,7 +65,7 @@ fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
             s.brief.trajectory,
             gains,
         )
-        .with_rotor_inertia(s.brief.rotor_inertia_kg_m2),
+        .with_world(s.brief.world),
         gap: FrameGap::default(),
     };
     run_transform_fed(
