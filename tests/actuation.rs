@@ -21,9 +21,10 @@ const DURATION_S: f64 = 40.0;
 /// Largest share of frames with some motor command at 0 or at the top of the speed range.
 const RAIL_FRACTION_MAX: f64 = 0.05;
 /// Largest share of frames with some motor at its torque limit: about twice the largest
-/// measured, 0.082 (sta and hybrid, world 1; 0.007–0.082 over all fifteen flights). Before the
-/// yaw loop compensated the rotors' reaction it was 0.77–0.97 for every method.
-const TORQUE_LIMITED_FRACTION_MAX: f64 = 0.15;
+/// measured, 0.031 (sta and hybrid, world 1; 0.0001–0.031 over all fifteen flights). Before
+/// the velocity filter it was up to 0.082; before the yaw loop compensated the rotors'
+/// reaction, 0.77–0.97 for every method.
+const TORQUE_LIMITED_FRACTION_MAX: f64 = 0.06;
 
 /// Proves no method chatters rail to rail in the realistic world without faults: on
 /// [`WORLDS`] held-out worlds each, every method's rail fraction stays at most

@@ -7,6 +7,7 @@
 //!
 //! # Layout
 //! - The references (the helix of eq. 23, hover-at-point) are `octo_model::trajectory`'s.
+//! - [`filter`]: the low-passes on the measured rates and velocity ahead of the loops.
 //! - [`gains`]: every gain, documented with how it was chosen and what it satisfies.
 //! - [`sta`], [`pid`]: one axis of each inner-loop law, plain structs.
 //! - [`reaction`]: the yaw loop's compensator of the rotors' reaction torque.
@@ -26,6 +27,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod filter;
 pub mod gains;
 pub mod pid;
 pub mod reaction;
@@ -39,6 +41,7 @@ use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateRea
 use shared_types::messages::{Header, MotorCommand, StateSample, VirtualInput};
 use shared_types::scenario::{Method, StageWorld};
 
+use crate::filter::LowPass;
 use crate::gains::Gains;
 use crate::pid::Pid;
 use crate::reaction::ReactionCompensator;
@@ -83,6 +86,8 @@ pub struct FlightController {
     /// The allocator's saturation report of the last command it noted.
     saturated_mask: u8,
     takeoff: Takeoff,
+    rate_filter: LowPass<3>,
+    velocity_filter: LowPass<3>,
 }
 
 impl FlightController {
@@ -117,6 +122,8 @@ impl FlightController {
             yaw_reaction: ReactionCompensator::new(&params, 0.0),
             saturated_mask: 0,
             takeoff: Takeoff::Airborne,
+            rate_filter: LowPass::new(gains.filters.rate_cutoff_hz),
+            velocity_filter: LowPass::new(gains.filters.velocity_cutoff_hz),
         }
     }
 
@@ -152,7 +159,8 @@ impl FlightController {
         let p = &self.params;
         let r = self.trajectory.at(state.header.sim_time_s);
         let [roll, pitch, yaw] = state.attitude_rad;
-        let [roll_rate, pitch_rate, yaw_rate] = state.euler_rate_rad_s;
+        let [roll_rate, pitch_rate, yaw_rate] = self.rate_filter.step(state.euler_rate_rad_s, dt_s);
+        let velocity_m_s = self.velocity_filter.step(state.velocity_m_s, dt_s);
         let authority = self.takeoff.authority(state.position_m[2]);
         let landed = self.takeoff.is_landed();
 
@@ -168,7 +176,7 @@ impl FlightController {
                 * (r.acceleration_m_s2[k]
                     + pl.kp * error[k]
                     + pl.ki * self.position_integral[k]
-                    + pl.kd * (r.velocity_m_s[k] - state.velocity_m_s[k]));
+                    + pl.kd * (r.velocity_m_s[k] - velocity_m_s[k]));
         }
         let (roll_ref, pitch_ref) =
             attitude_from_acceleration(accel[0], accel[1], yaw, p.gravity_m_s2, pl.max_tilt_rad);
@@ -187,7 +195,7 @@ impl FlightController {
         let errors = [
             (
                 r.position_m[2] - state.position_m[2],
-                r.velocity_m_s[2] - state.velocity_m_s[2],
+                r.velocity_m_s[2] - velocity_m_s[2],
                 r.acceleration_m_s2[2],
             ),
             (roll_ref - roll, -roll_rate, 0.0),
@@ -241,7 +249,8 @@ impl FlightController {
 }
 
 /// The state: the position loop's two integrals, the inner loop's four, the yaw
-/// compensator's low-pass, the last saturation report and the take-off phase (the gains, vehicle and reference
+/// compensator's low-pass, the last saturation report, the take-off phase and the
+/// measurement filters (the gains, vehicle and reference
 /// are the run's and come from its spec).
 impl Checkpointed for FlightController {
     fn save(&self, w: &mut StateWriter<'_>) {
@@ -256,6 +265,11 @@ impl Checkpointed for FlightController {
         w.u64(phase);
         w.f64(start_z_m);
         w.f64(authority);
+        for f in [&self.rate_filter, &self.velocity_filter] {
+            let (y, primed) = f.state();
+            w.f64s(&y);
+            w.u64(u64::from(primed));
+        }
     }
 
     fn load(&mut self, r: &mut StateReader<'_>) -> Result<(), CheckpointError> {
@@ -276,6 +290,10 @@ impl Checkpointed for FlightController {
         let phase = r.u64()?;
         let start_z_m = r.f64()?;
         self.takeoff = Takeoff::from_parts(phase, start_z_m, r.f64()?);
+        for f in [&mut self.rate_filter, &mut self.velocity_filter] {
+            let y: [f64; 3] = r.f64s()?;
+            f.set_state(y, r.u64()? != 0);
+        }
         Ok(())
     }
 }

@@ -192,7 +192,10 @@ mod tests {
             },
         ] {
             let (a, b, c) = t.to_parts();
-            assert!(b.is_finite() && c.is_finite(), "a checkpoint takes finite words");
+            assert!(
+                b.is_finite() && c.is_finite(),
+                "a checkpoint takes finite words"
+            );
             assert_eq!(Takeoff::from_parts(a, b, c), t);
         }
     }
