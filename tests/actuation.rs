@@ -82,26 +82,31 @@ fn fault_free_realistic_flights_keep_the_motors_off_the_rails() {
 
 /// Worlds of the take-off test per method.
 const TAKEOFF_WORLDS: u64 = 20;
-/// Seconds of the take-off test: lift-off comes at about 0.6 s, full horizontal authority
-/// (0.25 m up) at about 2.5 s.
+/// Seconds of the take-off test: the gear unloads within about 0.1 s, the position loop has
+/// its full authority (0.25 m up) at about 2.5 s.
 const TAKEOFF_S: f64 = 6.0;
 
-/// Largest tilt while the vehicle is within [`NEAR_GROUND_M`] of the ground, rad: about twice
-/// the 0.019 rad measured with the take-off phase over the 100 flights; flown with the helix's
-/// tilt reference from the first frame, the vehicle pivoted on a foot to 0.14–0.23 rad.
-const TILT_NEAR_GROUND_MAX_RAD: f64 = 0.035;
-/// Height of the centre of mass within which the gear is near the ground, m.
-const NEAR_GROUND_M: f64 = 0.03;
+/// Largest roll or pitch residual of the FDD's observer from 0.1 s to the end of the take-off
+/// test, rad: the ground's push on a vehicle that pivots on a foot shows there. Measured with
+/// the take-off phase: at most 0.033 over the 60 FDD flights; flown with the helix's tilt
+/// reference from the first frame, 0.059–0.070 (so the bound sits between them).
+const TAKEOFF_RESIDUAL_MAX_RAD: f64 = 0.045;
+/// The gear settles in the first frames (the flight starts with the gear uncompressed and the
+/// rotors at hover speed) and the observer's filter with it, s.
+const SETTLING_S: f64 = 0.1;
 
 /// Proves a flight that starts on its gear takes off cleanly: on [`TAKEOFF_WORLDS`] held-out
-/// realistic worlds, every method lifts off level (tilt at most [`TILT_NEAR_GROUND_MAX_RAD`]
-/// while near the ground), without a touchdown afterwards, a crash or a false alarm. (Flown
-/// with the helix's tilt reference from the first frame, the vehicle pivoted on a foot and
-/// `hybrid` crashed 6 of 200 campaign flights between 2.0 and 3.6 s; with a lift-off blended by
-/// time instead of height, a tilted foot struck the ground and the FDD declared a healthy
-/// motor.)
+/// realistic worlds, every method lifts off without a crash or a false alarm, and the FDD's
+/// observer sees no push of the ground (roll and pitch residuals at most
+/// [`TAKEOFF_RESIDUAL_MAX_RAD`]). A foot may brush the ground as the vehicle tilts into the
+/// wind at lift-off (a touchdown rising, listed in the summary); only a strike or a hard one
+/// is a crash. (Flown with the helix's tilt reference from
+/// the first frame, the vehicle pivoted on a foot, the residuals reached 0.059–0.070 rad and
+/// `hybrid` crashed 6 of 200 campaign flights between 2.0 and 3.6 s; with the horizontal loop
+/// off until the altitude had risen 5 cm, a vehicle light on its gear in a strong wind slid a
+/// metre and struck a propeller at lift-off.)
 #[test]
-fn a_flight_that_starts_on_its_gear_lifts_off_level_and_once_without_an_alarm() {
+fn a_flight_that_starts_on_its_gear_lifts_off_cleanly() {
     let s = Scenario::load(&workspace_root().join("launch/campaigns/realistic-fault-free.toml"))
         .unwrap()
         .with_duration_s(TAKEOFF_S)
@@ -109,7 +114,7 @@ fn a_flight_that_starts_on_its_gear_lifts_off_level_and_once_without_an_alarm() 
     assert!(s.stage_world().starts_landed);
     let header = octo_plant::timeseries::header();
     let column = |name: &str| header.iter().position(|h| h == name).unwrap();
-    let (z, tilt) = (column("z_m"), column("tilt_rad"));
+    let (t, r_roll, r_pitch) = (column("t_s"), column("r_roll_rad"), column("r_pitch_rad"));
     let flights: Vec<(Method, u64)> = Method::ALL
         .iter()
         .flat_map(|m| (0..TAKEOFF_WORLDS).map(move |k| (*m, k)))
@@ -117,29 +122,26 @@ fn a_flight_that_starts_on_its_gear_lifts_off_level_and_once_without_an_alarm() 
     let results = octo_tests::map_on_two_threads(&flights, |&(method, k)| {
         let f = Flight::draw(&s, flight_seed(HELD_OUT_SEED, "takeoff", k));
         let r = simulate_flight(&f, method).unwrap();
-        let tilt_near_ground = r
+        let residual = r
             .timeseries
             .rows
             .iter()
-            .filter(|row| row.0[z] < NEAR_GROUND_M)
-            .map(|row| row.0[tilt])
+            .filter(|row| row.0[t] >= SETTLING_S)
+            .map(|row| row.0[r_roll].abs().max(row.0[r_pitch].abs()))
             .fold(0.0, f64::max);
-        (method, k, tilt_near_ground, r.summary)
+        (method, k, residual, r.summary)
     });
     let worst = results.iter().map(|r| r.2).fold(0.0, f64::max);
-    println!("largest tilt within {NEAR_GROUND_M} m of the ground: {worst:.4} rad");
+    println!("largest roll/pitch residual after {SETTLING_S} s: {worst:.4} rad");
     let failures: Vec<String> = results
         .iter()
-        .filter(|(_, _, tilt, s)| {
-            s.crashed
-                || !s.touchdowns.is_empty()
-                || s.false_alarms > 0
-                || *tilt > TILT_NEAR_GROUND_MAX_RAD
+        .filter(|(_, _, residual, s)| {
+            s.crashed || s.false_alarms > 0 || *residual > TAKEOFF_RESIDUAL_MAX_RAD
         })
-        .map(|(method, k, tilt, s)| {
+        .map(|(method, k, residual, s)| {
             format!(
-                "{method} world {k}: tilt near the ground {tilt:.3} rad, crashed {:?}, \
-                 touchdowns {:?}, false alarms {}",
+                "{method} world {k}: residual {residual:.4} rad, crashed {:?}, touchdowns {:?}, \
+                 false alarms {}",
                 s.crash_t_s, s.touchdowns, s.false_alarms
             )
         })

@@ -12,7 +12,7 @@
 //! - [`sta`], [`pid`]: one axis of each inner-loop law, plain structs.
 //! - [`reaction`]: the yaw loop's compensator of the rotors' reaction torque.
 //! - [`takeoff`]: a flight that starts on its gear flies level, with every integrator held,
-//!   until it has lifted off ([`FlightController::with_takeoff`]).
+//!   until it has lifted off ([`FlightController::with_world`]).
 //! - [`windup`]: the inner integrators hold on an axis the allocator reports saturated
 //!   ([`FlightController::note_applied`], the previous frame's motor command).
 //! - [`FlightController`]: the cascade. A PID position loop (anti-windup: clamped integral,
@@ -86,6 +86,8 @@ pub struct FlightController {
     /// The allocator's saturation report of the last command it noted.
     saturated_mask: u8,
     takeoff: Takeoff,
+    /// The collective thrust asked for in the frame before, N (the take-off's "unloaded").
+    last_thrust_n: f64,
     rate_filter: LowPass<3>,
     velocity_filter: LowPass<3>,
 }
@@ -122,6 +124,7 @@ impl FlightController {
             yaw_reaction: ReactionCompensator::new(&params, 0.0),
             saturated_mask: 0,
             takeoff: Takeoff::Airborne,
+            last_thrust_n: 0.0,
             rate_filter: LowPass::new(gains.filters.rate_cutoff_hz),
             velocity_filter: LowPass::new(gains.filters.velocity_cutoff_hz),
         }
@@ -161,8 +164,10 @@ impl FlightController {
         let [roll, pitch, yaw] = state.attitude_rad;
         let [roll_rate, pitch_rate, yaw_rate] = self.rate_filter.step(state.euler_rate_rad_s, dt_s);
         let velocity_m_s = self.velocity_filter.step(state.velocity_m_s, dt_s);
-        let authority = self.takeoff.authority(state.position_m[2]);
+        let unloaded = self.last_thrust_n >= p.mass_kg * p.gravity_m_s2;
+        let authority = self.takeoff.authority(state.position_m[2], unloaded);
         let landed = self.takeoff.is_landed();
+        let damping = if landed { 0.0 } else { 1.0 };
 
         // Position loop: PID with the reference acceleration fed forward. Anti-windup: the
         // integral's contribution is clamped to ±integral_limit_m_s2, and it holds while the
@@ -173,10 +178,8 @@ impl FlightController {
         for (k, a) in accel.iter_mut().enumerate() {
             error[k] = r.position_m[k] - state.position_m[k];
             *a = authority
-                * (r.acceleration_m_s2[k]
-                    + pl.kp * error[k]
-                    + pl.ki * self.position_integral[k]
-                    + pl.kd * (r.velocity_m_s[k] - velocity_m_s[k]));
+                * (r.acceleration_m_s2[k] + pl.kp * error[k] + pl.ki * self.position_integral[k])
+                + damping * pl.kd * (authority * r.velocity_m_s[k] - velocity_m_s[k]);
         }
         let (roll_ref, pitch_ref) =
             attitude_from_acceleration(accel[0], accel[1], yaw, p.gravity_m_s2, pl.max_tilt_rad);
@@ -228,6 +231,7 @@ impl FlightController {
         let [ixx, iyy, izz] = p.inertia_kg_m2;
         let tilt_cos = (roll.cos() * pitch.cos()).max(0.5);
         let thrust_n = (p.mass_kg * (v[0] + p.gravity_m_s2) / tilt_cos).max(0.0);
+        self.last_thrust_n = thrust_n;
         let torque_n_m = [
             ixx * v[1] - (iyy - izz) * pitch_rate * yaw_rate,
             iyy * v[2] - (izz - ixx) * roll_rate * yaw_rate,
@@ -265,6 +269,7 @@ impl Checkpointed for FlightController {
         w.u64(phase);
         w.f64(start_z_m);
         w.f64(authority);
+        w.f64(self.last_thrust_n);
         for f in [&self.rate_filter, &self.velocity_filter] {
             let (y, primed) = f.state();
             w.f64s(&y);
@@ -290,6 +295,7 @@ impl Checkpointed for FlightController {
         let phase = r.u64()?;
         let start_z_m = r.f64()?;
         self.takeoff = Takeoff::from_parts(phase, start_z_m, r.f64()?);
+        self.last_thrust_n = r.f64()?;
         for f in [&mut self.rate_filter, &mut self.velocity_filter] {
             let y: [f64; 3] = r.f64s()?;
             f.set_state(y, r.u64()? != 0);
@@ -366,6 +372,54 @@ mod tests {
         assert!(roll < 0.0 && pitch.abs() < 1e-12);
         let (roll, _) = attitude_from_acceleration(0.0, 100.0, 0.0, 9.81, 0.3);
         assert_eq!(roll, -0.3);
+    }
+
+    /// Proves the take-off phase: a controller told its flight starts on the gear asks for a
+    /// level attitude and holds every integrator while the gear is loaded and the measured
+    /// altitude stays within `LIFTOFF_HEIGHT_M` of its first value, though the reference is
+    /// ahead of it; the same controller in the air tilts towards the reference and integrates.
+    #[test]
+    fn a_controller_on_its_gear_flies_level_and_holds_its_integrators_until_lift_off() {
+        let p = VehicleParams::default();
+        let world = |starts_landed| StageWorld {
+            rotor_inertia_kg_m2: 0.0,
+            starts_landed,
+        };
+        // Ahead across the ground, a little below it: the altitude loop asks for less than
+        // the weight, so the gear stays loaded.
+        let ahead = TrajectorySpec::Hover {
+            position_m: [1.0, -1.0, -0.02],
+        };
+        for method in Method::ALL {
+            let mut on_gear = FlightController::new(method, p, ahead).with_world(world(true));
+            let mut in_air = FlightController::new(method, p, ahead).with_world(world(false));
+            let mut sample = hover_sample(0.0);
+            sample.attitude_rad = [0.01, -0.01, 0.02];
+            for k in 0..200 {
+                sample.header.sim_time_s = k as f64 * 1e-3;
+                sample.header.frame = k;
+                let u = on_gear.step(&sample, 1e-3);
+                assert_eq!(u.attitude_ref_rad[..2], [0.0, 0.0], "{method}: level");
+                in_air.step(&sample, 1e-3);
+            }
+            assert!(on_gear.landed(), "{method}");
+            let integrals = |c: &FlightController| {
+                // The first six words: the position loop's two integrals, the inner four.
+                let mut words = [0.0; shared_types::messages::checkpoint::CHECKPOINT_WORDS];
+                c.save(&mut StateWriter::new(&mut words));
+                words[..6].to_vec()
+            };
+            assert!(
+                integrals(&on_gear).iter().all(|z| *z == 0.0),
+                "{method}: {:?}",
+                integrals(&on_gear)
+            );
+            assert!(integrals(&in_air).iter().any(|z| *z != 0.0), "{method}");
+            // Lifted 6 cm: the phase ends and never comes back.
+            sample.position_m[2] = 0.06;
+            on_gear.step(&sample, 1e-3);
+            assert!(!on_gear.landed(), "{method}");
+        }
     }
 
     #[test]

@@ -4,15 +4,17 @@
 //! an integrator only learns the ground's push (friction holds the yaw, the gear holds the
 //! height), which the vehicle then carries into the air as a wound-up demand. So, as flight
 //! stacks do before their land detector reports "airborne", a controller that starts landed
-//! asks for a level attitude, ignores the horizontal position error and holds every
-//! integrator (position and inner loop) while its altitude loop lifts it; the phase ends when
-//! the measured altitude has risen [`LIFTOFF_HEIGHT_M`] above where it stood at the first
-//! frame (the estimator's offset at that moment cancels; its drift over a take-off is a
-//! fraction of that height) and never comes back. By then the reference has moved on (the
-//! helix starts at 0.25 m/s) and a full tilt this close to the ground puts a foot back on it
-//! (a foot 0.2 m out drops 7 cm at 20° of tilt), so the horizontal loop comes in with the
-//! height: its demanded acceleration is scaled from 0 at lift-off to 1 at [`CLEAR_HEIGHT_M`]
-//! above the start ([`Takeoff::authority`], never decreasing) and its integral holds until
+//! asks for a level attitude, ignores the horizontal error and holds every integrator
+//! (position and inner loop) while its altitude loop lifts it. The phase ends when the gear
+//! is unloaded — the collective thrust asked for in the frame before reaches the nominal
+//! weight — or the measured altitude has risen [`LIFTOFF_HEIGHT_M`] above where it stood at
+//! the first frame (the estimator's offset at that moment cancels), and never comes back.
+//! From then on the horizontal velocity is damped at once (a vehicle light on its feet in a
+//! 5 m/s wind otherwise slides a metre in a second), but the position error comes in with the
+//! height: the reference has moved on (the helix starts at 0.25 m/s) and a full tilt this close
+//! to the ground puts a foot back on it (a foot 0.2 m out drops 7 cm at 20° of tilt), so the
+//! position terms are scaled from 0 at [`LIFTOFF_HEIGHT_M`] to 1 at [`CLEAR_HEIGHT_M`] above
+//! the start ([`Takeoff::authority`], never decreasing) and the position integral holds until
 //! then, as a flight stack climbs to a clearance height before it navigates. A flight that
 //! starts in the air, or in a world whose ground holds nothing up, has no take-off phase.
 
@@ -55,11 +57,13 @@ impl Takeoff {
         }
     }
 
-    /// Takes the frame's measured altitude and tells how much of its demand the horizontal
-    /// loop may give: 0 while the vehicle stands on its gear, then rising linearly with the
-    /// height from [`LIFTOFF_HEIGHT_M`] to [`CLEAR_HEIGHT_M`] above the start (never
-    /// falling back), 1 in the air. A non-finite altitude changes nothing.
-    pub fn authority(&mut self, measured_z_m: f64) -> f64 {
+    /// Takes the frame's measured altitude and whether the gear was unloaded in the frame
+    /// before (`unloaded`: the thrust asked for reached the weight) and tells how much of its
+    /// position terms the horizontal loop may give: 0 while the vehicle stands on its gear,
+    /// then rising linearly with the height from [`LIFTOFF_HEIGHT_M`] to [`CLEAR_HEIGHT_M`]
+    /// above the start (never falling back), 1 in the air. A non-finite altitude changes
+    /// nothing.
+    pub fn authority(&mut self, measured_z_m: f64, unloaded: bool) -> f64 {
         let (start_z_m, before) = match *self {
             Self::Airborne => return 1.0,
             Self::Landed { start_z_m: None } => {
@@ -73,7 +77,8 @@ impl Takeoff {
             Self::Landed {
                 start_z_m: Some(z0),
             } => {
-                if measured_z_m.is_nan() || measured_z_m - z0 <= LIFTOFF_HEIGHT_M {
+                let risen = measured_z_m - z0 > LIFTOFF_HEIGHT_M;
+                if !(risen || unloaded) {
                     return 0.0;
                 }
                 (z0, 0.0)
@@ -146,35 +151,49 @@ mod tests {
     fn the_horizontal_loop_comes_in_with_the_height_above_the_start_and_stays() {
         let mut t = Takeoff::starting(true);
         // An estimator offset of 3 cm at the start does not end the phase.
-        assert_eq!(t.authority(0.03), 0.0);
-        assert_eq!(t.authority(0.03 + LIFTOFF_HEIGHT_M - 1e-3), 0.0);
+        assert_eq!(t.authority(0.03, false), 0.0);
+        assert_eq!(t.authority(0.03 + LIFTOFF_HEIGHT_M - 1e-3, false), 0.0);
         assert!(t.is_landed());
-        assert_eq!(t.authority(0.03 + LIFTOFF_HEIGHT_M), 0.0);
+        assert_eq!(t.authority(0.03 + LIFTOFF_HEIGHT_M, false), 0.0);
         let mid = 0.03 + (LIFTOFF_HEIGHT_M + CLEAR_HEIGHT_M) / 2.0;
-        let half = t.authority(mid);
+        let half = t.authority(mid, false);
         assert!((half - 0.5).abs() < 1e-12, "{half}");
         assert!(!t.is_landed());
         assert_eq!(
-            t.authority(0.03),
+            t.authority(0.03, false),
             half,
             "a dip does not take authority back"
         );
-        assert_eq!(t.authority(f64::NAN), half);
-        assert_eq!(t.authority(0.03 + CLEAR_HEIGHT_M), 1.0);
+        assert_eq!(t.authority(f64::NAN, false), half);
+        assert_eq!(t.authority(0.03 + CLEAR_HEIGHT_M, false), 1.0);
         assert_eq!(t, Takeoff::Airborne);
-        assert_eq!(t.authority(0.0), 1.0);
+        assert_eq!(t.authority(0.0, false), 1.0);
+    }
+
+    #[test]
+    fn an_unloaded_gear_ends_the_phase_before_the_altitude_rises() {
+        let mut t = Takeoff::starting(true);
+        assert_eq!(t.authority(0.0, false), 0.0);
+        assert_eq!(
+            t.authority(0.001, true),
+            0.0,
+            "position terms wait for the height"
+        );
+        assert!(!t.is_landed(), "but the vehicle is off its gear");
+        assert_eq!(t.authority(0.001, false), 0.0);
+        assert!(!t.is_landed(), "and stays so");
     }
 
     #[test]
     fn a_flight_in_the_air_has_no_phase_and_a_nan_neither_starts_nor_ends_it() {
         let mut t = Takeoff::starting(false);
-        assert_eq!(t.authority(0.0), 1.0);
+        assert_eq!(t.authority(0.0, false), 1.0);
         let mut t = Takeoff::starting(true);
-        assert_eq!(t.authority(f64::NAN), 0.0);
+        assert_eq!(t.authority(f64::NAN, false), 0.0);
         assert_eq!(t, Takeoff::Landed { start_z_m: None });
-        assert_eq!(t.authority(0.0), 0.0);
-        assert_eq!(t.authority(f64::NAN), 0.0);
-        assert_eq!(t.authority(0.01), 0.0);
+        assert_eq!(t.authority(0.0, false), 0.0);
+        assert_eq!(t.authority(f64::NAN, false), 0.0);
+        assert_eq!(t.authority(0.01, false), 0.0);
         assert!(t.is_landed());
     }
 
