@@ -237,11 +237,12 @@ fn held_out_realistic_fault_free_flights_raise_few_false_alarms() {
 
 // Bounds of the held-out tests. Measured (40 worlds per scenario and method, seed 9, the
 // shipped calibration, the world with motor torque limits, rotor drag and wind torques, the
-// controllers with the yaw reaction compensator and the anti-windup): total losses isolated
-// 24/40 by aftc-online and 18/40 by hybrid — every wrong isolation (16 and 20) the coaxial
-// partner, and 16 and 23 of those flights crash — fault-to-isolation p95 0.131 and 0.129 s;
-// partial 40–80 % losses isolated 19/40 and 20/40, median |ε̂ − ε| 0.092 and 0.200; 0 false
-// alarms in 10 fault-free 400 s flights per FDD method. In the earlier world (no torque
+// controllers with the yaw reaction compensator, the anti-windup, the take-off phase and the
+// velocity filter): total losses isolated 23/40 by aftc-online and 19/40 by hybrid — every
+// wrong isolation (17 and 21) the coaxial partner, and 17 and 21 of those flights crash —
+// fault-to-isolation p95 0.125 s for both; partial 40–80 % losses isolated 23/40 and 25/40,
+// median |ε̂ − ε| 0.085 and 0.173 (before the take-off phase and the filter: 24 and 18 total,
+// 19 and 20 partial); 0 false alarms in 10 fault-free 400 s flights per FDD method. In the earlier world (no torque
 // limit, wind at the centre of mass only) the same test measured 40/40 and 35–37/40: the
 // upper/lower decision does not survive the honest world (`docs/fdd.md`, "Limits").
 // Bounds: the isolated shares about two binomial standard deviations (≈ 15 points) below the
