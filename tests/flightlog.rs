@@ -308,7 +308,9 @@ fn fdd_replay_with_doubled_thresholds_reports_the_changed_decisions() {
 }
 
 /// Proves a change of the controller's gains (the position loop's kp) is found as a
-/// difference: the replayed virtual inputs differ from the logged ones, first at frame 0.
+/// difference: the replayed virtual inputs differ from the logged ones, first when the
+/// position terms come in after lift-off (the helix starts on its gear, where the take-off
+/// phase holds the horizontal loop off: frame 295 in this flight), not before.
 #[test]
 fn controller_replay_with_other_gains_finds_the_difference() {
     let r = runs();
@@ -323,7 +325,11 @@ fn controller_replay_with_other_gains_finds_the_difference() {
     assert_eq!(report["frames"], FRAMES);
     assert!(report["differing_frames"].as_u64().unwrap() > 0, "{report}");
     let d = &report["first_difference"];
-    assert_eq!(d["frame"], 0, "{report}");
+    let first = d["frame"].as_u64().unwrap();
+    assert!(
+        first > 0 && first < 1000,
+        "within the first second, after lift-off: {report}"
+    );
     assert_ne!(d["logged"], d["replayed"]);
 }
 
