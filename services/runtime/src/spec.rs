@@ -151,7 +151,7 @@ pub struct StageBrief {
     pub vehicle: VehicleParams,
     /// What the stages know of the world: rotor inertia, whether the flight starts landed.
     #[serde(default)]
-    pub world: StageWorld,
+    pub stage_world: StageWorld,
     /// The reference to follow.
     pub trajectory: TrajectorySpec,
     /// Simulated duration, s.
@@ -179,7 +179,7 @@ impl StageBrief {
             name: scenario.name.clone(),
             method: scenario.method,
             vehicle: scenario.vehicle,
-            world: scenario.stage_world(),
+            stage_world: scenario.stage_world(),
             trajectory: scenario.trajectory,
             duration_s: scenario.duration_s,
             deadlines: scenario.deadlines,

@@ -65,7 +65,7 @@ fn run(ctx: &mut ServiceContext) -> Result<(), ServiceError> {
             s.brief.trajectory,
             gains,
         )
-        .with_world(s.brief.world),
+        .with_world(s.brief.stage_world),
         gap: FrameGap::default(),
     };
     run_transform_fed(
