@@ -141,8 +141,10 @@ struct Figures {
     /// Of the wrong isolations, those that named the coaxial partner.
     wrong_partner: u32,
     withheld: u32,
+    /// Of the correct isolations, those reached by revising a wrong one (the partner first).
+    revised: u32,
     crashed: u32,
-    /// Fault to isolation, s, of the correct isolations.
+    /// Fault to correct isolation, s (a revised one's revision), of the correct isolations.
     delays_s: Vec<f64>,
     /// |ε̂ − ε| of the correct isolations.
     loss_errors: Vec<f64>,
@@ -160,7 +162,14 @@ fn figures(summaries: &[shared_types::metrics::Summary]) -> Figures {
             match fault.isolated_motor {
                 Some(m) if m == fault.motor => {
                     f.isolated += 1;
-                    f.delays_s.push(fault.isolated_s.unwrap() - fault.t_s);
+                    let correct_s = match fault.revised_from_motor {
+                        Some(_) => {
+                            f.revised += 1;
+                            fault.revised_s.unwrap()
+                        }
+                        None => fault.isolated_s.unwrap(),
+                    };
+                    f.delays_s.push(correct_s - fault.t_s);
                     if let (Some(e), Some(l)) = (fault.loss_estimate, fault.loss) {
                         f.loss_errors.push((e - l).abs());
                     }
@@ -200,9 +209,10 @@ fn held_out_realistic_single_losses_are_isolated_and_estimated() {
         let p95 = quantile(&total.delays_s, 0.95);
         let median_error = quantile(&partial.loss_errors, 0.5);
         println!(
-            "{method}: total isolated {}/{} wrong {} (partner {}) withheld {} crashed {} p95 {:.3} s; partial isolated {}/{} median |ε̂−ε| {:.3}",
+            "{method}: total isolated {}/{} (revised {}) wrong {} (partner {}) withheld {} crashed {} p95 {:.3} s; partial isolated {}/{} median |ε̂−ε| {:.3}",
             total.isolated,
             total.faults,
+            total.revised,
             total.wrong,
             total.wrong_partner,
             total.withheld,
@@ -236,19 +246,18 @@ fn held_out_realistic_fault_free_flights_raise_few_false_alarms() {
 }
 
 // Bounds of the held-out tests. Measured (40 worlds per scenario and method, seed 9, the
-// shipped calibration, the world with motor torque limits, rotor drag and wind torques, the
-// controllers with the yaw reaction compensator, the anti-windup, the take-off phase and the
-// velocity filter): total losses isolated 23/40 by aftc-online and 19/40 by hybrid — every
-// wrong isolation (17 and 21) the coaxial partner, and 17 and 21 of those flights crash —
-// fault-to-isolation p95 0.125 s for both; partial 40–80 % losses isolated 23/40 and 25/40,
-// median |ε̂ − ε| 0.085 and 0.173 (before the take-off phase and the filter: 24 and 18 total,
-// 19 and 20 partial); 0 false alarms in 10 fault-free 400 s flights per FDD method. In the earlier world (no torque
-// limit, wind at the centre of mass only) the same test measured 40/40 and 35–37/40: the
-// upper/lower decision does not survive the honest world (`docs/fdd.md`, "Limits").
-// Bounds: the isolated shares about two binomial standard deviations (≈ 15 points) below the
-// smaller measured ones, the p95 and the median error 2×.
-const TOTAL_ISOLATED_PERCENT_MIN: u32 = 30;
-const TOTAL_P95_MAX_S: f64 = 0.26;
-const PARTIAL_ISOLATED_PERCENT_MIN: u32 = 32;
-const PARTIAL_MEDIAN_ERROR_MAX: f64 = 0.40;
+// shipped calibration, the FDD with speed tracking, the rotors' momentum in the observer and
+// revisable declarations): total losses isolated correctly 39/40 by aftc-online (6 of them
+// after revising a wrong partner) and 38/40 by hybrid (4 revised); 1 and 2 wrong partners left;
+// 4 and 15 of the flights crash; fault to correct isolation p95 0.146 s and 0.238 s; partial
+// 40–80 % losses isolated 36/40 and 38/40, median |ε̂ − ε| 0.101 and 0.117; 0 false alarms in
+// 10 fault-free 400 s flights per FDD method. Before speed tracking and revision the same test
+// measured 23/40 and 19/40 total (every wrong one a partner, never revised), 23/40 and 25/40
+// partial. Bounds: the isolated shares about two binomial standard deviations (≈ 7 points at
+// 95 %) below the smaller measured ones, rounded down; the p95 and the median error 2× the
+// larger.
+const TOTAL_ISOLATED_PERCENT_MIN: u32 = 85;
+const TOTAL_P95_MAX_S: f64 = 0.48;
+const PARTIAL_ISOLATED_PERCENT_MIN: u32 = 80;
+const PARTIAL_MEDIAN_ERROR_MAX: f64 = 0.24;
 const FALSE_ALARMS_MAX: u32 = 2;

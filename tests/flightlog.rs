@@ -44,9 +44,9 @@ const FRAMES: u64 = 8000;
 
 const STAGES: [&str; 4] = ["controller", "fdd", "allocator", "plant"];
 
-/// The calibrated FDD thresholds (services/fdd/calibration.toml), doubled.
-const DOUBLED_THRESHOLDS: &str =
-    "threshold_rad = [0.0288074126716851, 0.0288074126716851, 0.0063933004238229586]\n";
+/// FDD thresholds well above the calibrated ones (services/fdd/calibration.toml: roll/pitch
+/// 1.52e-2 rad, speed 8.5 rad/s), about doubled: the airframe's and the speed tracking's.
+const DOUBLED_THRESHOLDS: &str = "threshold_rad = [0.0288074126716851, 0.0288074126716851, 0.0063933004238229586]\nspeed_threshold_rad_s = 17.0\n";
 
 /// The two logged runs of [`SCENARIO`], flown once per test process.
 struct Runs {
@@ -275,7 +275,7 @@ fn fdd_replay_with_doubled_thresholds_reports_the_changed_decisions() {
         decisions[1].as_array().unwrap(),
     );
     assert_ne!(logged, replayed, "the decisions changed");
-    // The logged decisions are the run's: suspicion at the detection, motor 3 at the isolation.
+    // The logged decisions are the run's: the first at the detection, motor 3 at the isolation.
     let fault = &r.in_process_summary["faults"][0];
     assert_eq!(logged[0]["t_s"], fault["detected_s"], "{logged:?}");
     let first_failed = logged

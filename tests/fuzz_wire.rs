@@ -144,12 +144,14 @@ fn fault_estimate() -> impl Strategy<Value = FaultEstimate> {
         floats::<3>(),
         floats::<3>(),
         floats::<8>(),
-        any::<[u8; 3]>(),
+        any::<[u8; 6]>(),
         frame(0),
+        float(),
+        floats::<8>(),
         float(),
     )
         .prop_map(
-            |(header, r, t, health, masks, detected_frame, c)| FaultEstimate {
+            |(header, r, t, health, masks, detected_frame, c, speed, speed_th)| FaultEstimate {
                 header,
                 residual_rad: r,
                 threshold_rad: t,
@@ -157,8 +159,13 @@ fn fault_estimate() -> impl Strategy<Value = FaultEstimate> {
                 failed_mask: masks[0],
                 suspect_mask: masks[1],
                 withheld_mask: masks[2],
+                revised_mask: masks[3],
+                stopped_mask: masks[4],
+                runaway_mask: masks[5],
                 detected_frame,
                 isolation_confidence: c,
+                speed_residual_rad_s: speed,
+                speed_threshold_rad_s: speed_th,
             },
         )
 }

@@ -96,14 +96,20 @@ pub struct CalibrationPlan {
     pub command: String,
 }
 
-/// Largest persistent peak of the filtered (roll, pitch, yaw) residual of one flight with
-/// detection off.
-fn flight_peak(flight: &Flight, method: Method, persistence: u32) -> anyhow::Result<[f64; 3]> {
+/// Largest persistent peaks of one flight with detection off: of the filtered (roll, pitch,
+/// yaw) residual, and of the largest filtered speed-tracking residual over the rotors.
+fn flight_peak(
+    flight: &Flight,
+    method: Method,
+    persistence: u32,
+) -> anyhow::Result<([f64; 3], f64)> {
     let mut config = SimConfig::default();
     config.fdd.threshold_rad = [f64::INFINITY; 3];
+    config.fdd.speed_threshold_rad_s = f64::INFINITY;
     config.fdd.persistence_frames = persistence;
     let mut peaks: [PersistentPeak; 3] =
         std::array::from_fn(|_| PersistentPeak::new(persistence as usize));
+    let mut speed_peak = PersistentPeak::new(persistence as usize);
     let arming = config.fdd.arming_frames;
     simulate_flight_inspecting(flight, method, &config, |e| {
         // Before the detector arms nothing is decided: not part of what it must tolerate.
@@ -111,9 +117,14 @@ fn flight_peak(flight: &Flight, method: Method, persistence: u32) -> anyhow::Res
             for (p, r) in peaks.iter_mut().zip(e.residual_rad) {
                 p.push(r);
             }
+            speed_peak.push(
+                e.speed_residual_rad_s
+                    .iter()
+                    .fold(0.0f64, |m, v| m.max(v.abs())),
+            );
         }
     })?;
-    Ok(peaks.map(|p| p.peak()))
+    Ok((peaks.map(|p| p.peak()), speed_peak.peak()))
 }
 
 /// The flights of `scenarios` × `flights` worlds of campaign `seed`.
@@ -136,6 +147,7 @@ fn roc_point(
 ) -> anyhow::Result<RocPoint> {
     let mut config = SimConfig::default();
     config.fdd.threshold_rad = calibrated.threshold_rad;
+    config.fdd.speed_threshold_rad_s = calibrated.speed_threshold_rad_s;
     config.fdd.persistence_frames = calibrated.persistence_frames;
     let jobs: Vec<(&Flight, Method, bool)> = plan
         .methods
@@ -189,6 +201,7 @@ fn roc_point(
     Ok(RocPoint {
         factor,
         threshold_rad: calibrated.threshold_rad,
+        speed_threshold_rad_s: calibrated.speed_threshold_rad_s,
         false_alarms: alarms,
         flight_hours: hours,
         false_alarms_per_hour: if hours > 0.0 {
@@ -206,8 +219,14 @@ fn roc_point(
     })
 }
 
-/// Thresholds for `factor` × `peak` (roll and pitch share the larger peak).
-pub fn thresholds(peak_rad: [f64; 3], factor: f64, persistence_frames: u32) -> Calibrated {
+/// Thresholds for `factor` × `peak` (roll and pitch share the larger peak) and `factor` ×
+/// the speed peak.
+pub fn thresholds(
+    peak_rad: [f64; 3],
+    peak_speed_rad_s: f64,
+    factor: f64,
+    persistence_frames: u32,
+) -> Calibrated {
     let roll_pitch = peak_rad[0].max(peak_rad[1]);
     Calibrated {
         threshold_rad: [
@@ -216,6 +235,7 @@ pub fn thresholds(peak_rad: [f64; 3], factor: f64, persistence_frames: u32) -> C
             factor * peak_rad[2],
         ],
         persistence_frames,
+        speed_threshold_rad_s: factor * peak_speed_rad_s,
     }
 }
 
@@ -237,15 +257,22 @@ pub fn calibrate(plan: &CalibrationPlan) -> anyhow::Result<Calibration> {
         .map(|&(f, m)| flight_peak(f, m, plan.persistence_frames))
         .collect::<anyhow::Result<Vec<_>>>()?;
     let mut peak_rad = [0.0f64; 3];
-    for p in &peaks {
+    let mut peak_speed_rad_s = 0.0f64;
+    for (p, speed) in &peaks {
         for k in 0..3 {
             peak_rad[k] = peak_rad[k].max(p[k]);
         }
+        peak_speed_rad_s = peak_speed_rad_s.max(*speed);
     }
     // The thresholds are factor × peak exactly (the file's test checks the product).
     let roll_pitch = peak_rad[0].max(peak_rad[1]);
     peak_rad = [roll_pitch, roll_pitch, peak_rad[2]];
-    let detector = thresholds(peak_rad, plan.factor, plan.persistence_frames);
+    let detector = thresholds(
+        peak_rad,
+        peak_speed_rad_s,
+        plan.factor,
+        plan.persistence_frames,
+    );
 
     let quiet = worlds(&plan.quiet, plan.holdout_flights, plan.holdout_seed);
     let faulty = worlds(&plan.faulty, plan.holdout_flights, plan.holdout_seed);
@@ -260,7 +287,7 @@ pub fn calibrate(plan: &CalibrationPlan) -> anyhow::Result<Calibration> {
             roc_point(
                 plan,
                 f,
-                thresholds(peak_rad, f, plan.persistence_frames),
+                thresholds(peak_rad, peak_speed_rad_s, f, plan.persistence_frames),
                 &quiet,
                 &faulty,
             )
@@ -275,6 +302,7 @@ pub fn calibrate(plan: &CalibrationPlan) -> anyhow::Result<Calibration> {
             flights: plan.flights,
             methods: plan.methods.iter().map(|m| m.name().to_string()).collect(),
             peak_rad,
+            peak_speed_rad_s,
             factor: plan.factor,
             holdout_seed: plan.holdout_seed,
             holdout_flights: plan.holdout_flights,
@@ -302,7 +330,8 @@ pub fn report(c: &Calibration) -> String {
     ));
     out.push_str(&format!(
         "- Calibration: {} worlds of campaign seed {} for each of {}, flown by {} with detection off; \
-         persistent peak ({} frames) of the filtered residual over every frame: roll/pitch {:.3e} rad, yaw {:.3e} rad.\n",
+         persistent peak ({} frames) of the filtered residual over every frame: roll/pitch {:.3e} rad, yaw {:.3e} rad; \
+         of the largest rotor speed-tracking residual: {:.1} rad/s.\n",
         p.flights,
         p.campaign_seed,
         p.scenarios.join(", "),
@@ -310,10 +339,11 @@ pub fn report(c: &Calibration) -> String {
         c.detector.persistence_frames,
         p.peak_rad[0],
         p.peak_rad[2],
+        p.peak_speed_rad_s,
     ));
     out.push_str(&format!(
-        "- Chosen: factor {} → thresholds roll/pitch {:.3e} rad (yaw {:.3e} rad, not used to detect), persistence {} frames.\n",
-        p.factor, c.detector.threshold_rad[0], c.detector.threshold_rad[2], c.detector.persistence_frames
+        "- Chosen: factor {} → thresholds roll/pitch {:.3e} rad (yaw {:.3e} rad, not used to detect), speed tracking {:.1} rad/s, persistence {} frames.\n",
+        p.factor, c.detector.threshold_rad[0], c.detector.threshold_rad[2], c.detector.speed_threshold_rad_s, c.detector.persistence_frames
     ));
     out.push_str(&format!(
         "- Held out: {} worlds of campaign seed {} for each of {} — never seen by the calibration; \
@@ -322,14 +352,15 @@ pub fn report(c: &Calibration) -> String {
         p.holdout_seed,
         p.holdout_scenarios.join(", ")
     ));
-    out.push_str("| factor | threshold roll/pitch (rad) | false alarms / flight hour (held out) | fault-free flights with a false alarm | faults detected | isolated correctly | detection delay p50 / p95 (ms) |\n|---|---|---|---|---|---|---|\n");
+    out.push_str("| factor | threshold roll/pitch (rad) | speed threshold (rad/s) | false alarms / flight hour (held out) | fault-free flights with a false alarm | faults detected | isolated correctly | detection delay p50 / p95 (ms) |\n|---|---|---|---|---|---|---|---|\n");
     for r in &c.roc {
         let chosen = (r.factor - p.factor).abs() < 1e-12;
         out.push_str(&format!(
-            "| {}{} | {:.3e} | {:.3} ({} in {:.2} h) | {} / {} | {:.1} % | {:.1} % | {:.0} / {:.0} |\n",
+            "| {}{} | {:.3e} | {:.1} | {:.3} ({} in {:.2} h) | {} / {} | {:.1} % | {:.1} % | {:.0} / {:.0} |\n",
             r.factor,
             if chosen { " **(chosen)**" } else { "" },
             r.threshold_rad[0],
+            r.speed_threshold_rad_s,
             r.false_alarms_per_hour,
             r.false_alarms,
             r.flight_hours,
@@ -394,10 +425,11 @@ mod tests {
     /// Proves roll and pitch share the larger peak and the factor multiplies every axis.
     #[test]
     fn thresholds_are_the_factor_times_the_peak() {
-        let c = thresholds([1e-3, 2e-3, 1e-4], 1.5, 10);
+        let c = thresholds([1e-3, 2e-3, 1e-4], 40.0, 1.5, 10);
         for (got, want) in c.threshold_rad.iter().zip([3e-3, 3e-3, 1.5e-4]) {
             assert!((got - want).abs() < 1e-15, "{got} {want}");
         }
+        assert!((c.speed_threshold_rad_s - 60.0).abs() < 1e-12);
         assert_eq!(c.persistence_frames, 10);
     }
 }

@@ -141,6 +141,11 @@ fn estimate_fields(e: &FaultEstimate) -> Fields {
         mask("failed_mask", e.failed_mask),
         mask("suspect_mask", e.suspect_mask),
         mask("withheld_mask", e.withheld_mask),
+        mask("revised_mask", e.revised_mask),
+        mask("stopped_mask", e.stopped_mask),
+        mask("runaway_mask", e.runaway_mask),
+        bits("speed_residual_rad_s", &e.speed_residual_rad_s),
+        bits("speed_threshold_rad_s", &[e.speed_threshold_rad_s]),
         (
             "detected_frame",
             vec![e.detected_frame],
@@ -347,12 +352,16 @@ pub fn replay(
         }
         Stage::Fdd => {
             let config: DetectorConfig = settings(&log.info.fdd_toml, "fdd", overrides)?;
-            let mut detector = method
-                .has_fdd()
-                .then(|| FaultDetector::new(nominal, config));
+            let mut detector = method.has_fdd().then(|| {
+                FaultDetector::new(nominal, config).with_world(flight.scenario.stage_world())
+            });
             let mut guard = Guard::<StateSample>::default();
+            let mut command_guard = Guard::<MotorCommand>::default();
+            // The allocator's command of the frame before, as the process read it on the side.
+            let mut previous_command: Option<MotorCommand> = None;
             let (mut logged_all, mut replayed_all) = (Vec::new(), Vec::new());
             for (k, f) in frames {
+                let applied = std::mem::replace(&mut previous_command, f.command);
                 let Some(y) = f.measurement else { continue };
                 if realtime && f.estimate.is_none() {
                     continue;
@@ -360,6 +369,11 @@ pub fn replay(
                 let Some(value) = guard.admit(y, &mut rejected) else {
                     continue;
                 };
+                if let Some(c) = applied.and_then(|c| command_guard.admit(c, &mut rejected))
+                    && let Some(d) = detector.as_mut()
+                {
+                    d.note_command(&c.rotor_speed_cmd_rad_s);
+                }
                 let mut out = match detector.as_mut() {
                     Some(d) => d.step(&value, FRAME_PERIOD_S),
                     None => FaultEstimate::default(),

@@ -162,7 +162,7 @@ pub fn simulate_flight_observing(
             .with_world(scenario.stage_world());
     let mut fdd = method
         .has_fdd()
-        .then(|| FaultDetector::new(params, config.fdd));
+        .then(|| FaultDetector::new(params, config.fdd).with_world(scenario.stage_world()));
     let mut allocator = AllocatorStage::for_method(method, &params)?;
 
     let frames = scenario.frames();
@@ -192,6 +192,10 @@ pub fn simulate_flight_observing(
         let mut u = controller.step(&measured, FRAME_PERIOD_S);
         let t2 = now();
         if let Some(fdd) = fdd.as_mut() {
+            // The commands the plant applied up to this sample, as the FDD process reads them.
+            if let Some(applied) = &applied {
+                fdd.note_command(&applied.rotor_speed_cmd_rad_s);
+            }
             estimate = fdd.step(&measured, FRAME_PERIOD_S);
         }
         let t3 = now();

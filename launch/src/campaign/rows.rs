@@ -41,7 +41,7 @@ pub const FLIGHT_COLUMNS: [&str; 23] = [
 ];
 
 /// Columns of `faults.csv`, in order.
-pub const FAULT_COLUMNS: [&str; 19] = [
+pub const FAULT_COLUMNS: [&str; 23] = [
     "scenario",
     "method",
     "flight",
@@ -61,6 +61,10 @@ pub const FAULT_COLUMNS: [&str; 19] = [
     "withheld",
     "isolation_confidence",
     "loss_estimate",
+    "mode_estimate",
+    "revised_s",
+    "revised_from_motor",
+    "isolated_pair",
 ];
 
 /// One flight of a campaign: a line of `flights.csv`.
@@ -149,6 +153,19 @@ pub struct FaultRow {
     pub isolation_confidence: Option<f64>,
     /// The FDD's estimate ε̂ of the loss.
     pub loss_estimate: Option<f64>,
+    /// How the FDD says the rotor failed (`motor-stop`, `prop-loss` from the speed tracking;
+    /// `effectiveness` from the airframe residual).
+    #[serde(default)]
+    pub mode_estimate: Option<FailureMode>,
+    /// When the FDD revised its declaration for this fault, s (to the partner, or the pair).
+    #[serde(default)]
+    pub revised_s: Option<f64>,
+    /// The motor declared first when the revision moved the declaration to its partner.
+    #[serde(default)]
+    pub revised_from_motor: Option<u8>,
+    /// True when the revision declared both rotors of the arm.
+    #[serde(default)]
+    pub isolated_pair: bool,
 }
 
 impl FaultRow {
@@ -192,6 +209,10 @@ pub fn rows_of(summary: &Summary, method: Method, k: u64) -> (FlightRow, Vec<Fau
                 withheld: f.withheld_motors.is_some(),
                 isolation_confidence: f.isolation_confidence,
                 loss_estimate: f.loss_estimate,
+                mode_estimate: f.mode_estimate,
+                revised_s: f.revised_s,
+                revised_from_motor: f.revised_from_motor,
+                isolated_pair: f.isolated_pair,
             }
         })
         .collect();
@@ -341,6 +362,10 @@ mod tests {
             withheld: false,
             isolation_confidence: Some(0.997),
             loss_estimate: Some(0.968_123_456_789),
+            mode_estimate: Some(FailureMode::PropLoss),
+            revised_s: Some(7.433),
+            revised_from_motor: Some(5),
+            isolated_pair: false,
         }
     }
 

@@ -805,6 +805,10 @@ mod tests {
             withheld: false,
             isolation_confidence: isolated.map(|_| 1.0),
             loss_estimate: isolated.map(|_| 1.0),
+            mode_estimate: isolated.map(|_| FailureMode::Effectiveness),
+            revised_s: None,
+            revised_from_motor: None,
+            isolated_pair: false,
         }
     }
 

@@ -382,8 +382,8 @@ mod tests {
     fn a_controller_on_its_gear_flies_level_and_holds_its_integrators_until_lift_off() {
         let p = VehicleParams::default();
         let world = |starts_landed| StageWorld {
-            rotor_inertia_kg_m2: 0.0,
             starts_landed,
+            ..StageWorld::default()
         };
         // Ahead across the ground, a little below it: the altitude loop asks for less than
         // the weight, so the gear stays loaded.

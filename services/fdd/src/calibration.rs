@@ -21,6 +21,8 @@ pub struct Calibrated {
     pub threshold_rad: [f64; 3],
     /// Consecutive frames above threshold that make a detection.
     pub persistence_frames: u32,
+    /// Threshold on a rotor's filtered speed-tracking residual, rad/s.
+    pub speed_threshold_rad_s: f64,
 }
 
 /// How the thresholds were chosen.
@@ -40,6 +42,10 @@ pub struct Provenance {
     /// Largest persistent filtered residual per axis over every frame of every calibration
     /// flight (the level a detection needs to exceed), rad.
     pub peak_rad: [f64; 3],
+    /// Largest persistent filtered speed-tracking residual over every rotor, frame and
+    /// calibration flight, rad/s.
+    #[serde(default)]
+    pub peak_speed_rad_s: f64,
     /// threshold = factor × peak.
     pub factor: f64,
     /// Campaign seed of the held-out evaluation flights (the ROC).
@@ -56,6 +62,9 @@ pub struct Provenance {
 pub struct RocPoint {
     pub factor: f64,
     pub threshold_rad: [f64; 3],
+    /// The speed-tracking threshold at this factor, rad/s.
+    #[serde(default)]
+    pub speed_threshold_rad_s: f64,
     /// Decisions no fault explains, on the held-out fault-free flights.
     pub false_alarms: u64,
     pub flight_hours: f64,
@@ -122,6 +131,10 @@ mod tests {
             let expected = c.provenance.factor * c.provenance.peak_rad[k];
             assert!((th - expected).abs() <= 1e-12 + 1e-9 * expected, "axis {k}");
         }
+        let speed = c.detector.speed_threshold_rad_s;
+        let expected = c.provenance.factor * c.provenance.peak_speed_rad_s;
+        assert!(speed.is_finite() && speed > 0.0);
+        assert!((speed - expected).abs() <= 1e-9 * expected, "speed");
         assert!(c.detector.persistence_frames >= 1);
     }
 

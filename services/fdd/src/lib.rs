@@ -9,7 +9,10 @@
 //! - [`observer`]: the Thau observer, its Riccati gain design and the Lipschitz check.
 //! - [`calibration`]: the reviewed calibration file (`services/fdd/calibration.toml`, written by
 //!   `octo calibrate-fdd`) the default thresholds come from.
-//! - [`FaultDetector`]: detection, isolation and loss estimation (its doc gives the cycle).
+//! - [`speed`]: per-motor speed tracking against the nominal motor model driven by the
+//!   commands (stopped motors, lost propellers).
+//! - [`FaultDetector`]: detection, isolation, revision and loss estimation (its doc gives the
+//!   cycle).
 //!
 //! Pure library: samples in, estimates out; no clock, no I/O, no allocation per frame.
 
@@ -17,6 +20,7 @@
 
 pub mod calibration;
 pub mod observer;
+pub mod speed;
 
 use octo_model::effectiveness::{EffectivenessMatrix, residual_sign_table};
 use octo_model::params::VehicleParams;
@@ -24,6 +28,8 @@ use octo_model::{FrameGap, ROTOR_COUNT};
 use serde::{Deserialize, Serialize};
 use shared_types::messages::checkpoint::{CheckpointError, Checkpointed, StateReader, StateWriter};
 use shared_types::messages::{FaultEstimate, Header, NOT_DETECTED, StateSample};
+use shared_types::scenario::StageWorld;
+use speed::{MotorModel, MotorTolerance, SpeedTracker};
 
 pub use observer::{ObserverGains, ThauObserver};
 
@@ -81,6 +87,17 @@ pub struct DetectorConfig {
     /// After an isolation, frames the loss estimate keeps adapting before the residual becomes
     /// the new baseline and the detector re-arms.
     pub settle_frames: u32,
+    /// Threshold on a rotor's filtered speed-tracking residual |Ω_measured − Ω̂|, rad/s (held
+    /// for `persistence_frames`); 0 or infinite turns speed tracking off. Default: the
+    /// calibration file's.
+    pub speed_threshold_rad_s: f64,
+    /// After a declaration, frames before a roll/pitch residual the declaration does not
+    /// explain may revise it (the allocator's reconfiguration moves the rotor speeds apart
+    /// first, and only then does a wrong choice show).
+    pub revise_after_frames: u32,
+    /// Estimated loss of a coaxial pair above which both of its rotors are declared (the
+    /// pair's loss runs up to 2).
+    pub pair_loss: f64,
     /// Frames that may be missing between two samples (a stage that fell behind in real time
     /// takes the newest sample) and still be integrated over as one step.
     pub max_bridged_gap_frames: u32,
@@ -107,6 +124,9 @@ impl Default for DetectorConfig {
             noise_correlation_frames: 20.0,
             min_yaw_noise_rad: 1e-5,
             settle_frames: 500,
+            speed_threshold_rad_s: calibration::calibrated().detector.speed_threshold_rad_s,
+            revise_after_frames: 20,
+            pair_loss: 1.5,
             max_bridged_gap_frames: 4,
             resync_frames: 25,
         }
@@ -121,8 +141,10 @@ enum Phase {
     /// A fault was detected on a coaxial pair; its loss is shared between the two while the
     /// yaw evidence accumulates.
     Resolving,
-    /// A motor was isolated (or the isolation withheld) at `since`; the loss estimate adapts.
-    Settling { since: u64 },
+    /// A motor was isolated (or the isolation withheld) at `since`; the loss estimate adapts,
+    /// and `above` counts the consecutive frames of a roll/pitch residual the declaration does
+    /// not explain.
+    Settling { since: u64, above: u32 },
     /// The observer restarted after a gap in the samples; no decision before `until`.
     Resync { until: u64 },
 }
@@ -141,6 +163,22 @@ struct Track {
     /// Σ yaw residual since the detection, rad, and the number of frames summed.
     yaw_sum_rad: f64,
     frames: u32,
+    /// Health of the pair's (upper, lower) rotors before this fault.
+    pair_prior: [f64; 2],
+    /// The declaration was revised once already (the partner was declared instead).
+    revised: bool,
+}
+
+impl Track {
+    /// The most loss the candidates can carry (1 per motor).
+    fn cap(&self) -> f64 {
+        self.count as f64
+    }
+
+    /// The upper rotor of the track's pair, 0-based.
+    fn upper(&self) -> usize {
+        self.motors[0] & !1
+    }
 }
 
 /// The detector: observer, baseline, thresholds, isolation, loss estimate.
@@ -164,6 +202,7 @@ struct Track {
 #[derive(Debug, Clone)]
 pub struct FaultDetector {
     config: DetectorConfig,
+    params: VehicleParams,
     observer: ThauObserver,
     b: EffectivenessMatrix,
     signs: [[i8; 3]; ROTOR_COUNT],
@@ -176,6 +215,12 @@ pub struct FaultDetector {
     failed_mask: u8,
     suspect_mask: u8,
     withheld_mask: u8,
+    revised_mask: u8,
+    stopped_mask: u8,
+    runaway_mask: u8,
+    speed: SpeedTracker,
+    /// Consecutive frames each rotor's speed residual has been beyond its threshold.
+    speed_above: [u32; ROTOR_COUNT],
     detected_frame: u64,
     confidence: f64,
     baseline: [f64; 3],
@@ -198,6 +243,7 @@ impl FaultDetector {
         let (_, k2) = observer::riccati_gains(config.observer.attitude_omega_rad_s);
         Self {
             config,
+            params,
             observer: ThauObserver::new(params, config.observer),
             b,
             signs: residual_sign_table(&b),
@@ -209,6 +255,14 @@ impl FaultDetector {
             failed_mask: 0,
             suspect_mask: 0,
             withheld_mask: 0,
+            revised_mask: 0,
+            stopped_mask: 0,
+            runaway_mask: 0,
+            speed: SpeedTracker::new(
+                MotorModel::nominal(&params, &StageWorld::default()),
+                MotorTolerance::default(),
+            ),
+            speed_above: [0; ROTOR_COUNT],
             detected_frame: NOT_DETECTED,
             confidence: 0.0,
             baseline: [0.0; 3],
@@ -218,6 +272,26 @@ impl FaultDetector {
             phase: Phase::Armed { above: 0 },
             gap: FrameGap::default(),
         }
+    }
+
+    /// The detector for a flight stack configured with `world`: the rotors' nominal inertia
+    /// enters the observer (their reaction and gyroscopic torques).
+    pub fn with_world(mut self, world: StageWorld) -> Self {
+        self.observer = self
+            .observer
+            .clone()
+            .with_rotor_inertia(world.rotor_inertia_kg_m2);
+        self.speed = SpeedTracker::new(
+            MotorModel::nominal(&self.params, &world),
+            MotorTolerance::default(),
+        );
+        self
+    }
+
+    /// Takes note of the motor commands applied from the previous sample to the next (the
+    /// allocator's of the frame before, which the plant applies): the speed tracking's input.
+    pub fn note_command(&mut self, rotor_speed_cmd_rad_s: &[f64; ROTOR_COUNT]) {
+        self.speed.note_command(rotor_speed_cmd_rad_s);
     }
 
     /// Motors declared failed so far (bit i-1 for motor i).
@@ -318,17 +392,22 @@ impl FaultDetector {
             loss: 0.0,
             yaw_sum_rad: 0.0,
             frames: 0,
+            pair_prior: [self.health[upper], self.health[upper + 1]],
+            revised: false,
         };
         track.loss = self
             .loss_mismatch(&track, rf, speed)
             .unwrap_or(0.0)
-            .clamp(0.0, 1.0);
+            .clamp(0.0, track.cap());
         self.detected_frame = frame;
         self.apply(&track);
         self.track = Some(track);
         if count == 1 {
             self.declare(motors[0], 1.0);
-            Phase::Settling { since: frame }
+            Phase::Settling {
+                since: frame,
+                above: 0,
+            }
         } else {
             self.suspect_mask |= (1 << motors[0]) | (1 << motors[1]);
             Phase::Resolving
@@ -352,6 +431,10 @@ impl FaultDetector {
         self.suspect_mask = 0;
         self.failed_mask |= 1 << i;
         self.confidence = confidence;
+        // The observer restarts on the declared model: what builds up from here is evidence
+        // against it, not the decay of the error the fault left in the estimate.
+        self.observer.restart();
+        self.filtered = [0.0; 3];
     }
 
     /// Withdraws the suspicion: the candidates get their health back, nothing is declared.
@@ -364,13 +447,162 @@ impl FaultDetector {
         self.suspect_mask = 0;
     }
 
+    /// Whether the roll/pitch residual `rf` (above threshold) contradicts the current
+    /// declaration: it points at the declaration's own pair and asks for more loss there than
+    /// the declared rotors can carry, or the declared rotor no longer spins (the allocator
+    /// switched it off), so its loss explains nothing. A residual pointing at another pair is
+    /// left to the re-armed detector (a transient's other edge looks like one).
+    fn contradiction(&self, rf: &[f64; 3], speed: &[f64; ROTOR_COUNT]) -> bool {
+        let (Some(pair), Some(t)) = (self.pair_of(rf), self.track) else {
+            return false;
+        };
+        if pair != t.upper() || (t.count == 2 && t.loss >= t.cap()) {
+            // Another pair, or the whole pair is declared already: nothing more to take.
+            return false;
+        }
+        match self.loss_mismatch(&t, rf, speed) {
+            None => true,
+            // The residual asks for well more loss than the declared rotors can carry.
+            Some(m) => t.loss + m > t.cap() + REVISE_LOSS_MARGIN,
+        }
+    }
+
+    /// Revises the declaration its own pair's residual contradicts: the partner instead of
+    /// the declared rotor the first time, the whole pair after that (or when the partner is
+    /// out already). The observer restarts on the measurement (its estimate was made with the
+    /// wrong model).
+    fn revise(&mut self, frame: u64) -> Phase {
+        let Some(t) = self.track else {
+            return Phase::Armed { above: 0 };
+        };
+        let upper = t.upper();
+        let x = t.motors[0];
+        let partner = x ^ 1;
+        let partner_free = self.health[partner] > 0.0 && self.failed_mask & (1 << partner) == 0;
+        let next = if t.count == 1 && !t.revised && partner_free {
+            self.health[x] = t.prior[0];
+            self.failed_mask &= !(1 << x);
+            self.revised_mask |= 1 << x;
+            self.failed_mask |= 1 << partner;
+            Track {
+                motors: [partner, partner],
+                count: 1,
+                prior: [self.health[partner]; 2],
+                revised: true,
+                yaw_sum_rad: 0.0,
+                frames: 0,
+                ..t
+            }
+        } else {
+            for (&m, &prior) in t.motors[..t.count].iter().zip(&t.prior) {
+                self.health[m] = prior;
+            }
+            self.failed_mask |= 0b11 << upper;
+            self.withheld_mask &= !(0b11 << upper);
+            Track {
+                motors: [upper, upper + 1],
+                count: 2,
+                prior: t.pair_prior,
+                loss: 2.0,
+                revised: true,
+                yaw_sum_rad: 0.0,
+                frames: 0,
+                ..t
+            }
+        };
+        self.suspect_mask = 0;
+        self.apply(&next);
+        self.track = Some(next);
+        self.observer.restart();
+        self.filtered = [0.0; 3];
+        Phase::Settling {
+            since: frame,
+            above: 0,
+        }
+    }
+
+    /// Declares motor `i` failed on its speed tracking (stopped when `slow`, a runaway or
+    /// lost propeller otherwise): no coaxial ambiguity. A suspicion on its pair is settled in
+    /// its favour; a declaration of its partner is revised away.
+    fn declare_by_speed(&mut self, i: usize, slow: bool, frame: u64) -> Phase {
+        let partner = i ^ 1;
+        let mut same_pair = false;
+        if let Some(t) = self.track
+            && t.upper() == (i & !1)
+        {
+            same_pair = true;
+            for (&m, &prior) in t.motors[..t.count].iter().zip(&t.prior) {
+                self.health[m] = prior;
+            }
+            if t.count == 1 && t.motors[0] == partner {
+                self.failed_mask &= !(1 << partner);
+                self.revised_mask |= 1 << partner;
+            }
+            self.suspect_mask = 0;
+            self.track = None;
+        }
+        self.health[i] = 0.0;
+        self.failed_mask |= 1 << i;
+        if slow {
+            self.stopped_mask |= 1 << i;
+        } else {
+            self.runaway_mask |= 1 << i;
+        }
+        self.detected_frame = frame;
+        self.confidence = 1.0;
+        self.observer.restart();
+        self.filtered = [0.0; 3];
+        match self.phase {
+            // A suspicion on another pair carries on.
+            Phase::Resolving if !same_pair && self.track.is_some() => Phase::Resolving,
+            _ => Phase::Settling {
+                since: frame,
+                above: 0,
+            },
+        }
+    }
+
+    /// The observer's model of each rotor's effectiveness: the health estimate, except that a
+    /// stopped motor's propeller still pushes at the speed it coasts at.
+    fn model_health(&self) -> [f64; ROTOR_COUNT] {
+        std::array::from_fn(|i| {
+            if self.stopped_mask & (1 << i) != 0 {
+                1.0
+            } else {
+                self.health[i]
+            }
+        })
+    }
+
+    /// The rotor whose speed residual has been beyond its threshold for `persistence_frames`,
+    /// and whether it is slow, counting this frame.
+    fn speed_verdict(&mut self, e: &[f64; ROTOR_COUNT], armed: bool) -> Option<(usize, bool)> {
+        let th = self.config.speed_threshold_rad_s;
+        let on = armed && th > 0.0 && th.is_finite();
+        let mut verdict = None;
+        let failed = self.failed_mask;
+        for (i, (above, &ei)) in self.speed_above.iter_mut().zip(e).enumerate() {
+            let slow = ei < -th;
+            let free = failed & (1 << i) == 0;
+            *above = if on && free && (slow || ei > th) {
+                *above + 1
+            } else {
+                0
+            };
+            if verdict.is_none() && *above >= self.config.persistence_frames.max(1) {
+                verdict = Some((i, slow));
+            }
+        }
+        verdict
+    }
+
     /// Adapts the track's loss on this frame's residual.
     fn adapt(&mut self, r: &[f64; 3], speed: &[f64; ROTOR_COUNT], step_s: f64) {
         let Some(mut t) = self.track else { return };
         if let Some(p) = self.loss_mismatch(&t, r, speed) {
             let gain = (step_s / self.config.loss_adaptation_time_constant_s).min(1.0);
             // One frame moves the estimate by at most `gain` (a residual spike is not a loss).
-            t.loss = (t.loss + gain * p.clamp(-1.0, 1.0)).clamp(0.0, 1.0);
+            t.loss = (t.loss + gain * p.clamp(-1.0, 1.0)).clamp(0.0, t.cap());
         }
         t.yaw_sum_rad += r[2];
         t.frames += 1;
@@ -407,10 +639,14 @@ impl FaultDetector {
         let gap = self.gap.frames(frame);
         if gap > u64::from(self.config.max_bridged_gap_frames) {
             self.observer.restart();
+            self.speed.restart();
             self.filtered = [0.0; 3];
             self.phase = match self.phase {
                 // Working on a fault: keep it, the observer restarts on the current model.
-                Phase::Settling { .. } => Phase::Settling { since: frame },
+                Phase::Settling { .. } => Phase::Settling {
+                    since: frame,
+                    above: 0,
+                },
                 Phase::Resolving => Phase::Resolving,
                 _ => Phase::Resync {
                     until: frame + u64::from(self.config.resync_frames),
@@ -418,18 +654,26 @@ impl FaultDetector {
             };
         }
         // The time this step spans: one frame, or a bridged gap (a restart starts anew).
-        let step_s = dt_s * gap.min(u64::from(self.config.max_bridged_gap_frames)) as f64;
+        let bridged = gap.min(u64::from(self.config.max_bridged_gap_frames));
+        let step_s = dt_s * bridged as f64;
         let speed = sample.rotor_speed_rad_s;
-        let raw = self.observer.step(sample, &self.health, step_s);
-        let r: [f64; 3] = std::array::from_fn(|k| raw[k] - self.baseline[k]);
         let a = step_s / (self.config.residual_filter_time_constant_s + step_s);
+        let armed =
+            frame >= self.config.arming_frames && !matches!(self.phase, Phase::Resync { .. });
+        let speed_residual = self.speed.step(&speed, bridged, dt_s, a);
+        if let Some((motor, slow)) = self.speed_verdict(&speed_residual, armed) {
+            self.phase = self.declare_by_speed(motor, slow, frame);
+        }
+        let model_health = self.model_health();
+        let raw = self.observer.step(sample, &model_health, step_s);
+        let r: [f64; 3] = std::array::from_fn(|k| raw[k] - self.baseline[k]);
         for (f, rk) in self.filtered.iter_mut().zip(r) {
             *f += a * (rk - *f);
         }
         let rf = self.filtered;
         let th = self.config.threshold_rad;
         let roll_pitch_above = rf[0].abs() > th[0] || rf[1].abs() > th[1];
-        let n = self.config.persistence_frames;
+        let n = self.config.persistence_frames.max(1);
         self.phase = match self.phase {
             Phase::Armed { above } => {
                 let armed = frame >= self.config.arming_frames;
@@ -446,7 +690,7 @@ impl FaultDetector {
                         *v += noise_gain * (rk * rk - *v);
                     }
                 }
-                if above >= n.max(1) {
+                if above >= n {
                     self.detect(frame, &rf, &speed)
                 } else {
                     Phase::Armed { above }
@@ -463,16 +707,29 @@ impl FaultDetector {
                         self.retract();
                         Phase::Armed { above: 0 }
                     }
+                    Some(t)
+                        if t.frames >= self.config.resolve_min_frames
+                            && t.loss >= self.config.pair_loss =>
+                    {
+                        // More loss than one rotor can carry: both of the pair.
+                        self.revise(frame)
+                    }
                     Some(t) if t.frames >= self.config.resolve_min_frames => {
                         let (motor, p) = self.resolve(&t, &speed);
                         if p >= self.config.isolation_confidence {
                             self.declare(motor, p);
-                            Phase::Settling { since: frame }
+                            Phase::Settling {
+                                since: frame,
+                                above: 0,
+                            }
                         } else if t.frames >= self.config.resolve_max_frames {
                             self.suspect_mask = 0;
                             self.withheld_mask |= (1 << t.motors[0]) | (1 << t.motors[1]);
                             self.confidence = p;
-                            Phase::Settling { since: frame }
+                            Phase::Settling {
+                                since: frame,
+                                above: 0,
+                            }
                         } else {
                             Phase::Resolving
                         }
@@ -487,30 +744,38 @@ impl FaultDetector {
                     Phase::Resync { until }
                 }
             }
-            Phase::Settling { since } => {
+            Phase::Settling { since, above } => {
                 self.adapt(&r, &speed, step_s);
-                if frame.saturating_sub(since) >= u64::from(self.config.settle_frames) {
-                    // Declared on a transient after all: the estimate fell back under
-                    // `min_loss`, so the declaration is withdrawn too.
-                    if let Some(t) = self.track
-                        && t.loss < self.config.min_loss
-                    {
-                        for &m in &t.motors[..t.count] {
-                            self.failed_mask &= !(1 << m);
-                            self.withheld_mask &= !(1 << m);
+                let elapsed = frame.saturating_sub(since);
+                let contradicted = roll_pitch_above
+                    && elapsed >= u64::from(self.config.revise_after_frames)
+                    && self.contradiction(&rf, &speed);
+                let above = if contradicted { above + 1 } else { 0 };
+                match () {
+                    _ if above >= n => self.revise(frame),
+                    _ if elapsed >= u64::from(self.config.settle_frames) => {
+                        // Declared on a transient after all: the estimate fell back under
+                        // `min_loss`, so the declaration is withdrawn too.
+                        if let Some(t) = self.track
+                            && t.loss < self.config.min_loss
+                        {
+                            for &m in &t.motors[..t.count] {
+                                self.failed_mask &= !(1 << m);
+                                self.withheld_mask &= !(1 << m);
+                            }
+                            self.retract();
                         }
-                        self.retract();
+                        // The adapted model explains the fault: what remains (filtered, so not
+                        // a noise sample, and never more than half a threshold: a residual
+                        // above it is evidence, not an offset) is the new baseline.
+                        self.track = None;
+                        for ((b, f), t) in self.baseline.iter_mut().zip(rf).zip(th) {
+                            *b += f.clamp(-0.5 * t, 0.5 * t);
+                        }
+                        self.filtered = [0.0; 3];
+                        Phase::Armed { above: 0 }
                     }
-                    // The adapted model explains the fault: what remains (filtered, so not a
-                    // noise sample) is the new baseline.
-                    self.track = None;
-                    for (b, f) in self.baseline.iter_mut().zip(rf) {
-                        *b += f;
-                    }
-                    self.filtered = [0.0; 3];
-                    Phase::Armed { above: 0 }
-                } else {
-                    Phase::Settling { since }
+                    _ => Phase::Settling { since, above },
                 }
             }
         };
@@ -526,11 +791,27 @@ impl FaultDetector {
             failed_mask: self.failed_mask,
             suspect_mask: self.suspect_mask,
             withheld_mask: self.withheld_mask,
+            revised_mask: self.revised_mask,
+            stopped_mask: self.stopped_mask,
+            runaway_mask: self.runaway_mask,
             detected_frame: self.detected_frame,
             isolation_confidence: self.confidence,
+            speed_residual_rad_s: speed_residual,
+            speed_threshold_rad_s: if self.config.speed_threshold_rad_s.is_finite() {
+                self.config.speed_threshold_rad_s.max(0.0)
+            } else {
+                0.0
+            },
         }
     }
 }
+
+/// How far beyond what the declared rotors can carry the loss a residual asks for must go to
+/// contradict the declaration. Measured in hover: a correct declaration made on a late
+/// estimate (ε̂ 0.6 of a total loss, the fixed allocation) asks for at most 1.24 while its
+/// estimate catches up; a healthy partner declared under aftc-online asks for 1.7–2.0 within
+/// 40 frames, then stops spinning.
+const REVISE_LOSS_MARGIN: f64 = 0.75;
 
 /// A rotor slower than this fraction of the hover speed leaves too little of its loss in the
 /// residual to estimate it.
@@ -553,14 +834,22 @@ impl Checkpointed for FaultDetector {
         w.f64s(&x.velocity_m_s);
         w.f64s(&x.body_rate_rad_s);
         w.bool(last.is_some());
-        let (p, a, u) = last.copied().unwrap_or_default();
-        w.f64s(&p);
-        w.f64s(&a);
-        w.f64s(&u);
+        let last = last.copied().unwrap_or_default();
+        w.f64s(&last.position_m);
+        w.f64s(&last.attitude_rad);
+        w.f64s(&last.input);
+        w.f64(last.spin_sum_rad_s);
         w.f64s(&self.health);
         w.u64(u64::from(self.failed_mask));
         w.u64(u64::from(self.suspect_mask));
         w.u64(u64::from(self.withheld_mask));
+        w.u64(u64::from(self.revised_mask));
+        w.u64(u64::from(self.stopped_mask));
+        w.u64(u64::from(self.runaway_mask));
+        for a in self.speed_above {
+            w.u64(u64::from(a));
+        }
+        self.speed.save(w);
         w.u64(self.detected_frame);
         w.f64(self.confidence);
         w.f64s(&self.baseline);
@@ -574,6 +863,8 @@ impl Checkpointed for FaultDetector {
             loss: 0.0,
             yaw_sum_rad: 0.0,
             frames: 0,
+            pair_prior: [0.0; 2],
+            revised: false,
         });
         w.u64(t.motors[0] as u64);
         w.u64(t.motors[1] as u64);
@@ -582,14 +873,17 @@ impl Checkpointed for FaultDetector {
         w.f64(t.loss);
         w.f64(t.yaw_sum_rad);
         w.u64(u64::from(t.frames));
-        let (tag, value) = match self.phase {
-            Phase::Armed { above } => (0, u64::from(above)),
-            Phase::Resolving => (1, 0),
-            Phase::Settling { since } => (2, since),
-            Phase::Resync { until } => (3, until),
+        w.f64s(&t.pair_prior);
+        w.bool(t.revised);
+        let (tag, value, above) = match self.phase {
+            Phase::Armed { above } => (0, u64::from(above), 0),
+            Phase::Resolving => (1, 0, 0),
+            Phase::Settling { since, above } => (2, since, above),
+            Phase::Resync { until } => (3, until, 0),
         };
         w.u64(tag);
         w.u64(value);
+        w.u64(u64::from(above));
         w.bool(self.gap.last().is_some());
         w.u64(self.gap.last().unwrap_or(0));
     }
@@ -602,13 +896,26 @@ impl Checkpointed for FaultDetector {
             body_rate_rad_s: r.f64s()?,
         };
         let has_last = r.bool()?;
-        let last = (r.f64s()?, r.f64s()?, r.f64s()?);
+        let last = observer::Previous {
+            position_m: r.f64s()?,
+            attitude_rad: r.f64s()?,
+            input: r.f64s()?,
+            spin_sum_rad_s: r.f64()?,
+        };
         self.observer.resume(x, has_last.then_some(last));
         self.health = r.f64s()?;
         let mask = |r: &mut StateReader<'_>| r.index(256, "a motor mask").map(|m| m as u8);
         self.failed_mask = mask(r)?;
         self.suspect_mask = mask(r)?;
         self.withheld_mask = mask(r)?;
+        self.revised_mask = mask(r)?;
+        self.stopped_mask = mask(r)?;
+        self.runaway_mask = mask(r)?;
+        let count = |r: &mut StateReader<'_>| r.index(1 << 32, "a frame count").map(|c| c as u32);
+        for a in &mut self.speed_above {
+            *a = count(r)?;
+        }
+        self.speed.load(r)?;
         self.detected_frame = r.u64()?;
         self.confidence = r.f64()?;
         self.baseline = r.f64s()?;
@@ -625,17 +932,23 @@ impl Checkpointed for FaultDetector {
             prior: r.f64s()?,
             loss: r.f64()?,
             yaw_sum_rad: r.f64()?,
-            frames: r.index(1 << 32, "a frame count")? as u32,
+            frames: count(r)?,
+            pair_prior: r.f64s()?,
+            revised: r.bool()?,
         };
         self.track = has_track.then_some(track);
         let tag = r.index(4, "a phase")?;
         let value = r.u64()?;
+        let above = count(r)?;
         self.phase = match tag {
             0 => Phase::Armed {
                 above: u32::try_from(value).map_err(|_| CheckpointError::Range("a count"))?,
             },
             1 => Phase::Resolving,
-            2 => Phase::Settling { since: value },
+            2 => Phase::Settling {
+                since: value,
+                above,
+            },
             _ => Phase::Resync { until: value },
         };
         let has_gap = r.bool()?;

@@ -39,7 +39,7 @@
 use nalgebra::{Matrix2, Rotation3, Vector3};
 use octo_model::ROTOR_COUNT;
 use octo_model::effectiveness::EffectivenessMatrix;
-use octo_model::params::VehicleParams;
+use octo_model::params::{ROTORS, VehicleParams};
 use serde::{Deserialize, Serialize};
 use shared_types::messages::StateSample;
 
@@ -138,15 +138,36 @@ pub struct ObserverState {
     pub body_rate_rad_s: [f64; 3],
 }
 
+/// What the observer keeps of the previous sample: its position and attitude (the output
+/// injection of the step), the input the rotors gave by the model, and the rotors' signed spin
+/// sum Σ sᵢΩᵢ (rad/s, sᵢ the yaw torque sign) whose change is their reaction on the body.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Previous {
+    pub position_m: [f64; 3],
+    pub attitude_rad: [f64; 3],
+    pub input: [f64; 4],
+    pub spin_sum_rad_s: f64,
+}
+
 /// The Thau observer.
 #[derive(Debug, Clone)]
 pub struct ThauObserver {
     params: VehicleParams,
     b: EffectivenessMatrix,
+    /// Each rotor's nominal inertia J, kg·m² (0: the rotors' momentum is not modelled).
+    rotor_inertia_kg_m2: f64,
     k_position: (f64, f64),
     k_attitude: (f64, f64),
     state: ObserverState,
-    last: Option<([f64; 3], [f64; 3], [f64; 4])>,
+    last: Option<Previous>,
+}
+
+/// The rotors' signed spin sum Σ sᵢΩᵢ, rad/s: their angular momentum about body z is −J·Σ sᵢΩᵢ
+/// (the plant's hᵢ = −sᵢ·J·Ωᵢ·ẑ).
+pub fn spin_sum_rad_s(rotor_speed_rad_s: &[f64; ROTOR_COUNT]) -> f64 {
+    (0..ROTOR_COUNT)
+        .map(|i| ROTORS[i].spin.yaw_torque_sign() * rotor_speed_rad_s[i])
+        .sum()
 }
 
 /// Wraps an angle difference into (−π, π].
@@ -167,9 +188,20 @@ impl ThauObserver {
             b: octo_model::effectiveness::effectiveness_matrix(&params),
             k_position: riccati_gains(gains.position_omega_rad_s),
             k_attitude: riccati_gains(gains.attitude_omega_rad_s),
+            rotor_inertia_kg_m2: 0.0,
             state: ObserverState::default(),
             last: None,
         }
+    }
+
+    /// The observer with the rotors' momentum modelled: each rotor's nominal inertia J (kg·m²).
+    /// Their reaction on the body, J·Σ sᵢΩ̇ᵢ about z, and their gyroscopic torque −ω × h then
+    /// enter the model in momentum form (the change of the measured spin sum over a step, not
+    /// a differentiated speed), so a redistribution of rotor speeds after a loss leaves no yaw
+    /// bias.
+    pub fn with_rotor_inertia(mut self, rotor_inertia_kg_m2: f64) -> Self {
+        self.rotor_inertia_kg_m2 = rotor_inertia_kg_m2.max(0.0);
+        self
     }
 
     /// The virtual input the rotors give under the health estimate `health`.
@@ -199,15 +231,14 @@ impl ThauObserver {
         &self.state
     }
 
-    /// The estimate and the previous sample's position, attitude and modelled input (None
-    /// before the first sample or after a restart): the whole state, for a checkpoint.
-    #[allow(clippy::type_complexity)]
-    pub fn memory(&self) -> (&ObserverState, Option<&([f64; 3], [f64; 3], [f64; 4])>) {
+    /// The estimate and what it keeps of the previous sample (None before the first sample or
+    /// after a restart): the whole state, for a checkpoint.
+    pub fn memory(&self) -> (&ObserverState, Option<&Previous>) {
         (&self.state, self.last.as_ref())
     }
 
     /// Replaces the state by one [`Self::memory`] gave (a warm restart).
-    pub fn resume(&mut self, state: ObserverState, last: Option<([f64; 3], [f64; 3], [f64; 4])>) {
+    pub fn resume(&mut self, state: ObserverState, last: Option<Previous>) {
         self.state = state;
         self.last = last;
     }
@@ -221,14 +252,27 @@ impl ThauObserver {
         dt_s: f64,
     ) -> [f64; 3] {
         let u_now = self.modelled_input(&sample.rotor_speed_rad_s, health);
-        let Some((y_pos, y_att, u_prev)) = self.last else {
+        let spin_now = spin_sum_rad_s(&sample.rotor_speed_rad_s);
+        let now = Previous {
+            position_m: sample.position_m,
+            attitude_rad: sample.attitude_rad,
+            input: u_now,
+            spin_sum_rad_s: spin_now,
+        };
+        let Some(Previous {
+            position_m: y_pos,
+            attitude_rad: y_att,
+            input: u_prev,
+            spin_sum_rad_s: spin_prev,
+        }) = self.last
+        else {
             self.state = ObserverState {
                 position_m: sample.position_m,
                 attitude_rad: sample.attitude_rad,
                 velocity_m_s: sample.velocity_m_s,
                 body_rate_rad_s: sample.body_rate_rad_s,
             };
-            self.last = Some((sample.position_m, sample.attitude_rad, u_now));
+            self.last = Some(now);
             return [0.0; 3];
         };
         // Propagate over the step with the input averaged over it (trapezoid) and the output
@@ -241,11 +285,16 @@ impl ThauObserver {
         let accel = thrust_dir * (u[0] / p.mass_kg) - Vector3::new(0.0, 0.0, p.gravity_m_s2);
         let [ixx, iyy, izz] = p.inertia_kg_m2;
         let [wp, wq, wr] = s.body_rate_rad_s;
+        // The rotors' momentum h_z = −J·Σ sᵢΩᵢ: gyroscopic torque −ω × (0, 0, h_z).
+        let j = self.rotor_inertia_kg_m2;
+        let h_z = -j * 0.5 * (spin_prev + spin_now);
         let ang_accel = [
-            u[1] / ixx + (iyy - izz) / ixx * wq * wr,
-            u[2] / iyy + (izz - ixx) / iyy * wp * wr,
+            u[1] / ixx + (iyy - izz) / ixx * wq * wr - wq * h_z / ixx,
+            u[2] / iyy + (izz - ixx) / iyy * wp * wr + wp * h_z / iyy,
             u[3] / izz + (ixx - iyy) / izz * wp * wq,
         ];
+        // The motors' reaction J·Σ sᵢΩ̇ᵢ over the step, as the change of the spin sum.
+        let yaw_reaction_rate_rad_s = j * (spin_now - spin_prev) / izz;
         let euler_rate = euler_rates(&y_att, &s.body_rate_rad_s);
         let mut next = s;
         for k in 0..3 {
@@ -256,8 +305,9 @@ impl ThauObserver {
             next.attitude_rad[k] += dt_s * (euler_rate[k] + self.k_attitude.0 * e_att);
             next.body_rate_rad_s[k] += dt_s * (ang_accel[k] + self.k_attitude.1 * e_att);
         }
+        next.body_rate_rad_s[2] += yaw_reaction_rate_rad_s;
         self.state = next;
-        self.last = Some((sample.position_m, sample.attitude_rad, u_now));
+        self.last = Some(now);
         std::array::from_fn(|k| wrap_angle(sample.attitude_rad[k] - next.attitude_rad[k]))
     }
 }

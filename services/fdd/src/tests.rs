@@ -66,7 +66,8 @@ const HOVER_FAULT_FRAME: u64 = 1500;
 /// Flies a hover at 50 m under the STA with fixed allocation (which ignores the estimate, so
 /// the flight is the same whatever the detector decides) for `frames`, with `faults` (from
 /// [`HOVER_FAULT_FRAME`]), in the ideal world or, with `realistic_seed`, a realistic one drawn
-/// from that seed; returns every frame's estimate.
+/// from that seed; returns every frame's estimate. The detector is not told the commands, so
+/// its speed tracking stays off: these flights test the airframe observer alone.
 fn hover(
     faults: &[Fault],
     config: DetectorConfig,
@@ -187,13 +188,15 @@ fn a_partial_loss_is_estimated() {
 
 /// Documents and guards a limit: in realistic worlds (dispersed vehicle, wind, rotor inertia,
 /// noisy and late sensors), with the STA and the *fixed* allocation (nothing reallocates, the
-/// controller's yaw loop chases the lost rotor's torque with every rotor, and their reaction
-/// torques — which the observer does not model — disturb the yaw evidence), the first decision
-/// on a total loss of each motor in hover picks the partner in 6 of 16 flights (two worlds,
-/// seeds 11 and 12), each at a stated confidence of 0.990–0.992: the noise model overstates
-/// the confidence here. (Flown by the FDD methods, which reallocate at the detection, 40 of 40
-/// held-out total losses are isolated correctly: `tests/fdd_results.rs`.) Bound: at most 8
-/// wrong, and no decision before the fault.
+/// controller's yaw loop chases the lost rotor's torque with every rotor), a detector that is
+/// neither told the commands (no speed tracking) nor the rotor inertia (no momentum terms),
+/// and that cannot be contradicted (the fixed allocation keeps the declared rotor spinning, so
+/// roll and pitch are explained either way), the first decision on a total loss of each motor
+/// in hover picks the partner in 7 of 16 flights (two worlds, seeds 11 and 12), each at a
+/// stated confidence of 0.991–1.000: the yaw evidence alone is not a reliable upper/lower
+/// decision, and its noise model overstates the confidence. (The FDD methods, with speed
+/// tracking and revision, isolate 38–39 of 40 held-out total losses correctly:
+/// `tests/fdd_results.rs`.) Bound: at most 8 wrong, and no decision before the fault.
 #[test]
 fn in_a_realistic_world_the_pair_is_told_apart_or_withheld() {
     const MAX_WRONG: usize = 8;
@@ -451,4 +454,224 @@ fn a_fault_after_skipped_frames_is_still_isolated() {
         assert!(frame >= 3100, "{frame}");
         assert!(frame < 3100 + 112, "motor {motor}: {frame}");
     }
+}
+
+/// Flies a realistic hover at 50 m (world drawn from `seed`) under `method` with the whole
+/// chain as `octo sim` composes it — the controller told of the applied commands, the FDD
+/// given them, the allocator reconfigured on the estimate — for `frames`, with the fault
+/// table `faults_toml` (`[[faults]]` entries). `intervene` sees the detector before each
+/// frame's step (a test can force a decision). Returns every frame's estimate.
+fn realistic_hover(
+    method: Method,
+    faults_toml: &str,
+    seed: u64,
+    frames: u64,
+    config: DetectorConfig,
+    mut intervene: impl FnMut(u64, &mut FaultDetector),
+) -> Vec<FaultEstimate> {
+    let text = format!(
+        "name = \"h\"\nduration_s = {}\n[trajectory]\nkind = \"hover\"\nposition_m = [0.0, 0.0, 50.0]\n[world]\nprofile = \"realistic\"\n{faults_toml}",
+        frames as f64 * FRAME_PERIOD_S
+    );
+    let s = shared_types::scenario::Scenario::from_toml_str(&text).unwrap();
+    let params = s.vehicle;
+    let mut plant = Plant::for_flight(&shared_types::flight::Flight::draw(&s, seed)).unwrap();
+    let mut ctrl = FlightController::new(method, params, s.trajectory).with_world(s.stage_world());
+    let mut fdd = FaultDetector::new(params, config).with_world(s.stage_world());
+    let mut alloc = octo_allocator::stage::AllocatorStage::for_method(method, &params).unwrap();
+    let mut applied: Option<shared_types::messages::MotorCommand> = None;
+    let mut estimate = FaultEstimate::default();
+    let mut out = Vec::with_capacity(frames as usize);
+    for k in 0..frames {
+        let y = plant.measure();
+        if let Some(a) = &applied {
+            ctrl.note_applied(a);
+            fdd.note_command(&a.rotor_speed_cmd_rad_s);
+        }
+        let u = ctrl.step(&y, FRAME_PERIOD_S);
+        if method.has_fdd() {
+            intervene(k, &mut fdd);
+            estimate = fdd.step(&y, FRAME_PERIOD_S);
+        }
+        out.push(estimate);
+        let command = alloc.command(&u, &estimate);
+        plant.step(&command.rotor_speed_cmd_rad_s);
+        applied = Some(command);
+    }
+    out
+}
+
+/// A fault table of one fault of `motor` at 4 s (after a drawn vehicle has settled) in `mode`.
+fn one_fault(motor: u8, mode: &str) -> String {
+    format!("[[faults]]\nt_s = 4.0\nmotor = {motor}\nmode = \"{mode}\"\n")
+}
+
+/// Proves a stopped motor is isolated on its speed tracking: in a realistic hover under
+/// aftc-online, motor 3 stops driving at 4 s (its rotor coasts down while commanded, which
+/// the airframe residual, fed the measured speeds, cannot see) and is declared failed — that
+/// motor and no other — as stopped — and stays so. Measured (seed 21, the shipped speed
+/// threshold 8.5 rad/s): declared 44 (motor 3) and 31 (motor 6) frames after the stop, the
+/// time a drag-only coast-down takes to leave the tolerance band; bound 90 frames.
+#[test]
+fn a_stopped_motor_in_hover_is_isolated() {
+    for motor in [3u8, 6] {
+        let e = realistic_hover(
+            Method::AftcOnline,
+            &one_fault(motor, "motor-stop"),
+            21,
+            5000,
+            DetectorConfig::default(),
+            |_, _| {},
+        );
+        let first = first_isolation(&e).unwrap_or_else(|| panic!("motor {motor}: not isolated"));
+        let bit = 1u8 << (motor - 1);
+        assert_eq!(
+            first.failed_mask, bit,
+            "motor {motor}: {:#010b}",
+            first.failed_mask
+        );
+        assert_eq!(first.stopped_mask, bit, "motor {motor}");
+        let after = first.header.frame as i64 - 4000;
+        eprintln!("motor {motor}: stopped declared {after} frames after the stop");
+        assert!((0..=90).contains(&after), "motor {motor}: {after} frames");
+        assert_eq!(
+            e.last().unwrap().failed_mask,
+            bit,
+            "motor {motor}: revised away"
+        );
+    }
+}
+
+/// Proves a lost propeller is isolated on its speed tracking as a runaway: the unloaded motor
+/// runs up beyond what its command gives. Measured (seed 22): declared 16 frames after the
+/// loss; bound 35 frames.
+#[test]
+fn a_lost_propeller_in_hover_is_isolated_as_a_runaway() {
+    let motor = 6u8;
+    let e = realistic_hover(
+        Method::Hybrid,
+        &one_fault(motor, "prop-loss"),
+        22,
+        5000,
+        DetectorConfig::default(),
+        |_, _| {},
+    );
+    let first = first_isolation(&e).expect("not isolated");
+    let bit = 1u8 << (motor - 1);
+    assert_eq!(first.failed_mask, bit, "{:#010b}", first.failed_mask);
+    assert_eq!(first.runaway_mask, bit);
+    let after = first.header.frame as i64 - 4000;
+    eprintln!("prop-loss declared {after} frames after the loss");
+    assert!((0..=35).contains(&after), "{after} frames");
+}
+
+/// Flies the wrong declaration of the revision tests: a realistic hover under aftc-online
+/// (seed 23) with a total effectiveness loss of motor 5, the detector forced, as soon as it
+/// suspects the pair (5, 6), to declare motor 6 at 0.99. The allocator then switches the
+/// healthy rotor off and leans on the dead one. Returns the frame of the forced declaration
+/// and every frame's estimate.
+fn forced_wrong_declaration(config: DetectorConfig) -> (u64, Vec<FaultEstimate>) {
+    let fault = "[[faults]]\nt_s = 4.0\nmotor = 5\nloss = 1.0\n";
+    let mut forced_at = None;
+    let e = realistic_hover(Method::AftcOnline, fault, 23, 5000, config, |k, fdd| {
+        if forced_at.is_none() && matches!(fdd.phase, Phase::Resolving) {
+            fdd.declare(5, 0.99);
+            fdd.phase = Phase::Settling { since: k, above: 0 };
+            forced_at = Some(k);
+        }
+    });
+    let forced = forced_at.expect("the pair was never suspected");
+    let wrong = e
+        .iter()
+        .find(|x| x.header.frame >= forced)
+        .expect("no estimate after the forced declaration");
+    assert_eq!(
+        wrong.failed_mask, 0b0010_0000,
+        "the forced declaration did not take"
+    );
+    (forced, e)
+}
+
+/// The first estimate that declares motor 5, checked to be a revision of motor 6 that stands
+/// to the end; returns it and the frames it came after the forced declaration.
+fn revision_to_motor_5(forced: u64, e: &[FaultEstimate]) -> (FaultEstimate, u64) {
+    let revised = *e
+        .iter()
+        .find(|x| x.failed_mask & 0b0001_0000 != 0)
+        .expect("never revised to motor 5");
+    assert_eq!(
+        revised.failed_mask, 0b0001_0000,
+        "{:#010b}",
+        revised.failed_mask
+    );
+    assert_eq!(revised.revised_mask, 0b0010_0000);
+    assert_eq!(
+        e.last().unwrap().failed_mask,
+        0b0001_0000,
+        "the revision stands"
+    );
+    (revised, revised.header.frame - forced)
+}
+
+/// Proves a wrong declaration is revised on the airframe's evidence alone (speed tracking
+/// off): the roll/pitch residual the dead rotor leaves once the allocator leans on it
+/// contradicts the declaration (its pair asks for more loss than the declared rotor can carry,
+/// then the declared rotor stops spinning), and the partner is declared instead. Fails on a
+/// detector that cannot revise. Measured: revised 75 frames after the forced declaration
+/// (`revise_after_frames` 20, the residual's rise, `persistence_frames` 10); bound 150.
+#[test]
+fn a_wrong_declaration_is_revised_on_the_airframe_residual() {
+    let (forced, e) = forced_wrong_declaration(DetectorConfig {
+        speed_threshold_rad_s: 0.0,
+        ..DetectorConfig::default()
+    });
+    let (revised, after) = revision_to_motor_5(forced, &e);
+    eprintln!("airframe: revised {after} frames after the forced declaration");
+    assert_eq!(
+        revised.runaway_mask, 0,
+        "speed tracking was off: {revised:?}"
+    );
+    assert!(after <= 150, "{after} frames");
+}
+
+/// Proves the same wrong declaration is revised sooner with speed tracking: a rotor that
+/// lost its effectiveness lost its drag torque too and runs up beyond what its command gives,
+/// which names it directly. Measured: revised 30 frames after the forced declaration; bound
+/// 60.
+#[test]
+fn a_wrong_declaration_is_revised_on_speed_tracking() {
+    let (forced, e) = forced_wrong_declaration(DetectorConfig::default());
+    let (revised, after) = revision_to_motor_5(forced, &e);
+    eprintln!("speed: revised {after} frames after the forced declaration");
+    assert_eq!(revised.runaway_mask, 0b0001_0000);
+    assert!(after <= 60, "{after} frames");
+}
+
+/// Proves both rotors of a pair end up declared when both are lost: in the ideal hover with
+/// the fixed allocation, motors 1 and 2 lose their effectiveness together. Without noise the
+/// first look at the yaw evidence names one of them; the roll/pitch residual then asks for
+/// more loss than one rotor can carry, which revises the declaration (the partner first, then
+/// the whole pair). (No vehicle hovers without an arm: only the decisions of the first half
+/// second are checked.) Measured: both declared 273 frames after the loss; bound 550 frames.
+#[test]
+fn a_lost_pair_is_declared_as_two_motors() {
+    let t_s = HOVER_FAULT_FRAME as f64 * FRAME_PERIOD_S;
+    let e = hover(
+        &[Fault::loss(t_s, 1, 1.0), Fault::loss(t_s, 2, 1.0)],
+        DetectorConfig::default(),
+        HOVER_FAULT_FRAME + 700,
+        None,
+    );
+    assert!(
+        e.iter().all(|x| x.failed_mask & !0b11 == 0),
+        "a motor of another pair declared"
+    );
+    let both = e
+        .iter()
+        .find(|x| x.failed_mask == 0b11)
+        .unwrap_or_else(|| panic!("never both: last {:#010b}", e.last().unwrap().failed_mask));
+    let after = both.header.frame - HOVER_FAULT_FRAME;
+    eprintln!("pair declared {after} frames after the loss");
+    assert!(after <= 550, "{after} frames");
+    assert_eq!(&both.health[..2], &[0.0, 0.0]);
 }

@@ -231,8 +231,13 @@ impl Decoded for FaultEstimate {
             failed_mask: u8_of(m, "failed_mask")?,
             suspect_mask: u8_of(m, "suspect_mask")?,
             withheld_mask: u8_of(m, "withheld_mask")?,
+            revised_mask: u8_of(m, "revised_mask")?,
+            stopped_mask: u8_of(m, "stopped_mask")?,
+            runaway_mask: u8_of(m, "runaway_mask")?,
             detected_frame: u64_of(m, "detected_frame")?,
             isolation_confidence: f64_of(m, "isolation_confidence")?,
+            speed_residual_rad_s: array_of(m, "speed_residual_rad_s")?,
+            speed_threshold_rad_s: f64_of(m, "speed_threshold_rad_s")?,
         })
     }
 }

@@ -15,7 +15,7 @@ use shared_types::metrics::{
     ComputeCost, Detection, FrameRecord, MetricsRecorder, Summary, TOUCHDOWNS_LISTED, Touchdown,
     TrajectoryDigest, attribute_detections,
 };
-use shared_types::scenario::{Fault, Method, Scenario};
+use shared_types::scenario::{FailureMode, Fault, Method, Scenario};
 
 use crate::Plant;
 use crate::timeseries::{Timeseries, TimeseriesRow};
@@ -167,7 +167,9 @@ impl FlightRecorder {
     }
 
     /// Turns the estimate's new isolations and withheld pairs into decisions, and keeps the
-    /// latest decision's loss estimate current until the next fault is detected.
+    /// latest decision's loss estimate current until the next fault is detected. A motor
+    /// declared while its coaxial partner's declaration is withdrawn (or while the partner is
+    /// declared for the same detection) is a revision of the partner's decision.
     fn record_decisions(&mut self, k: u64, estimate: &FaultEstimate) {
         if let Some(last) = self.detections.last_mut()
             && estimate.detected_frame == last.detected_frame
@@ -180,39 +182,71 @@ impl FlightRecorder {
                 deficit(i)
             };
         }
+        // Against the previous frame's masks: a declaration withdrawn (revised, or a
+        // transient) and made again later is a new decision.
         let isolated = estimate.failed_mask & !self.failed_mask;
+        let cleared = self.failed_mask & !estimate.failed_mask;
         // A withheld pair is one decision, named by its upper (odd) motor.
         let withheld = estimate.withheld_mask & !self.withheld_mask & 0b0101_0101;
+        let before = self.failed_mask;
+        let withheld_before = self.withheld_mask;
+        self.failed_mask = estimate.failed_mask;
+        self.withheld_mask = estimate.withheld_mask;
         if (isolated | withheld) == 0 {
             return;
         }
-        // The previous decision's estimate is final: later losses on its motors are new.
+        // The previous decision's estimate is final: later losses on its motors are new (a
+        // decision withdrawn now leaves no loss behind).
         if let Some(last) = self.detections.last() {
             let i = usize::from(last.motor - 1);
             if last.withheld {
                 self.attributed_loss[i] = 1.0 - estimate.health[i];
                 self.attributed_loss[i ^ 1] = 1.0 - estimate.health[i ^ 1];
-            } else {
+            } else if cleared & (1 << i) == 0 {
                 self.attributed_loss[i] += last.loss_estimate;
             }
         }
         for i in 0..ROTOR_COUNT {
             let bit = 1u8 << i;
-            if (isolated | withheld) & bit != 0
-                && self.detections.len() < self.detections.capacity()
+            if (isolated | withheld) & bit == 0
+                || self.detections.len() >= self.detections.capacity()
             {
-                self.detections.push(Detection {
-                    frame: k,
-                    motor: i as u8 + 1,
-                    detected_frame: estimate.detected_frame.min(k),
-                    withheld: withheld & bit != 0,
-                    confidence: estimate.isolation_confidence,
-                    loss_estimate: 1.0 - estimate.health[i] - self.attributed_loss[i],
-                });
+                continue;
             }
+            let partner = i ^ 1;
+            let pbit = 1u8 << partner;
+            let swapped = cleared & pbit != 0;
+            // The partner declared for this same detection: before (its decision carries
+            // this detection's frame) or at this frame (the first of the two recorded).
+            let same_detection = (before & pbit != 0
+                && self.detections.iter().rev().any(|d| {
+                    usize::from(d.motor - 1) == partner
+                        && d.detected_frame == estimate.detected_frame.min(k)
+                }))
+                || (isolated & pbit != 0 && partner < i)
+                // The pair was withheld and is declared now.
+                || withheld_before & (1 << (i & !1)) != 0;
+            let revises =
+                (withheld & bit == 0 && (swapped || same_detection)).then_some(partner as u8 + 1);
+            let mode_estimate = if estimate.stopped_mask & bit != 0 {
+                FailureMode::MotorStop
+            } else if estimate.runaway_mask & bit != 0 {
+                FailureMode::PropLoss
+            } else {
+                FailureMode::Effectiveness
+            };
+            self.detections.push(Detection {
+                frame: k,
+                motor: i as u8 + 1,
+                detected_frame: estimate.detected_frame.min(k),
+                withheld: withheld & bit != 0,
+                confidence: estimate.isolation_confidence,
+                loss_estimate: 1.0 - estimate.health[i] - self.attributed_loss[i],
+                revises,
+                swapped,
+                mode_estimate,
+            });
         }
-        self.failed_mask |= estimate.failed_mask;
-        self.withheld_mask |= estimate.withheld_mask;
     }
 
     /// Ends the run: the final state goes into the digest (unless the run ended in a crash)

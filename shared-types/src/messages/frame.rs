@@ -141,7 +141,7 @@ pub const NOT_DETECTED: u64 = u64::MAX;
 #[cfg_attr(
     feature = "zero-copy",
     derive(ZeroCopySend),
-    type_name("octoftc::FaultEstimate/v2")
+    type_name("octoftc::FaultEstimate/v3")
 )]
 #[repr(C)]
 pub struct FaultEstimate {
@@ -161,12 +161,26 @@ pub struct FaultEstimate {
     /// Pairs whose isolation was withheld ("motor 1 or 2"): the evidence never reached the
     /// required confidence; the loss stays shared between the two.
     pub withheld_mask: u8,
+    /// Motors whose declaration was withdrawn as wrong: the residual it should have explained
+    /// persisted, and the partner (or the whole pair) was declared instead.
+    pub revised_mask: u8,
+    /// Motors declared on their speed tracking as slower than their motor model (a stopped
+    /// motor).
+    pub stopped_mask: u8,
+    /// Motors declared on their speed tracking as faster than their motor model (a lost
+    /// propeller, a runaway).
+    pub runaway_mask: u8,
     /// Frame of the most recent detection (the fault confirmed, before isolation), or
     /// [`NOT_DETECTED`].
     pub detected_frame: u64,
     /// Probability, under the detector's noise model, that the most recent isolation picked the
     /// right rotor of its pair (1 when the partner could not be the one).
     pub isolation_confidence: f64,
+    /// Each rotor's speed-tracking residual: measured speed − the motor model's speed for the
+    /// commands it was given (filtered), rad/s.
+    pub speed_residual_rad_s: [f64; ROTOR_COUNT],
+    /// Threshold on |`speed_residual_rad_s`|, rad/s (0: no speed tracking).
+    pub speed_threshold_rad_s: f64,
 }
 
 impl Default for FaultEstimate {
@@ -179,8 +193,13 @@ impl Default for FaultEstimate {
             failed_mask: 0,
             suspect_mask: 0,
             withheld_mask: 0,
+            revised_mask: 0,
+            stopped_mask: 0,
+            runaway_mask: 0,
             detected_frame: NOT_DETECTED,
             isolation_confidence: 0.0,
+            speed_residual_rad_s: [0.0; ROTOR_COUNT],
+            speed_threshold_rad_s: 0.0,
         }
     }
 }

@@ -222,6 +222,17 @@ impl Validate for FaultEstimate {
             0.0,
             1.0,
         )?;
+        bounded(
+            "speed_residual_rad_s",
+            &self.speed_residual_rad_s,
+            limits::ROTOR_SPEED_RAD_S,
+        )?;
+        within(
+            "speed_threshold_rad_s",
+            &[self.speed_threshold_rad_s],
+            0.0,
+            limits::ROTOR_SPEED_RAD_S,
+        )?;
         if self.detected_frame != NOT_DETECTED && self.detected_frame > self.header.frame {
             return Err(SampleError::OutOfRange("detected_frame"));
         }

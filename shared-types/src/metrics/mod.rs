@@ -121,7 +121,7 @@ pub fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::Scenario;
+    use crate::scenario::{FailureMode, Scenario};
     use octo_model::{FRAME_PERIOD_S, ROTOR_COUNT};
 
     fn scenario(faults: &str) -> Scenario {
@@ -291,6 +291,49 @@ mod tests {
         assert_eq!(r[0].isolated_motor, None);
         assert_eq!(r[0].withheld_motors, Some([3, 4]));
         assert_eq!(r[0].isolation_confidence, Some(0.8));
+    }
+
+    /// Proves a revision belongs to the fault of the decision it revises: the wrong partner
+    /// (motor 6 for a loss of motor 5) swapped for the right motor moves `isolated_motor` and
+    /// records where it came from and when; a revision to the whole pair marks the pair; a
+    /// revision of a decision no fault took is a false alarm.
+    #[test]
+    fn a_revision_is_attributed_to_the_fault_it_corrects() {
+        let s = scenario(
+            "[[faults]]\nt_s = 10.0\nmotor = 5\nloss = 1.0\n[[faults]]\nt_s = 20.0\nmotor = 1\nloss = 1.0\n",
+        );
+        let mut r = run(&s, |_| 0.0).fault_reports(&crate::flight::Flight::of(&s).faults);
+        let detections = [
+            Detection::isolated(10_100, 6),
+            Detection {
+                revises: Some(6),
+                swapped: true,
+                mode_estimate: FailureMode::Effectiveness,
+                ..Detection::isolated(10_180, 5)
+            },
+            Detection::isolated(20_090, 1),
+            Detection {
+                revises: Some(1),
+                ..Detection::isolated(20_300, 2)
+            },
+            Detection {
+                revises: Some(3),
+                swapped: true,
+                ..Detection::isolated(30_000, 4)
+            },
+        ];
+        assert_eq!(attribute_detections(&mut r, &detections), 1);
+        assert_eq!(r[0].isolated_motor, Some(5));
+        assert_eq!(r[0].revised_from_motor, Some(6));
+        assert!((r[0].revised_s.unwrap() - 10.18).abs() < 1e-9);
+        assert!(
+            (r[0].isolated_s.unwrap() - 10.1).abs() < 1e-9,
+            "the first decision"
+        );
+        assert!(!r[0].isolated_pair);
+        assert_eq!(r[1].isolated_motor, Some(1));
+        assert!(r[1].isolated_pair);
+        assert_eq!(r[1].revised_from_motor, None);
     }
 
     #[test]

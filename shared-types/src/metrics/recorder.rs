@@ -42,7 +42,10 @@ pub fn coaxial_partner(m: u8) -> u8 {
 /// next fault began, on the same motor or its coaxial partner (roll and pitch cannot tell a
 /// pair apart, so a partner is a wrong isolation of that fault, visible as
 /// `isolated_motor ≠ motor`, not a false alarm). The same motor is preferred to the partner,
-/// then the earliest fault. A decision no fault explains is a **false alarm**.
+/// then the earliest fault. A decision that revises an earlier one (`Detection::revises`)
+/// and that no untaken fault of its own motor explains belongs to the revised decision's
+/// fault: it moves `isolated_motor` (a swap) or marks the pair (`isolated_pair`), with
+/// `revised_s`. A decision no fault explains is a **false alarm**.
 pub fn attribute_detections(reports: &mut [FaultReport], detections: &[Detection]) -> u32 {
     let mut false_alarms = 0;
     let mut taken = vec![false; reports.len()];
@@ -66,9 +69,38 @@ pub fn attribute_detections(reports: &mut [FaultReport], detections: &[Detection
                 && onset < next_start
                 && r.motor == motor
         };
-        let chosen = (0..reports.len())
-            .find(|&i| explains(i, d.motor))
-            .or_else(|| (0..reports.len()).find(|&i| explains(i, coaxial_partner(d.motor))));
+        let own = (0..reports.len()).find(|&i| explains(i, d.motor));
+        if own.is_none()
+            && let Some(first) = d.revises
+        {
+            // A revision no fault of its own motor explains belongs to the fault the revised
+            // decision was taken for (the latest one that names it).
+            let revised = (0..reports.len()).rev().find(|&i| {
+                taken[i]
+                    && (reports[i].isolated_motor == Some(first)
+                        || reports[i]
+                            .withheld_motors
+                            .is_some_and(|pair| pair.contains(&first)))
+            });
+            match revised {
+                Some(i) => {
+                    let r = &mut reports[i];
+                    r.revised_s = Some(d.frame as f64 * FRAME_PERIOD_S);
+                    if d.swapped {
+                        r.revised_from_motor = Some(first);
+                        r.isolated_motor = Some(d.motor);
+                        r.mode_estimate = Some(d.mode_estimate);
+                        r.loss_estimate = Some(d.loss_estimate);
+                    } else {
+                        r.isolated_pair = true;
+                    }
+                }
+                None => false_alarms += 1,
+            }
+            continue;
+        }
+        let chosen =
+            own.or_else(|| (0..reports.len()).find(|&i| explains(i, coaxial_partner(d.motor))));
         match chosen {
             Some(i) => {
                 taken[i] = true;
@@ -79,6 +111,7 @@ pub fn attribute_detections(reports: &mut [FaultReport], detections: &[Detection
                 r.isolated_s = Some(d.frame as f64 * FRAME_PERIOD_S);
                 r.loss_estimate = Some(d.loss_estimate);
                 r.isolation_confidence = Some(d.confidence);
+                r.mode_estimate = Some(d.mode_estimate);
                 if d.withheld {
                     r.withheld_motors = Some([d.motor, coaxial_partner(d.motor)]);
                 } else {
@@ -266,6 +299,10 @@ impl MetricsRecorder {
                     withheld_motors: None,
                     isolation_confidence: None,
                     loss_estimate: None,
+                    mode_estimate: None,
+                    revised_s: None,
+                    revised_from_motor: None,
+                    isolated_pair: false,
                 }
             })
             .collect()

@@ -51,6 +51,21 @@ pub struct FaultReport {
     /// withheld pair, the pair's total).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loss_estimate: Option<f64>,
+    /// How the FDD says the rotor failed: `motor-stop` or `prop-loss` from its speed tracking,
+    /// `effectiveness` from the airframe residual alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mode_estimate: Option<FailureMode>,
+    /// When the FDD revised its declaration for this fault (to the partner, or to the whole
+    /// pair), s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub revised_s: Option<f64>,
+    /// The motor declared first, when the revision moved the declaration to its partner
+    /// (`isolated_motor` is the one declared after it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub revised_from_motor: Option<u8>,
+    /// The revision declared the whole pair (both rotors of the arm) for this fault.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub isolated_pair: bool,
 }
 
 impl FaultReport {
@@ -86,6 +101,16 @@ pub struct Detection {
     /// The loss the FDD attributes to this decision, ε̂ (updated until the next detection).
     #[serde(default)]
     pub loss_estimate: f64,
+    /// The decision revises the one on this motor (the coaxial partner): it replaces it when
+    /// `swapped`, extends it to the whole pair otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub revises: Option<u8>,
+    /// With `revises`: the partner's declaration was withdrawn at the same frame.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub swapped: bool,
+    /// How the FDD says the rotor failed.
+    #[serde(default, skip_serializing_if = "FailureMode::is_effectiveness")]
+    pub mode_estimate: FailureMode,
 }
 
 impl Detection {
@@ -98,6 +123,9 @@ impl Detection {
             withheld: false,
             confidence: 1.0,
             loss_estimate: 1.0,
+            revises: None,
+            swapped: false,
+            mode_estimate: FailureMode::Effectiveness,
         }
     }
 }

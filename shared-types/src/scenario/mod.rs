@@ -38,6 +38,19 @@ pub struct StageWorld {
     /// controller then flies a take-off phase first.
     #[serde(default)]
     pub starts_landed: bool,
+    /// The motors' nominal torque limit, N·m (the world's `rotor.motor_torque_max_n_m`; 0: no
+    /// limit): the FDD's motor model needs it to predict how fast a rotor can follow its
+    /// command.
+    #[serde(default)]
+    pub motor_torque_max_n_m: f64,
+    /// True when the ESCs brake actively (`rotor.esc_active_braking`): a rotor is slowed by its
+    /// motor, not only by its drag.
+    #[serde(default)]
+    pub esc_active_braking: bool,
+    /// Latency of the measured rotor speeds (ESC telemetry), frames
+    /// (`sensors.rotor_speed_latency_frames`).
+    #[serde(default)]
+    pub rotor_speed_latency_frames: u32,
 }
 
 /// A complete scenario.
@@ -301,6 +314,9 @@ impl Scenario {
         let world = self.world.resolve();
         StageWorld {
             rotor_inertia_kg_m2: world.rotor.inertia_kg_m2,
+            motor_torque_max_n_m: world.rotor.motor_torque_max_n_m,
+            esc_active_braking: world.rotor.esc_active_braking,
+            rotor_speed_latency_frames: world.sensors.rotor_speed_latency_frames,
             starts_landed: world.ground.contact
                 && Trajectory::new(self.trajectory).at(0.0).position_m[2] <= 0.0,
         }
