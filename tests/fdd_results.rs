@@ -60,14 +60,14 @@ fn every_single_total_loss_is_isolated_quickly_and_correctly() {
 fn fdd_methods_survive_the_successive_total_losses() {
     let s = Scenario::load(&scenario("total-loss")).unwrap();
     for method in FDD_METHODS {
-        // measured largest deviation after a loss 15.56 mm (aftc-online; 12.9–15.6 mm),
-        // 22.04 mm (aftc-offline; 15.5–22.0 mm) and 53.64 mm (hybrid; 7.2–9.0 mm after the
-        // first three, 53.6 mm after the fourth: with the stiffer STA poles and the integrators'
-        // hold, the last loss, onto the four lower rotors, costs hybrid 6× what it did) (octo
-        // sim, total-loss, seed 1, thresholds calibrated for the realistic world); bound 2×.
+        // measured largest deviation after a loss 19.92 mm (aftc-online; 13.8–19.9 mm),
+        // 21.71 mm (aftc-offline; 15.1–21.7 mm) and 42.65 mm (hybrid; 8.4 mm after the first,
+        // 42.7 mm after the second, 19.4–31.8 mm after the last two) (octo sim, total-loss,
+        // seed 1, the FDD with speed tracking and the rotors' momentum, thresholds calibrated
+        // for the realistic world); bound 2×.
         let bound_m = match method {
-            Method::Hybrid => 0.107,
-            Method::AftcOnline => 0.031,
+            Method::Hybrid => 0.085,
+            Method::AftcOnline => 0.040,
             _ => 0.044,
         };
         let r = simulate(&s, method).unwrap();

@@ -818,3 +818,58 @@ fn the_recorder_reports_each_touchdown_with_its_speeds_and_tilt() {
         .summary;
     assert!(s.touchdowns.is_empty(), "{:?}", s.touchdowns);
 }
+
+/// Proves the recorder turns a revised declaration into what faults.csv reports: a total loss
+/// of motor 5 at 1 s, the estimate declaring motor 6 at 1.10 s (detected at 1.08 s), then
+/// motor 5 instead at 1.20 s as a runaway (motor 6 in the revised mask) — one fault isolated
+/// as motor 5, revised from motor 6 at 1.2 s, mode prop-loss, and no false alarm.
+#[test]
+fn the_recorder_reports_a_revised_declaration_on_its_fault() {
+    use crate::recorder::FlightRecorder;
+    use shared_types::messages::{FaultEstimate, VirtualInput};
+    use shared_types::scenario::FailureMode;
+    let f = flight("[[faults]]\nt_s = 1.0\nmotor = 5\nloss = 1.0\n");
+    let mut plant = Plant::for_flight(&f).unwrap();
+    let mut recorder = FlightRecorder::new(&f.scenario);
+    let hover = [params().hover_rotor_speed_rad_s(ROTOR_COUNT); ROTOR_COUNT];
+    for k in 0..1500u64 {
+        if !recorder.begin_frame(&plant) {
+            break;
+        }
+        let mut e = FaultEstimate {
+            health: [1.0; ROTOR_COUNT],
+            ..FaultEstimate::default()
+        };
+        if k >= 1100 {
+            e.detected_frame = 1080;
+            e.health[5] = 0.0;
+            e.failed_mask = 1 << 5;
+            e.isolation_confidence = 0.99;
+        }
+        if k >= 1200 {
+            e.detected_frame = 1200;
+            e.health = [1.0; ROTOR_COUNT];
+            e.health[4] = 0.0;
+            e.failed_mask = 1 << 4;
+            e.revised_mask = 1 << 5;
+            e.runaway_mask = 1 << 4;
+            e.isolation_confidence = 1.0;
+        }
+        recorder.record(&plant, &VirtualInput::default(), &e, &hover);
+        plant.step(&hover);
+    }
+    let s = recorder
+        .finish(&f, Method::AftcOnline, &plant, Default::default())
+        .summary;
+    assert_eq!(s.false_alarms, 0, "{:?}", s.faults);
+    let r = &s.faults[0];
+    assert_eq!(r.isolated_motor, Some(5), "{r:?}");
+    assert_eq!(r.revised_from_motor, Some(6), "{r:?}");
+    assert!((r.revised_s.unwrap() - 1.2).abs() < 1e-9, "{r:?}");
+    assert!(
+        (r.isolated_s.unwrap() - 1.1).abs() < 1e-9,
+        "the first decision: {r:?}"
+    );
+    assert_eq!(r.mode_estimate, Some(FailureMode::PropLoss));
+    assert!(!r.isolated_pair);
+}
