@@ -751,31 +751,31 @@ impl FaultDetector {
                     && elapsed >= u64::from(self.config.revise_after_frames)
                     && self.contradiction(&rf, &speed);
                 let above = if contradicted { above + 1 } else { 0 };
-                match () {
-                    _ if above >= n => self.revise(frame),
-                    _ if elapsed >= u64::from(self.config.settle_frames) => {
-                        // Declared on a transient after all: the estimate fell back under
-                        // `min_loss`, so the declaration is withdrawn too.
-                        if let Some(t) = self.track
-                            && t.loss < self.config.min_loss
-                        {
-                            for &m in &t.motors[..t.count] {
-                                self.failed_mask &= !(1 << m);
-                                self.withheld_mask &= !(1 << m);
-                            }
-                            self.retract();
+                if above >= n {
+                    self.revise(frame)
+                } else if elapsed >= u64::from(self.config.settle_frames) {
+                    // Declared on a transient after all: the estimate fell back under
+                    // `min_loss`, so the declaration is withdrawn too.
+                    if let Some(t) = self.track
+                        && t.loss < self.config.min_loss
+                    {
+                        for &m in &t.motors[..t.count] {
+                            self.failed_mask &= !(1 << m);
+                            self.withheld_mask &= !(1 << m);
                         }
-                        // The adapted model explains the fault: what remains (filtered, so not
-                        // a noise sample, and never more than half a threshold: a residual
-                        // above it is evidence, not an offset) is the new baseline.
-                        self.track = None;
-                        for ((b, f), t) in self.baseline.iter_mut().zip(rf).zip(th) {
-                            *b += f.clamp(-0.5 * t, 0.5 * t);
-                        }
-                        self.filtered = [0.0; 3];
-                        Phase::Armed { above: 0 }
+                        self.retract();
                     }
-                    _ => Phase::Settling { since, above },
+                    // The adapted model explains the fault: what remains (filtered, so not
+                    // a noise sample, and never more than half a threshold: a residual
+                    // above it is evidence, not an offset) is the new baseline.
+                    self.track = None;
+                    for ((b, f), t) in self.baseline.iter_mut().zip(rf).zip(th) {
+                        *b += f.clamp(-0.5 * t, 0.5 * t);
+                    }
+                    self.filtered = [0.0; 3];
+                    Phase::Armed { above: 0 }
+                } else {
+                    Phase::Settling { since, above }
                 }
             }
         };

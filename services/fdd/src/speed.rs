@@ -185,17 +185,6 @@ impl SpeedTracker {
         self.filtered = [0.0; ROTOR_COUNT];
     }
 
-    /// The filtered residual of the last sample, rad/s.
-    pub fn residual(&self) -> &[f64; ROTOR_COUNT] {
-        &self.filtered
-    }
-
-    /// The nominal model's speeds the last sample was compared with (delayed by the
-    /// latency), rad/s.
-    pub fn modelled(&self) -> [f64; ROTOR_COUNT] {
-        self.history[0][(self.head + 1) % self.ring_len()]
-    }
-
     /// The nominal motor model.
     pub fn model(&self) -> &MotorModel {
         &self.models[0]
